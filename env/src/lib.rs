@@ -1,0 +1,10 @@
+//! servoarena-env: everything that is simulation, geometry, visual features, servo laws and scoring.
+//!
+//! The map is DESIGN.md; equation numbers in doc comments refer to the two papers the project
+//! implements: "T-RO 2011" (Tatsambon Fomena, Tahri, Chaumette, three points) and "T-RO 2009"
+//! (Tatsambon Fomena, Chaumette, spherical targets).
+
+pub mod camera;
+pub mod features;
+pub mod geometry;
+pub mod target;

@@ -1,0 +1,83 @@
+//! Targets: the geometry the camera looks at, in the object frame (metres).
+
+mod cc_target;
+mod coplanar_points;
+mod special_sphere;
+mod sphere;
+mod three_points;
+
+pub use cc_target::cc_target;
+pub use coplanar_points::{coplanar_points, four_point_square};
+pub use special_sphere::special_sphere;
+pub use sphere::sphere;
+pub use three_points::three_points;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// A ball in the object frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ball {
+    pub centre: [f64; 3],
+    pub radius: f64,
+}
+
+/// What the camera looks at: marked points and, for spherical targets, a ball.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// Points in the object frame, in the order the features index them.
+    pub points: Vec<[f64; 3]>,
+    pub ball: Option<Ball>,
+}
+
+impl Target {
+    pub fn point(&self, i: usize) -> Vector3<f64> {
+        Vector3::from(self.points[i])
+    }
+}
+
+/// A target as written in a config file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TargetSpec {
+    /// The equilateral triangle of T-RO 2011 §IV-A (circumradius `r`, default 0.5 m).
+    ThreePoints {
+        #[serde(default = "half")]
+        r: f64,
+    },
+    /// The 4-point square of the classic IBVS tutorials (side `side`, default 0.2 m).
+    FourPoints {
+        #[serde(default = "fifth")]
+        side: f64,
+    },
+    /// Any coplanar points given in the object frame.
+    Points { points: Vec<[f64; 3]> },
+    /// A sphere of radius `radius`.
+    Sphere { radius: f64 },
+    /// A sphere with a tangent mark (Cowan-Chang target), mark length `mark` (default radius/2).
+    CcTarget { radius: f64, mark: Option<f64> },
+    /// A sphere with two surface marks `angle` rad apart (default 40 deg).
+    SpecialSphere { radius: f64, angle: Option<f64> },
+}
+
+fn half() -> f64 {
+    0.5
+}
+fn fifth() -> f64 {
+    0.2
+}
+
+impl TargetSpec {
+    pub fn build(&self) -> Target {
+        match self {
+            Self::ThreePoints { r } => three_points(*r),
+            Self::FourPoints { side } => four_point_square(*side),
+            Self::Points { points } => coplanar_points(points),
+            Self::Sphere { radius } => sphere(*radius),
+            Self::CcTarget { radius, mark } => cc_target(*radius, mark.unwrap_or(radius / 2.0)),
+            Self::SpecialSphere { radius, angle } => {
+                special_sphere(*radius, angle.unwrap_or(40f64.to_radians()))
+            }
+        }
+    }
+}
