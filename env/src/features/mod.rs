@@ -7,11 +7,15 @@
 //! one, so that their desired value is zero — as ViSP's vpFeatureThetaU is built from c*Rc.
 
 mod perspective_points;
+mod spherical_distances;
+mod two_point_orientation;
 
 #[cfg(test)]
 pub(crate) mod check;
 
 pub use perspective_points::PerspectivePoints;
+pub use spherical_distances::{SphericalDistances, circumcircle_distance, det_lv_factorised};
+pub use two_point_orientation::{Orientation, TwoPointFrame, TwoPointOrientation, l_omega};
 
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector};
