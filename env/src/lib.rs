@@ -7,4 +7,7 @@
 pub mod camera;
 pub mod features;
 pub mod geometry;
+pub mod law;
+pub mod plant;
 pub mod target;
+pub mod task;

@@ -1,1 +1,60 @@
-fn main() {}
+//! `servoarena`: the command-line entry point (inspection tools and benchmarks; the HTTP server
+//! comes with the server issue).
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "servoarena",
+    version,
+    about = "A visual-servoing benchmark environment"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// s, s*, e, L and the first command under CURRENT, DESIRED and MEAN at a config's initial pose (JSON).
+    Features {
+        /// A servo config (JSON); `-` reads standard input.
+        config: PathBuf,
+    },
+    /// Runs a config's law on the free-flying camera: one JSON line per iteration, then the summary.
+    Simulate {
+        config: PathBuf,
+        /// Print only the summary line.
+        #[arg(long)]
+        summary_only: bool,
+    },
+    /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
+    Bench {
+        /// Timed repetitions per measurement.
+        #[arg(long, default_value_t = 200_000)]
+        iterations: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Features { config } => cli::inspect::features(&config),
+        Command::Simulate {
+            config,
+            summary_only,
+        } => cli::inspect::simulate(&config, summary_only),
+        Command::Bench { iterations } => cli::bench::run(iterations),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{}", serde_json::json!({ "error": e.to_string() }));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -7,14 +7,20 @@
 //! one, so that their desired value is zero — as ViSP's vpFeatureThetaU is built from c*Rc.
 
 mod perspective_points;
+mod pose;
+mod registry;
 mod spherical_distances;
+mod stack;
 mod two_point_orientation;
 
 #[cfg(test)]
 pub(crate) mod check;
 
 pub use perspective_points::PerspectivePoints;
+pub use pose::PoseFeature;
+pub use registry::FeatureSet;
 pub use spherical_distances::{SphericalDistances, circumcircle_distance, det_lv_factorised};
+pub use stack::Stack;
 pub use two_point_orientation::{Orientation, TwoPointFrame, TwoPointOrientation, l_omega};
 
 use crate::camera::View;

@@ -1,0 +1,68 @@
+//! The PBVS reference: s = (c*t_c, theta-u(c*R_c)) from the object pose (ViSP's vpFeatureTranslation
+//! cdMc and vpFeatureThetaU cdRc).
+
+use super::{Estimates, Feature, FeatureError, Measured, l_omega};
+use crate::camera::View;
+use crate::geometry::theta_u;
+use nalgebra::{DMatrix, DVector};
+
+/// Position-based servoing on the pose of the current camera in the desired camera frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PoseFeature;
+
+impl Feature for PoseFeature {
+    fn name(&self) -> &'static str {
+        "pbvs"
+    }
+
+    fn dim(&self) -> usize {
+        6
+    }
+
+    /// L = [[c*R_c, 0], [0, L_w]] with L_w of T-RO 2009 eq. (28); s* = 0.
+    fn measure(
+        &self,
+        view: &View,
+        reference: &View,
+        _est: &Estimates,
+    ) -> Result<Measured, FeatureError> {
+        let cd_t_c = reference.pose * view.pose.inverse();
+        let tu = theta_u(&cd_t_c.rotation);
+        let mut s = DVector::zeros(6);
+        s.rows_mut(0, 3).copy_from(&cd_t_c.translation.vector);
+        s.rows_mut(3, 3).copy_from(&tu);
+        let mut l = DMatrix::zeros(6, 6);
+        l.view_mut((0, 0), (3, 3))
+            .copy_from(cd_t_c.rotation.matrix());
+        l.view_mut((3, 3), (3, 3)).copy_from(&l_omega(&tu, 1.0));
+        Ok(Measured { s, l })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Camera;
+    use crate::features::check::check_against_finite_differences;
+    use crate::geometry::PoseVector;
+    use crate::target::four_point_square;
+
+    #[test]
+    fn pbvs_interaction_matrix_matches_finite_differences() {
+        let desired = PoseVector {
+            t: [0.0, 0.0, 0.75],
+            tu: [0.0; 3],
+        }
+        .to_pose();
+        check_against_finite_differences(
+            &PoseFeature,
+            &four_point_square(0.2),
+            &Camera::default(),
+            &desired,
+            0.2,
+            0.8,
+            200,
+            51,
+        );
+    }
+}

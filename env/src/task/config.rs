@@ -1,0 +1,140 @@
+//! The JSON config of `servoarena features` and `servoarena simulate`.
+
+use crate::camera::{Camera, Intrinsics, View};
+use crate::features::{Feature, FeatureSet};
+use crate::geometry::{Pose, PoseVector};
+use crate::law::{LawConfig, LawError, ServoLaw};
+use crate::target::{Target, TargetSpec};
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+/// One servoing case: target, camera, feature set, law, and the desired and initial poses.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoConfig {
+    /// A short name for the case, echoed in the output.
+    #[serde(default)]
+    pub name: String,
+    pub target: TargetSpec,
+    /// The true camera (defaults: the papers' perspective camera, 640 x 480).
+    #[serde(default)]
+    pub camera: Camera,
+    /// Relative errors on the intrinsics the controller believes (e.g. px: 0.35 for +35%).
+    #[serde(default)]
+    pub calibration_error: Option<Intrinsics>,
+    pub feature: FeatureSet,
+    #[serde(default)]
+    pub law: LawConfig,
+    /// Control period (s).
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// c*To: the object in the desired camera frame.
+    pub desired: PoseVector,
+    /// c*Tc: the initial camera in the desired camera frame (the papers' way of stating cases).
+    pub initial: PoseVector,
+    /// Convergence when ||e||^2 falls below this.
+    #[serde(default = "default_threshold")]
+    pub threshold: f64,
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: usize,
+}
+
+fn default_dt() -> f64 {
+    0.04
+}
+fn default_threshold() -> f64 {
+    1e-4
+}
+fn default_max_iterations() -> usize {
+    2000
+}
+
+/// Why a config cannot be run.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("invalid config: {0}")]
+    Parse(#[from] serde_json::Error),
+    #[error("invalid config: {0}")]
+    Invalid(String),
+    #[error("the target is not visible at the desired pose: {0}")]
+    DesiredNotVisible(#[from] crate::camera::CameraError),
+    #[error("the law cannot be built at the desired pose: {0}")]
+    Law(#[from] LawError),
+}
+
+impl ServoConfig {
+    pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let c: Self = serde_json::from_str(text)?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: &str| Err(ConfigError::Invalid(m.to_string()));
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return bad("dt must be a positive number");
+        }
+        if !(self.threshold > 0.0) {
+            return bad("threshold must be positive");
+        }
+        if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
+            return bad("max_iterations must be in 1..=1000000");
+        }
+        let i = self.camera.intrinsics;
+        if !(i.px.is_finite()
+            && i.py.is_finite()
+            && i.px != 0.0
+            && i.py != 0.0
+            && (self.camera.phi - self.camera.xi) != 0.0)
+        {
+            return bad("camera focal lengths and phi - xi must be finite and non-zero");
+        }
+        Ok(())
+    }
+
+    /// The controller's camera: the true one with the calibration errors applied.
+    pub fn believed_camera(&self) -> Camera {
+        self.calibration_error
+            .map_or(self.camera, |e| self.camera.with_relative_errors(&e))
+    }
+
+    pub fn target(&self) -> Target {
+        self.target.build()
+    }
+
+    pub fn feature(&self, target: &Target) -> Box<dyn Feature> {
+        self.feature.build_for(target.points.len())
+    }
+
+    /// c*To.
+    pub fn desired_pose(&self) -> Pose {
+        self.desired.to_pose()
+    }
+
+    /// cTo at the start: (c*Tc)^-1 c*To.
+    pub fn initial_pose(&self) -> Pose {
+        self.initial.to_pose().inverse() * self.desired_pose()
+    }
+
+    /// The built-in law of this config, with its desired view.
+    pub fn law(&self, target: &Target) -> Result<ServoLaw, ConfigError> {
+        let desired = self.desired_pose();
+        let reference = View::capture(&self.camera, &self.believed_camera(), &desired, target)?;
+        Ok(ServoLaw::new(
+            self.feature(target),
+            self.law.clone(),
+            reference,
+            depths(target, &desired),
+            target,
+        )?)
+    }
+}
+
+/// True depth of every target point at pose cTo.
+pub fn depths(target: &Target, c_t_o: &Pose) -> Vec<f64> {
+    target
+        .points
+        .iter()
+        .map(|p| (c_t_o * Point3::from(*p)).z)
+        .collect()
+}

@@ -1,0 +1,214 @@
+//! Runs a config's law on the FreeCamera, iteration by iteration.
+
+use super::config::{ConfigError, ServoConfig, depths};
+use crate::camera::View;
+use crate::geometry::{PoseVector, theta_u};
+use crate::law::{Interaction, LawOutput, condition_number};
+use crate::plant::FreeCamera;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// One iteration of the loop, as `simulate` prints it (one JSON line each).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Iteration {
+    pub k: usize,
+    pub s: Vec<f64>,
+    pub e: Vec<f64>,
+    pub e2: f64,
+    /// The command applied (after saturation), (v, w) in the camera frame.
+    pub v: [f64; 6],
+    pub saturation: f64,
+    pub lambda: f64,
+    pub cond_l: f64,
+    /// cond(L_v) of the translation block, for lower block-triangular sets (s_sp).
+    pub cond_lv: Option<f64>,
+    /// c*Tc before the command is applied.
+    pub pose: PoseVector,
+    /// Pixel coordinates of the target's points (image trajectories).
+    pub pixels: Vec<[f64; 2]>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
+pub enum Outcome {
+    Converged,
+    MaxIterations,
+    TargetLost(String),
+    LawFailed(String),
+    Diverged,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub name: String,
+    pub feature: String,
+    pub outcome: Outcome,
+    /// Iterations run; for a converged run, the index at which ||e||^2 fell below the threshold.
+    pub iterations: usize,
+    pub final_e2: f64,
+    /// |c*t_c| at the end (m).
+    pub final_translation_error: f64,
+    /// Angle of c*R_c at the end (rad).
+    pub final_rotation_error: f64,
+    /// Length of the path of the camera centre (m).
+    pub path_length: f64,
+    pub initial_cond_l: f64,
+    pub initial_cond_lv: Option<f64>,
+    /// The largest |v| over the run (m/s): zero for the rotation-only cases of s_sp.
+    pub max_translation_speed: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Run {
+    pub iterations: Vec<Iteration>,
+    pub summary: Summary,
+}
+
+/// cond(L_v) when L = [[L_v, 0], [.., ..]] is 6 x 6 with a zero upper-right block.
+fn cond_lv(l: &DMatrix<f64>) -> Option<f64> {
+    (l.nrows() == 6 && l.view((0, 3), (3, 3)).iter().all(|x| *x == 0.0))
+        .then(|| condition_number(&l.view((0, 0), (3, 3)).into_owned()))
+}
+
+/// Runs the config's law from its initial pose until convergence, loss of the target, failure of
+/// the law, divergence or the iteration cap.
+pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
+    let target = config.target();
+    let law = config.law(&target)?;
+    let believed = config.believed_camera();
+    let w_t_o = config.desired_pose(); // world frame = desired camera frame
+    let mut cam = FreeCamera::new(config.initial.to_pose(), config.dt);
+    let mut iterations = Vec::new();
+    let mut path_length = 0.0;
+    let outcome = loop {
+        let k = iterations.len();
+        let c_t_o = cam.object_in_camera(&w_t_o);
+        let view = match View::capture(&config.camera, &believed, &c_t_o, &target) {
+            Ok(v) => v,
+            Err(e) => break Outcome::TargetLost(e.to_string()),
+        };
+        let out: LawOutput = match law.command(&view, &depths(&target, &c_t_o)) {
+            Ok(o) => o,
+            Err(e) => break Outcome::LawFailed(e.to_string()),
+        };
+        let e2 = out.error.norm_squared();
+        let pixels = target
+            .points
+            .iter()
+            .filter_map(|p| {
+                config
+                    .camera
+                    .project(&(c_t_o * nalgebra::Point3::from(*p)).coords)
+            })
+            .map(|m| {
+                let px = config.camera.to_pixel(&m);
+                [px.x, px.y]
+            })
+            .collect();
+        iterations.push(Iteration {
+            k,
+            s: out.s.iter().copied().collect(),
+            e: out.error.iter().copied().collect(),
+            e2,
+            v: out.v.into(),
+            saturation: out.saturation,
+            lambda: out.lambda,
+            cond_l: condition_number(&out.l),
+            cond_lv: cond_lv(&out.l),
+            pose: PoseVector::from_pose(&cam.w_t_c),
+            pixels,
+        });
+        if !e2.is_finite() || e2 > 1e12 {
+            break Outcome::Diverged;
+        }
+        if e2 < config.threshold {
+            break Outcome::Converged;
+        }
+        if k + 1 >= config.max_iterations {
+            break Outcome::MaxIterations;
+        }
+        let before = cam.w_t_c.translation.vector;
+        cam.step(&out.v);
+        path_length += (cam.w_t_c.translation.vector - before).norm();
+    };
+    let first = iterations.first();
+    let summary = Summary {
+        name: config.name.clone(),
+        feature: law.feature.name().to_string(),
+        outcome,
+        iterations: iterations.len().saturating_sub(1),
+        final_e2: iterations.last().map_or(f64::NAN, |i| i.e2),
+        final_translation_error: cam.w_t_c.translation.vector.norm(),
+        final_rotation_error: theta_u(&cam.w_t_c.rotation).norm(),
+        path_length,
+        initial_cond_l: first.map_or(f64::NAN, |i| i.cond_l),
+        initial_cond_lv: first.and_then(|i| i.cond_lv),
+        max_translation_speed: iterations
+            .iter()
+            .map(|i| (i.v[0].powi(2) + i.v[1].powi(2) + i.v[2].powi(2)).sqrt())
+            .fold(0.0, f64::max),
+    };
+    Ok(Run {
+        iterations,
+        summary,
+    })
+}
+
+/// The first command at the initial pose under each interaction choice.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Commands {
+    pub current: [f64; 6],
+    pub desired: [f64; 6],
+    pub mean: [f64; 6],
+}
+
+/// What `servoarena features` prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FirstCommands {
+    pub feature: String,
+    pub s: Vec<f64>,
+    pub s_star: Vec<f64>,
+    pub e: Vec<f64>,
+    /// L at the initial pose (rows).
+    pub l: Vec<Vec<f64>>,
+    /// L* at the desired pose (rows).
+    pub l_star: Vec<Vec<f64>>,
+    pub cond_l: f64,
+    pub cond_lv: Option<f64>,
+    pub commands: Commands,
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+/// s, s*, e, L and the first command under CURRENT, DESIRED and MEAN at the initial pose.
+pub fn first_commands(config: &ServoConfig) -> Result<FirstCommands, ConfigError> {
+    let target = config.target();
+    let law = config.law(&target)?;
+    let c_t_o = config.initial_pose();
+    let view = View::capture(&config.camera, &config.believed_camera(), &c_t_o, &target)?;
+    let z = depths(&target, &c_t_o);
+    let at = |i| law.command_with(&view, &z, i).map_err(ConfigError::Law);
+    let (cur, des, mean) = (
+        at(Interaction::Current)?,
+        at(Interaction::Desired)?,
+        at(Interaction::Mean)?,
+    );
+    Ok(FirstCommands {
+        feature: law.feature.name().to_string(),
+        s: cur.s.iter().copied().collect(),
+        s_star: law.desired().s.iter().copied().collect(),
+        e: cur.error.iter().copied().collect(),
+        cond_l: condition_number(&cur.l),
+        cond_lv: cond_lv(&cur.l),
+        l: rows(&cur.l),
+        l_star: rows(&law.desired().l),
+        commands: Commands {
+            current: cur.v.into(),
+            desired: des.v.into(),
+            mean: mean.v.into(),
+        },
+    })
+}
