@@ -88,7 +88,7 @@ pub(crate) fn require_points(view: &View, n: usize) -> Result<(), FeatureError> 
 
 /// The estimated range |P^_i| = |P^_iz| / |p_siz| of point `i` (T-RO 2011 eq. (25): the depth
 /// times rho_i, where rho_i = 1/|p_siz| is measured in the image).
-pub(crate) fn range(view: &View, estimates: &Estimates, i: usize) -> Result<f64, FeatureError> {
+pub fn range_of(view: &View, estimates: &Estimates, i: usize) -> Result<f64, FeatureError> {
     if estimates.depths.len() < view.points.len() {
         return Err(FeatureError::DepthCount(
             estimates.depths.len(),

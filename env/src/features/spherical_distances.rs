@@ -2,7 +2,7 @@
 //! to camera rotations (T-RO 2011 §II-A, eqs. (1)-(5)), and the singularity analysis of its L_v
 //! (Theorem 1, eqs. (48)-(53)).
 
-use super::{Estimates, Feature, FeatureError, Measured, range, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, range_of, require_points};
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector, Matrix3, RowVector3, Vector3};
 
@@ -50,9 +50,9 @@ impl SphericalDistances {
             view.sphere_point(2),
         ];
         let ranges = [
-            range(view, est, 0)?,
-            range(view, est, 1)?,
-            range(view, est, 2)?,
+            range_of(view, est, 0)?,
+            range_of(view, est, 1)?,
+            range_of(view, est, 2)?,
         ];
         Ok((ps, ranges))
     }

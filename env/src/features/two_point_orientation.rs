@@ -1,7 +1,7 @@
 //! xi: the theta-u of a rotation built from the spherical images of two points
 //! (T-RO 2011 §II-B, eqs. (6)-(17)).
 
-use super::{Estimates, Feature, FeatureError, Measured, range, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, range_of, require_points};
 use crate::camera::View;
 use crate::geometry::{sinc, skew, theta_u};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
@@ -115,7 +115,7 @@ impl Feature for TwoPointOrientation {
             &reference.sphere_point(self.j),
         )?
         .v;
-        let lwv = frame.l_omega_v(range(view, est, self.i)?, range(view, est, self.j)?);
+        let lwv = frame.l_omega_v(range_of(view, est, self.i)?, range_of(view, est, self.j)?);
         let frame = frame.v;
         let (xi, lw) = match self.orientation {
             Orientation::Xi => {

@@ -243,3 +243,109 @@ pub fn condition_number(m: &DMatrix<f64>) -> f64 {
     let (max, min) = (sv.max(), sv.min());
     if min > 0.0 { max / min } else { f64::INFINITY }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Camera;
+    use crate::features::check::random_pose;
+    use crate::features::{FeatureSet, TwoPointFrame};
+    use crate::geometry::PoseVector;
+    use crate::target::three_points;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn law(solver: Solver, depth: DepthSource) -> (ServoLaw, crate::geometry::Pose) {
+        let target = three_points(0.5);
+        let desired = PoseVector {
+            t: [0.0, 0.0, 2.35],
+            tu: [0.0; 3],
+        }
+        .to_pose();
+        let cam = Camera::default();
+        let reference = View::capture(&cam, &cam, &desired, &target).unwrap();
+        let config = LawConfig {
+            solver,
+            depth,
+            saturation: None,
+            ..Default::default()
+        };
+        let z = crate::task::depths(&target, &desired);
+        (
+            ServoLaw::new(
+                FeatureSet::SSp {
+                    orientation: Default::default(),
+                }
+                .build(),
+                config,
+                reference,
+                z,
+                &target,
+            )
+            .unwrap(),
+            desired,
+        )
+    }
+
+    #[test]
+    fn closed_form_eq_20_equals_the_pseudo_inverse_law_and_fixes_its_printed_sign() {
+        let target = three_points(0.5);
+        let cam = Camera::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(61);
+        for depth in [
+            DepthSource::True,
+            DepthSource::Scaled {
+                a: vec![0.5, 0.3, 0.75],
+            },
+            DepthSource::Desired,
+        ] {
+            let (block, desired) = law(Solver::BlockTriangular, depth.clone());
+            let (pinv, _) = law(Solver::PseudoInverse, depth);
+            let mut n = 0;
+            while n < 200 {
+                let pose = random_pose(&mut rng, &desired, 0.4, 0.6);
+                let Ok(view) = View::capture(&cam, &cam, &pose, &target) else {
+                    continue;
+                };
+                let z = crate::task::depths(&target, &pose);
+                let a = block.command(&view, &z).unwrap();
+                let b = pinv.command(&view, &z).unwrap();
+                assert!(
+                    (a.v - b.v).norm() < 1e-9 * (1.0 + b.v.norm()),
+                    "{:?} vs {:?}",
+                    a.v,
+                    b.v
+                );
+                // w = +L_{w,v} v + lambda xi: the exact inverse of eq. (18). Eq. (20) as printed
+                // (w = -L_{w,v} v + lambda xi) is not the inverse whenever v != 0.
+                let est = block.estimates(&z);
+                let r1 = crate::features::range_of(&view, &est, 1).unwrap();
+                let r2 = crate::features::range_of(&view, &est, 2).unwrap();
+                let lwv = TwoPointFrame::new(&view.sphere_point(1), &view.sphere_point(2))
+                    .unwrap()
+                    .l_omega_v(r1, r2);
+                let v = Vector3::new(a.v[0], a.v[1], a.v[2]);
+                let xi = Vector3::new(a.error[3], a.error[4], a.error[5]);
+                let w = Vector3::new(a.v[3], a.v[4], a.v[5]);
+                assert!((w - (lwv * v + xi * a.lambda)).norm() < 1e-9);
+                if v.norm() > 1e-3 {
+                    assert!((w - (-lwv * v + xi * a.lambda)).norm() > 1e-6);
+                }
+                n += 1;
+            }
+        }
+    }
+
+    #[test]
+    fn block_solver_rejects_a_coupled_matrix() {
+        let l = DMatrix::from_element(6, 6, 1.0);
+        assert!(matches!(
+            block_triangular_solve(&l, &DVector::zeros(6)),
+            Err(LawError::NotBlockTriangular(_))
+        ));
+        assert!(matches!(
+            pseudo_inverse_times(&DMatrix::zeros(6, 6), &DVector::zeros(6)),
+            Err(LawError::Singular)
+        ));
+    }
+}

@@ -1,11 +1,13 @@
 //! Runs a config's law on the FreeCamera, iteration by iteration.
 
 use super::config::{ConfigError, ServoConfig, depths};
-use crate::camera::View;
-use crate::geometry::{PoseVector, theta_u};
-use crate::law::{Interaction, LawOutput, condition_number};
+use crate::camera::{Camera, View};
+use crate::geometry::{Pose, PoseVector, theta_u};
+use crate::law::{Interaction, LawOutput, ServoLaw, condition_number};
 use crate::plant::FreeCamera;
+use crate::target::Target;
 use nalgebra::DMatrix;
+use nalgebra::Point3;
 use serde::Serialize;
 
 /// One iteration of the loop, as `simulate` prints it (one JSON line each).
@@ -71,41 +73,77 @@ fn cond_lv(l: &DMatrix<f64>) -> Option<f64> {
         .then(|| condition_number(&l.view((0, 0), (3, 3)).into_owned()))
 }
 
+/// A config's law closed around the FreeCamera: one `step` is one iteration of the loop (image,
+/// features, law, integration). `simulate` records it; `servoarena bench` times it.
+pub struct ServoLoop {
+    law: ServoLaw,
+    target: Target,
+    truth: Camera,
+    believed: Camera,
+    w_t_o: Pose,
+    pub camera: FreeCamera,
+}
+
+impl ServoLoop {
+    pub fn new(config: &ServoConfig) -> Result<Self, ConfigError> {
+        let target = config.target();
+        let law = config.law(&target)?;
+        Ok(Self {
+            law,
+            target,
+            truth: config.camera,
+            believed: config.believed_camera(),
+            // World frame = desired camera frame.
+            w_t_o: config.desired_pose(),
+            camera: FreeCamera::new(config.initial.to_pose(), config.dt),
+        })
+    }
+
+    /// The law's output at the current pose, without moving.
+    pub fn observe(&self) -> Result<LawOutput, Outcome> {
+        let c_t_o = self.camera.object_in_camera(&self.w_t_o);
+        let view = View::capture(&self.truth, &self.believed, &c_t_o, &self.target)
+            .map_err(|e| Outcome::TargetLost(e.to_string()))?;
+        self.law
+            .command(&view, &depths(&self.target, &c_t_o))
+            .map_err(|e| Outcome::LawFailed(e.to_string()))
+    }
+
+    /// Observes, then applies the command for one period.
+    pub fn step(&mut self) -> Result<LawOutput, Outcome> {
+        let out = self.observe()?;
+        self.camera.step(&out.v);
+        Ok(out)
+    }
+
+    /// Pixel coordinates of the target's points that the true camera can project.
+    fn pixels(&self) -> Vec<[f64; 2]> {
+        let c_t_o = self.camera.object_in_camera(&self.w_t_o);
+        self.target
+            .points
+            .iter()
+            .filter_map(|p| self.truth.project(&(c_t_o * Point3::from(*p)).coords))
+            .map(|m| {
+                let px = self.truth.to_pixel(&m);
+                [px.x, px.y]
+            })
+            .collect()
+    }
+}
+
 /// Runs the config's law from its initial pose until convergence, loss of the target, failure of
 /// the law, divergence or the iteration cap.
 pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
-    let target = config.target();
-    let law = config.law(&target)?;
-    let believed = config.believed_camera();
-    let w_t_o = config.desired_pose(); // world frame = desired camera frame
-    let mut cam = FreeCamera::new(config.initial.to_pose(), config.dt);
+    let mut servo = ServoLoop::new(config)?;
     let mut iterations = Vec::new();
     let mut path_length = 0.0;
     let outcome = loop {
         let k = iterations.len();
-        let c_t_o = cam.object_in_camera(&w_t_o);
-        let view = match View::capture(&config.camera, &believed, &c_t_o, &target) {
-            Ok(v) => v,
-            Err(e) => break Outcome::TargetLost(e.to_string()),
-        };
-        let out: LawOutput = match law.command(&view, &depths(&target, &c_t_o)) {
+        let out = match servo.observe() {
             Ok(o) => o,
-            Err(e) => break Outcome::LawFailed(e.to_string()),
+            Err(outcome) => break outcome,
         };
         let e2 = out.error.norm_squared();
-        let pixels = target
-            .points
-            .iter()
-            .filter_map(|p| {
-                config
-                    .camera
-                    .project(&(c_t_o * nalgebra::Point3::from(*p)).coords)
-            })
-            .map(|m| {
-                let px = config.camera.to_pixel(&m);
-                [px.x, px.y]
-            })
-            .collect();
         iterations.push(Iteration {
             k,
             s: out.s.iter().copied().collect(),
@@ -116,8 +154,8 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
             lambda: out.lambda,
             cond_l: condition_number(&out.l),
             cond_lv: cond_lv(&out.l),
-            pose: PoseVector::from_pose(&cam.w_t_c),
-            pixels,
+            pose: PoseVector::from_pose(&servo.camera.w_t_c),
+            pixels: servo.pixels(),
         });
         if !e2.is_finite() || e2 > 1e12 {
             break Outcome::Diverged;
@@ -128,14 +166,16 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
         if k + 1 >= config.max_iterations {
             break Outcome::MaxIterations;
         }
-        let before = cam.w_t_c.translation.vector;
-        cam.step(&out.v);
-        path_length += (cam.w_t_c.translation.vector - before).norm();
+        let before = servo.camera.w_t_c.translation.vector;
+        servo.camera.step(&out.v);
+        path_length += (servo.camera.w_t_c.translation.vector - before).norm();
     };
+    let cam = &servo.camera;
     let first = iterations.first();
+    let speed = |v: &[f64; 6]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let summary = Summary {
         name: config.name.clone(),
-        feature: law.feature.name().to_string(),
+        feature: servo.law.feature.name().to_string(),
         outcome,
         iterations: iterations.len().saturating_sub(1),
         final_e2: iterations.last().map_or(f64::NAN, |i| i.e2),
@@ -144,10 +184,7 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
         path_length,
         initial_cond_l: first.map_or(f64::NAN, |i| i.cond_l),
         initial_cond_lv: first.and_then(|i| i.cond_lv),
-        max_translation_speed: iterations
-            .iter()
-            .map(|i| (i.v[0].powi(2) + i.v[1].powi(2) + i.v[2].powi(2)).sqrt())
-            .fold(0.0, f64::max),
+        max_translation_speed: iterations.iter().map(|i| speed(&i.v)).fold(0.0, f64::max),
     };
     Ok(Run {
         iterations,
