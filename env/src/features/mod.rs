@@ -7,11 +7,17 @@
 //! one, so that their desired value is zero — as ViSP's vpFeatureThetaU is built from c*Rc.
 
 mod perspective_points;
+mod sphere;
+mod sphere_cylindrical;
+mod sphere_pose;
 
 #[cfg(test)]
 pub(crate) mod check;
 
 pub use perspective_points::PerspectivePoints;
+pub use sphere::SphereCentre;
+pub use sphere_cylindrical::SphereCylindrical;
+pub use sphere_pose::{Marks, SpherePose, SpherePoseTranslation};
 
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector};
@@ -78,6 +84,10 @@ pub(crate) fn require_points(view: &View, n: usize) -> Result<(), FeatureError> 
 
 /// The estimated range |P^_i| = |P^_iz| / |p_siz| of point `i` (T-RO 2011 eq. (25): the depth
 /// times rho_i, where rho_i = 1/|p_siz| is measured in the image).
+#[allow(
+    dead_code,
+    reason = "helper of the spherical-distance features (T-RO 2011), not yet on this branch"
+)]
 pub(crate) fn range(view: &View, estimates: &Estimates, i: usize) -> Result<f64, FeatureError> {
     if estimates.depths.len() < view.points.len() {
         return Err(FeatureError::DepthCount(
