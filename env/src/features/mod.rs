@@ -6,6 +6,7 @@
 //! T-RO 2011, theta-u and zeta of T-RO 2009) take it with respect to a reference view, the desired
 //! one, so that their desired value is zero — as ViSP's vpFeatureThetaU is built from c*Rc.
 
+mod cowan_chang;
 mod perspective_points;
 mod pose;
 mod registry;
@@ -19,6 +20,7 @@ mod two_point_orientation;
 #[cfg(test)]
 pub(crate) mod check;
 
+pub use cowan_chang::CowanChang;
 pub use perspective_points::PerspectivePoints;
 pub use pose::PoseFeature;
 pub use registry::FeatureSet;

@@ -1,7 +1,8 @@
 //! The feature sets by name: one line per set, as configs and results spell them.
 
 use super::{
-    Feature, Orientation, PerspectivePoints, PoseFeature, SphericalDistances, Stack,
+    CowanChang, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre,
+    SphereCylindrical, SpherePose, SpherePoseTranslation, SphericalDistances, Stack,
     TwoPointOrientation,
 };
 use serde::{Deserialize, Serialize};
@@ -28,6 +29,28 @@ pub enum FeatureSet {
         #[serde(default)]
         orientation: Orientation,
     },
+    /// s = O/R of a ball (T-RO 2009 eq. (7)).
+    #[serde(rename = "s")]
+    S,
+    /// s_p = (rho, theta, s_z), cylindrical coordinates of s (T-RO 2009 eq. (17)).
+    #[serde(rename = "s_p")]
+    SP,
+    /// s_n = (s, theta-u) of a marked ball (T-RO 2009 eq. (27)); marks: `surface` (special
+    /// sphere, default) or `tangent` (CC target).
+    #[serde(rename = "s_n")]
+    SN {
+        #[serde(default)]
+        marks: Marks,
+    },
+    /// (s_t, theta-u) with s_t = s* - c*Rc s (T-RO 2009 eqs. (38)-(39)).
+    #[serde(rename = "s_n_st")]
+    SNSt {
+        #[serde(default)]
+        marks: Marks,
+    },
+    /// s_cc = (r, o_s, zeta) of the CC target (T-RO 2009 eqs. (25)-(26)).
+    #[serde(rename = "s_cc")]
+    SCc,
     /// PBVS on (c*t_c, theta-u(c*R_c)).
     #[serde(rename = "pbvs")]
     Pbvs,
@@ -55,6 +78,17 @@ impl FeatureSet {
                     }),
                 ],
             }),
+            Self::S => Box::new(SphereCentre),
+            Self::SP => Box::new(SphereCylindrical),
+            Self::SN { marks } => Box::new(SpherePose {
+                marks: *marks,
+                translation: SpherePoseTranslation::S,
+            }),
+            Self::SNSt { marks } => Box::new(SpherePose {
+                marks: *marks,
+                translation: SpherePoseTranslation::St,
+            }),
+            Self::SCc => Box::new(CowanChang),
             Self::Pbvs => Box::new(PoseFeature),
         }
     }

@@ -5,17 +5,19 @@
 //! (eqs. (13)-(16)), then the marks lifted to the unit sphere and placed in 3-D up to the scale R.
 
 use super::sphere::{centre_of_view, interaction as centre_interaction};
-use super::{Estimates, Feature, FeatureError, Measured, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, l_omega, require_points};
 use crate::camera::View;
-use crate::geometry::{sinc, skew, theta_u};
+use crate::geometry::theta_u;
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 /// Where the second mark lies (the first, P1, is always on the sphere's surface).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Marks {
     /// CC target (T-RO 2009 §V-A): P3 ends the tangent vector P1P3 at P1.
     Tangent,
     /// Special sphere (T-RO 2009 §V-B): P2 is a second point of the surface.
+    #[default]
     Surface,
 }
 
@@ -72,7 +74,7 @@ impl Feature for SpherePose {
                 s_star - cd_r_c * s
             }
         };
-        l.fixed_view_mut::<3, 3>(3, 3).copy_from(&l_omega(&tu));
+        l.fixed_view_mut::<3, 3>(3, 3).copy_from(&l_omega(&tu, 1.0)); // T-RO 2009 eq. (28)
         Ok(Measured {
             s: DVector::from_iterator(6, top.iter().chain(tu.iter()).copied()),
             l,
@@ -109,7 +111,10 @@ fn partial_pose(view: &View, marks: Marks) -> Result<(Vector3<f64>, Rotation3<f6
 /// cannot tell that a true mark is hidden behind the ball (its ray meets the front first), so
 /// occlusion must be decided where the image is formed; here a ray that misses the ball or grazes
 /// its rim (r^2 - sin^2 phi <= 0, where visibility is undecided and dP/dt is unbounded) is rejected.
-fn surface_point(s: &Vector3<f64>, ps: &Vector3<f64>) -> Result<Vector3<f64>, FeatureError> {
+pub(crate) fn surface_point(
+    s: &Vector3<f64>,
+    ps: &Vector3<f64>,
+) -> Result<Vector3<f64>, FeatureError> {
     let d = s.norm();
     let r = 1.0 / d;
     let cos_phi = s.dot(ps) / d;
@@ -134,7 +139,7 @@ fn surface_point(s: &Vector3<f64>, ps: &Vector3<f64>) -> Result<Vector3<f64>, Fe
 ///
 /// P3 cannot be hidden while P1 faces the camera: the camera and P3 lie on the same side of that
 /// tangent plane, the side away from the ball.
-fn tangent_point(
+pub(crate) fn tangent_point(
     p1: &Vector3<f64>,
     r3: &Vector3<f64>,
     p3s: &Vector3<f64>,
@@ -161,21 +166,6 @@ fn second_axis(a: &Vector3<f64>, r3: &Vector3<f64>) -> Result<Vector3<f64>, Feat
         return Err(FeatureError::Degenerate("second mark aligned with r3"));
     }
     Ok(along / n)
-}
-
-/// L_omega = I + theta/2 [u]x + (1 - sinc(theta)/sinc^2(theta/2)) [u]x^2 (T-RO 2009 eq. (28)),
-/// written with [theta u]x so that it is defined at theta = 0: the last coefficient over theta^2
-/// tends to 1/12.
-fn l_omega(tu: &Vector3<f64>) -> Matrix3<f64> {
-    let theta = tu.norm();
-    let k = skew(tu);
-    let c = if theta < 1e-4 {
-        1.0 / 12.0
-    } else {
-        let h = sinc(0.5 * theta);
-        (1.0 - sinc(theta) / (h * h)) / (theta * theta)
-    };
-    Matrix3::identity() + 0.5 * k + c * k * k
 }
 
 #[cfg(test)]
