@@ -50,5 +50,5 @@ for label, scale in [("R", 1.0), ("10R", 10.0), ("0.1R", 0.1), ("minus-R", -1.0)
         "desired": {"t": [0, 0, 0.5], "tu": [0, 0, 0]},
         "initial": {"t": [0.1, -0.05, -0.15], "tu": [0.1, -0.1, 0.2]},
         "threshold": 1e-4,
-        "max_iterations": 2000,
+        "max_iterations": 10000,
     })
