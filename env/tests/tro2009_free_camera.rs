@@ -5,7 +5,9 @@ use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
 use std::path::PathBuf;
 
 fn run(case: &str) -> Run {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/tro2009").join(format!("{case}.json"));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../configs/tro2009")
+        .join(format!("{case}.json"));
     simulate(&ServoConfig::from_json(&std::fs::read_to_string(path).unwrap()).unwrap()).unwrap()
 }
 
@@ -16,11 +18,26 @@ fn sphere_converges_for_every_positive_radius_estimate_fastest_when_over_estimat
         assert_eq!(x.summary.outcome, Outcome::Converged, "{}", x.summary.name);
         // The error never grows: L_s L^_s^+ > 0 for R^ > 0.
         for w in x.iterations.windows(2) {
-            assert!(w[1].e2 <= w[0].e2 * (1.0 + 1e-12), "{}: e2 grew at {}", x.summary.name, w[0].k);
+            assert!(
+                w[1].e2 <= w[0].e2 * (1.0 + 1e-12),
+                "{}: e2 grew at {}",
+                x.summary.name,
+                w[0].k
+            );
         }
     }
-    assert!(big.summary.iterations < r.summary.iterations, "10R {} vs R {}", big.summary.iterations, r.summary.iterations);
-    assert!(r.summary.iterations < small.summary.iterations, "R {} vs 0.1R {}", r.summary.iterations, small.summary.iterations);
+    assert!(
+        big.summary.iterations < r.summary.iterations,
+        "10R {} vs R {}",
+        big.summary.iterations,
+        r.summary.iterations
+    );
+    assert!(
+        r.summary.iterations < small.summary.iterations,
+        "R {} vs 0.1R {}",
+        r.summary.iterations,
+        small.summary.iterations
+    );
 }
 
 #[test]
@@ -28,5 +45,9 @@ fn sphere_diverges_for_a_negative_radius_estimate() {
     let neg = run("sphere-minus-R");
     assert_ne!(neg.summary.outcome, Outcome::Converged);
     let first = neg.iterations.first().unwrap().e2;
-    assert!(neg.summary.final_e2 > 100.0 * first, "e2 {first} -> {}", neg.summary.final_e2);
+    assert!(
+        neg.summary.final_e2 > 100.0 * first,
+        "e2 {first} -> {}",
+        neg.summary.final_e2
+    );
 }

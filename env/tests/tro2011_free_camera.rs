@@ -15,20 +15,10 @@ fn run(case: &str) -> Run {
 /// Theorem (eq. (23)): for a pure rotation s_t = s_t*, so v = 0 at every iteration, whatever the
 /// depth estimates, and w = lambda xi makes xi decrease geometrically (a geodesic).
 fn assert_rotation_only(run: &Run, lambda_dt: f64) {
-    assert_eq!(
-        run.summary.outcome,
-        Outcome::Converged,
-        "{}",
-        run.summary.name
-    );
+    assert_eq!(run.summary.outcome, Outcome::Converged, "{}", run.summary.name);
     for it in &run.iterations {
         let v = (it.v[0].powi(2) + it.v[1].powi(2) + it.v[2].powi(2)).sqrt();
-        assert!(
-            v < 1e-9,
-            "{}: |v| = {v:e} at iteration {}",
-            run.summary.name,
-            it.k
-        );
+        assert!(v < 1e-9, "{}: |v| = {v:e} at iteration {}", run.summary.name, it.k);
     }
     for w in run.iterations.windows(2) {
         let ratio = w[1].e2.sqrt() / w[0].e2.sqrt();
@@ -64,10 +54,7 @@ fn large_rotation_s_sp_is_rotation_only_even_with_depth_errors() {
 fn near_the_cylinder_uniform_depth_errors_leave_cond_lv_unchanged() {
     // §III-B: with P^_iz = alpha P_iz, L^ = L / alpha, so cond(L_v) is the same.
     let exact = run("near-cylinder-s_sp").summary.initial_cond_lv.unwrap();
-    let scaled = run("near-cylinder-depth-errors-s_sp")
-        .summary
-        .initial_cond_lv
-        .unwrap();
+    let scaled = run("near-cylinder-depth-errors-s_sp").summary.initial_cond_lv.unwrap();
     assert!((exact - scaled).abs() < 1e-9 * exact, "{exact} vs {scaled}");
 }
 

@@ -8,11 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "servoarena",
-    version,
-    about = "A visual-servoing benchmark environment"
-)]
+#[command(name = "servoarena", version, about = "A visual-servoing benchmark environment")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -44,10 +40,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Features { config } => cli::inspect::features(&config),
-        Command::Simulate {
-            config,
-            summary_only,
-        } => cli::inspect::simulate(&config, summary_only),
+        Command::Simulate { config, summary_only } => cli::inspect::simulate(&config, summary_only),
         Command::Bench { iterations } => cli::bench::run(iterations),
     };
     match result {

@@ -119,19 +119,13 @@ impl Camera {
     /// Metre (normalised) to pixel coordinates.
     pub fn to_pixel(&self, m: &Vector2<f64>) -> Vector2<f64> {
         let g = self.gamma();
-        Vector2::new(
-            self.intrinsics.u0 + g.x * m.x,
-            self.intrinsics.v0 + g.y * m.y,
-        )
+        Vector2::new(self.intrinsics.u0 + g.x * m.x, self.intrinsics.v0 + g.y * m.y)
     }
 
     /// Pixel to metre (normalised) coordinates, T-RO 2009 eq. (20).
     pub fn to_metre(&self, px: &Vector2<f64>) -> Vector2<f64> {
         let g = self.gamma();
-        Vector2::new(
-            (px.x - self.intrinsics.u0) / g.x,
-            (px.y - self.intrinsics.v0) / g.y,
-        )
+        Vector2::new((px.x - self.intrinsics.u0) / g.x, (px.y - self.intrinsics.v0) / g.y)
     }
 
     pub fn in_image(&self, px: &Vector2<f64>) -> bool {

@@ -100,12 +100,9 @@ impl Camera {
         let half = (r / d).asin();
         let tilt = (o.z / d).clamp(-1.0, 1.0).acos();
         if (half + tilt).cos() <= -self.xi + 1e-3 {
-            return Err(CameraError::SphereNotImaged(
-                "part of the sphere is behind the camera",
-            ));
+            return Err(CameraError::SphereNotImaged("part of the sphere is behind the camera"));
         }
-        moments_of_conic(&conic_of_sphere(o, r, self.xi))
-            .ok_or(CameraError::SphereNotImaged("degenerate conic"))
+        moments_of_conic(&conic_of_sphere(o, r, self.xi)).ok_or(CameraError::SphereNotImaged("degenerate conic"))
     }
 }
 
@@ -116,12 +113,7 @@ mod tests {
 
     /// Moments integrated on a grid over the true image of the sphere: a point m is inside iff its
     /// lifted ray meets the sphere (O . m_s >= K_O, T-RO 2009 eq. (5)) — independent of eq. (12).
-    fn integrated(
-        cam: &Camera,
-        o: &Vector3<f64>,
-        r: f64,
-        guess: &EllipseMoments,
-    ) -> EllipseMoments {
+    fn integrated(cam: &Camera, o: &Vector3<f64>, r: f64, guess: &EllipseMoments) -> EllipseMoments {
         let ko = (o.norm_squared() - r * r).sqrt();
         let hx = 4.0 * guess.n20.sqrt();
         let hy = 4.0 * guess.n02.sqrt();
@@ -181,11 +173,7 @@ mod tests {
                     cam.xi
                 );
                 for (a, b) in [(m.n20, num.n20), (m.n11, num.n11), (m.n02, num.n02)] {
-                    assert!(
-                        (a - b).abs() < 5e-3 * scale,
-                        "xi {}: {m:?} vs {num:?}",
-                        cam.xi
-                    );
+                    assert!((a - b).abs() < 5e-3 * scale, "xi {}: {m:?} vs {num:?}", cam.xi);
                 }
             }
         }
@@ -218,9 +206,7 @@ mod tests {
     #[test]
     fn centred_perspective_sphere_is_a_circle_of_known_radius() {
         let (z, r) = (2.0, 0.1);
-        let m = Camera::default()
-            .sphere_moments(&Vector3::new(0.0, 0.0, z), r)
-            .unwrap();
+        let m = Camera::default().sphere_moments(&Vector3::new(0.0, 0.0, z), r).unwrap();
         let rho2 = r * r / (z * z - r * r);
         assert!(m.gx.abs() < 1e-15 && m.gy.abs() < 1e-15 && m.n11.abs() < 1e-15);
         assert!((m.n20 - rho2 / 4.0).abs() < 1e-15 && (m.n02 - rho2 / 4.0).abs() < 1e-15);
@@ -238,9 +224,7 @@ mod tests {
             0.8,
             2.1,
         );
-        let m = cam
-            .sphere_moments(&Vector3::new(0.2, 0.1, 1.0), 0.1)
-            .unwrap();
+        let m = cam.sphere_moments(&Vector3::new(0.2, 0.1, 1.0), 0.1).unwrap();
         let back = m.to_pixel(&cam).to_metre(&cam);
         assert!((back.gx - m.gx).abs() < 1e-14 && (back.n11 - m.n11).abs() < 1e-16);
     }
@@ -248,17 +232,8 @@ mod tests {
     #[test]
     fn sphere_behind_or_around_the_camera_is_rejected() {
         let cam = Camera::default();
-        assert!(
-            cam.sphere_moments(&Vector3::new(0.0, 0.0, -1.0), 0.1)
-                .is_err()
-        );
-        assert!(
-            cam.sphere_moments(&Vector3::new(0.0, 0.0, 0.05), 0.1)
-                .is_err()
-        );
-        assert!(
-            cam.sphere_moments(&Vector3::new(1.0, 0.0, 0.05), 0.1)
-                .is_err()
-        );
+        assert!(cam.sphere_moments(&Vector3::new(0.0, 0.0, -1.0), 0.1).is_err());
+        assert!(cam.sphere_moments(&Vector3::new(0.0, 0.0, 0.05), 0.1).is_err());
+        assert!(cam.sphere_moments(&Vector3::new(1.0, 0.0, 0.05), 0.1).is_err());
     }
 }

@@ -23,18 +23,11 @@ pub struct View {
 impl View {
     /// Images `target` at pose `c_t_o` with the true camera `truth`, and reads the pixels back
     /// with `believed` (T-RO 2009 Fig. 4: calibration errors enter at the pixel-to-metre step).
-    pub fn capture(
-        truth: &Camera,
-        believed: &Camera,
-        c_t_o: &Pose,
-        target: &Target,
-    ) -> Result<Self, CameraError> {
+    pub fn capture(truth: &Camera, believed: &Camera, c_t_o: &Pose, target: &Target) -> Result<Self, CameraError> {
         let mut points = Vec::with_capacity(target.points.len());
         for (i, p) in target.points.iter().enumerate() {
             let pc = c_t_o * nalgebra::Point3::from(Vector3::from(*p));
-            let m = truth
-                .project(&pc.coords)
-                .ok_or(CameraError::NotProjectable(i))?;
+            let m = truth.project(&pc.coords).ok_or(CameraError::NotProjectable(i))?;
             let px = truth.to_pixel(&m);
             if !truth.in_image(&px) {
                 return Err(CameraError::OutsideImage(i));

@@ -61,8 +61,7 @@ pub fn check_against_finite_differences(
     seed: u64,
 ) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let reference =
-        View::capture(camera, camera, desired, target).expect("desired pose must be visible");
+    let reference = View::capture(camera, camera, desired, target).expect("desired pose must be visible");
     let h = 1e-6;
     let (mut done, mut tries) = (0, 0);
     while done < n {
@@ -79,9 +78,7 @@ pub fn check_against_finite_differences(
         let Ok(m) = feature.measure(&view, &reference, &true_estimates(target, &pose)) else {
             continue;
         };
-        let mut twists: Vec<Vector6<f64>> = (0..6)
-            .map(|k| Vector6::from_fn(|i, _| (i == k) as u8 as f64))
-            .collect();
+        let mut twists: Vec<Vector6<f64>> = (0..6).map(|k| Vector6::from_fn(|i, _| (i == k) as u8 as f64)).collect();
         for _ in 0..2 {
             twists.push(Vector6::from_fn(|_, _| rng.random_range(-1.0..1.0)));
         }

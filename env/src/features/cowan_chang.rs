@@ -26,12 +26,7 @@ impl Feature for CowanChang {
     /// For zeta, eq. (26) prints the tangent vector of zeta at zero (rotation block -I); the exact
     /// derivative of the theta-u is that of T-RO 2011's xi for the pair (P1, P3): [-L_w L_{w,v}, L_w]
     /// (T-RO 2011 eqs. (6), (10)-(11)), which is what is used here so that L is the true Jacobian.
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         require_points(view, 2)?;
         let s = centre_of_view(view)?;
         let d = s.norm();
@@ -41,10 +36,7 @@ impl Feature for CowanChang {
         let (p1s, p3s) = (view.sphere_point(0), view.sphere_point(1));
         let p1 = surface_point(&s, &p1s)?;
         let p3 = tangent_point(&p1, &(s - p1), &p3s)?;
-        let depths = vec![
-            est.radius * p1.norm() * p1s.z,
-            est.radius * p3.norm() * p3s.z,
-        ];
+        let depths = vec![est.radius * p1.norm() * p1s.z, est.radius * p3.norm() * p3s.z];
         let zeta = TwoPointOrientation {
             i: 0,
             j: 1,
@@ -88,20 +80,8 @@ mod tests {
             tu: [0.0; 3],
         }
         .to_pose();
-        for cam in [
-            Camera::default(),
-            Camera::unified(Default::default(), 0.6, 2.0),
-        ] {
-            check_against_finite_differences(
-                &CowanChang,
-                &cc_target(0.1, 0.05),
-                &cam,
-                &desired,
-                0.1,
-                0.3,
-                200,
-                71,
-            );
+        for cam in [Camera::default(), Camera::unified(Default::default(), 0.6, 2.0)] {
+            check_against_finite_differences(&CowanChang, &cc_target(0.1, 0.05), &cam, &desired, 0.1, 0.3, 200, 71);
         }
     }
 }

@@ -71,12 +71,7 @@ pub trait Feature: Send + Sync {
     /// The number k of rows of s and L.
     fn dim(&self) -> usize;
     /// s and L at `view`; relative-rotation components are taken w.r.t. `reference`.
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        estimates: &Estimates,
-    ) -> Result<Measured, FeatureError>;
+    fn measure(&self, view: &View, reference: &View, estimates: &Estimates) -> Result<Measured, FeatureError>;
     /// e = s - s*, overridden where a component is an angle that must wrap.
     fn error(&self, s: &DVector<f64>, s_star: &DVector<f64>) -> DVector<f64> {
         s - s_star
@@ -98,16 +93,11 @@ pub(crate) fn require_points(view: &View, n: usize) -> Result<(), FeatureError> 
 /// times rho_i, where rho_i = 1/|p_siz| is measured in the image).
 pub fn range_of(view: &View, estimates: &Estimates, i: usize) -> Result<f64, FeatureError> {
     if estimates.depths.len() < view.points.len() {
-        return Err(FeatureError::DepthCount(
-            estimates.depths.len(),
-            view.points.len(),
-        ));
+        return Err(FeatureError::DepthCount(estimates.depths.len(), view.points.len()));
     }
     let ps = view.sphere_point(i);
     if ps.z.abs() < 1e-12 {
-        return Err(FeatureError::Degenerate(
-            "point at 90 degrees from the optical axis",
-        ));
+        return Err(FeatureError::Degenerate("point at 90 degrees from the optical axis"));
     }
     Ok((estimates.depths[i] / ps.z).abs())
 }

@@ -20,12 +20,7 @@ impl Feature for PerspectivePoints {
     }
 
     /// T-RO 2011 eq. (21): the rows of L_t (depth-dependent) and L_r of each point.
-    fn measure(
-        &self,
-        view: &View,
-        _reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, _reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         require_points(view, self.n)?;
         if est.depths.len() < self.n {
             return Err(FeatureError::DepthCount(est.depths.len(), self.n));
@@ -36,9 +31,7 @@ impl Feature for PerspectivePoints {
             // Perspective coordinates from the unit sphere, so any central camera can provide them.
             let ps = view.sphere_point(i);
             if ps.z <= 1e-12 {
-                return Err(FeatureError::Degenerate(
-                    "point behind the perspective plane",
-                ));
+                return Err(FeatureError::Degenerate("point behind the perspective plane"));
             }
             let (x, y) = (ps.x / ps.z, ps.y / ps.z);
             let iz = 1.0 / est.depths[i];

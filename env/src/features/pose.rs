@@ -20,20 +20,14 @@ impl Feature for PoseFeature {
     }
 
     /// L = [[c*R_c, 0], [0, L_w]] with L_w of T-RO 2009 eq. (28); s* = 0.
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        _est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, reference: &View, _est: &Estimates) -> Result<Measured, FeatureError> {
         let cd_t_c = reference.pose * view.pose.inverse();
         let tu = theta_u(&cd_t_c.rotation);
         let mut s = DVector::zeros(6);
         s.rows_mut(0, 3).copy_from(&cd_t_c.translation.vector);
         s.rows_mut(3, 3).copy_from(&tu);
         let mut l = DMatrix::zeros(6, 6);
-        l.view_mut((0, 0), (3, 3))
-            .copy_from(cd_t_c.rotation.matrix());
+        l.view_mut((0, 0), (3, 3)).copy_from(cd_t_c.rotation.matrix());
         l.view_mut((3, 3), (3, 3)).copy_from(&l_omega(&tu, 1.0));
         Ok(Measured { s, l })
     }

@@ -1,9 +1,8 @@
 //! The feature sets by name: one line per set, as configs and results spell them.
 
 use super::{
-    CowanChang, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre,
-    SphereCylindrical, SpherePose, SpherePoseTranslation, SphericalDistances, Stack,
-    TwoPointOrientation,
+    CowanChang, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre, SphereCylindrical,
+    SpherePose, SpherePoseTranslation, SphericalDistances, Stack, TwoPointOrientation,
 };
 use serde::{Deserialize, Serialize};
 
@@ -60,9 +59,7 @@ impl FeatureSet {
     /// The feature, for a target with `points` marked points where the set needs the count.
     pub fn build_for(&self, points: usize) -> Box<dyn Feature> {
         match self {
-            Self::SPp { n } => Box::new(PerspectivePoints {
-                n: n.unwrap_or(points),
-            }),
+            Self::SPp { n } => Box::new(PerspectivePoints { n: n.unwrap_or(points) }),
             Self::St => Box::new(SphericalDistances),
             Self::Xi { orientation } => Box::new(TwoPointOrientation {
                 orientation: *orientation,

@@ -20,12 +20,7 @@ impl Feature for SphereCentre {
     }
 
     /// s from the ellipse moments (eqs. (13)-(16)), L from eq. (8) with R^ for R.
-    fn measure(
-        &self,
-        view: &View,
-        _reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, _reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         let s = centre_of_view(view)?;
         Ok(Measured {
             s: DVector::from_column_slice(s.as_slice()),
@@ -50,18 +45,13 @@ pub(crate) fn centre_of_view(view: &View) -> Result<Vector3<f64>, FeatureError> 
 }
 
 /// s = O/R from the metric moments of the ball's image on a camera of mirror parameter `xi`.
-pub(crate) fn centre_from_moments(
-    m: &EllipseMoments,
-    xi: f64,
-) -> Result<Vector3<f64>, FeatureError> {
+pub(crate) fn centre_from_moments(m: &EllipseMoments, xi: f64) -> Result<Vector3<f64>, FeatureError> {
     let h2 = h2(m)?;
     let one_xi2 = 1.0 - xi * xi;
     // T-RO 2009 eq. (13): h1 = sqrt(h2 + 1 - xi^2) scales the centre of gravity.
     let h1_sq = h2 + one_xi2;
     if h1_sq <= 0.0 {
-        return Err(FeatureError::Degenerate(
-            "ellipse moments inconsistent with xi",
-        ));
+        return Err(FeatureError::Degenerate("ellipse moments inconsistent with xi"));
     }
     let h1 = h1_sq.sqrt();
     let (sx, sy) = (m.gx * h2 / h1, m.gy * h2 / h1);
@@ -73,9 +63,7 @@ pub(crate) fn centre_from_moments(
         // T-RO 2009 eq. (15); for perspective (xi = 0) it is eq. (16), s_z = h1.
         let disc = h1_sq + one_xi2 * (rho2 - 1.0);
         if disc < 0.0 {
-            return Err(FeatureError::Degenerate(
-                "ellipse moments inconsistent with xi",
-            ));
+            return Err(FeatureError::Degenerate("ellipse moments inconsistent with xi"));
         }
         (h1 - xi * disc.sqrt()) / one_xi2
     };
@@ -123,10 +111,7 @@ mod tests {
     }
 
     fn assert_close(s: &Vector3<f64>, o: &Vector3<f64>, what: &str) {
-        assert!(
-            (s - o).norm() <= 1e-9 * o.norm(),
-            "{what}: s {s:?} vs O/R {o:?}"
-        );
+        assert!((s - o).norm() <= 1e-9 * o.norm(), "{what}: s {s:?} vs O/R {o:?}");
     }
 
     #[test]
@@ -175,11 +160,7 @@ mod tests {
         for cam in cameras() {
             let o = Vector3::new(0.0, 0.0, 1.2);
             let m = cam.sphere_moments(&o, 0.1).unwrap();
-            assert_close(
-                &centre_from_moments(&m, cam.xi).unwrap(),
-                &(o / 0.1),
-                "axis",
-            );
+            assert_close(&centre_from_moments(&m, cam.xi).unwrap(), &(o / 0.1), "axis");
         }
     }
 
@@ -230,21 +211,14 @@ mod tests {
                 let l_hat_pinv = interaction(&s, r_hat).pseudo_inverse(1e-12).unwrap();
                 let prod = &l * &l_hat_pinv;
                 assert!((&prod - prod.transpose()).norm() < 1e-9, "not symmetric");
-                let mut got: Vec<f64> = SymmetricEigen::new(prod)
-                    .eigenvalues
-                    .iter()
-                    .copied()
-                    .collect();
+                let mut got: Vec<f64> = SymmetricEigen::new(prod).eigenvalues.iter().copied().collect();
                 got.sort_by(f64::total_cmp);
                 let single = r_hat / r_true;
                 let double = r_hat * (r * r + r_true * r_hat) / (r_true * (r * r + r_hat * r_hat));
                 let mut want = vec![single, double, double];
                 want.sort_by(f64::total_cmp);
                 for (g, w) in got.iter().zip(&want) {
-                    assert!(
-                        (g - w).abs() < 1e-9 * w.abs().max(1.0),
-                        "{got:?} vs {want:?}"
-                    );
+                    assert!((g - w).abs() < 1e-9 * w.abs().max(1.0), "{got:?} vs {want:?}");
                 }
                 if k > 0.0 {
                     assert!(got.iter().all(|&g| g > 0.0));

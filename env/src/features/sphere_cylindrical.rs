@@ -22,12 +22,7 @@ impl Feature for SphereCylindrical {
     }
 
     /// s_p from s (eq. (17), theta by atan2 so that it covers all four quadrants), L from eq. (18).
-    fn measure(
-        &self,
-        view: &View,
-        _reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, _reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         let s = centre_of_view(view)?;
         let rho = s.x.hypot(s.y);
         if rho < 1e-9 {

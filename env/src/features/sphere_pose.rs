@@ -51,12 +51,7 @@ impl Feature for SpherePose {
     }
 
     /// T-RO 2009 eq. (27) for (s, theta-u) and eq. (39) for (s_t, theta-u), R^ for R.
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         let (s, c_r_o) = partial_pose(view, self.marks)?;
         let (s_star, cd_r_o) = partial_pose(reference, self.marks)?;
         let cd_r_c = cd_r_o * c_r_o.inverse();
@@ -64,8 +59,7 @@ impl Feature for SpherePose {
         let mut l = DMatrix::zeros(6, 6);
         let top = match self.translation {
             SpherePoseTranslation::S => {
-                l.rows_mut(0, 3)
-                    .copy_from(&centre_interaction(&s, est.radius));
+                l.rows_mut(0, 3).copy_from(&centre_interaction(&s, est.radius));
                 s
             }
             SpherePoseTranslation::St => {
@@ -111,24 +105,17 @@ fn partial_pose(view: &View, marks: Marks) -> Result<(Vector3<f64>, Rotation3<f6
 /// cannot tell that a true mark is hidden behind the ball (its ray meets the front first), so
 /// occlusion must be decided where the image is formed; here a ray that misses the ball or grazes
 /// its rim (r^2 - sin^2 phi <= 0, where visibility is undecided and dP/dt is unbounded) is rejected.
-pub(crate) fn surface_point(
-    s: &Vector3<f64>,
-    ps: &Vector3<f64>,
-) -> Result<Vector3<f64>, FeatureError> {
+pub(crate) fn surface_point(s: &Vector3<f64>, ps: &Vector3<f64>) -> Result<Vector3<f64>, FeatureError> {
     let d = s.norm();
     let r = 1.0 / d;
     let cos_phi = s.dot(ps) / d;
     let disc = r * r - (1.0 - cos_phi * cos_phi);
     if disc <= 0.0 {
-        return Err(FeatureError::Degenerate(
-            "mark outside the ball's image or on its rim",
-        ));
+        return Err(FeatureError::Degenerate("mark outside the ball's image or on its rim"));
     }
     let k = cos_phi - disc.sqrt();
     if k <= 0.0 {
-        return Err(FeatureError::Degenerate(
-            "mark ray points away from the ball",
-        ));
+        return Err(FeatureError::Degenerate("mark ray points away from the ball"));
     }
     Ok(ps * (k / r))
 }
@@ -200,10 +187,7 @@ mod tests {
     }
 
     fn cameras() -> [Camera; 2] {
-        [
-            Camera::default(),
-            Camera::unified(Intrinsics::default(), 0.6, 2.0),
-        ]
+        [Camera::default(), Camera::unified(Intrinsics::default(), 0.6, 2.0)]
     }
 
     /// Every surface mark faces the camera: (P - O) . P < 0 (the premise of sigma = -1).
@@ -337,10 +321,7 @@ mod tests {
                 let mut want = [k, k, k, 1.0, 1.0, 1.0];
                 want.sort_by(f64::total_cmp);
                 for (g, w) in got.iter().zip(want) {
-                    assert!(
-                        (g.re - w).abs() < 1e-9 && g.im.abs() < 1e-9,
-                        "{got:?} vs {want:?}"
-                    );
+                    assert!((g.re - w).abs() < 1e-9 && g.im.abs() < 1e-9, "{got:?} vs {want:?}");
                 }
             }
         }
@@ -352,10 +333,7 @@ mod tests {
         for (marks, target) in targets() {
             let mut view = View::capture(&cam, &cam, &desired(), &target).unwrap();
             view.points[0].x += 0.3;
-            assert!(matches!(
-                partial_pose(&view, marks),
-                Err(FeatureError::Degenerate(_))
-            ));
+            assert!(matches!(partial_pose(&view, marks), Err(FeatureError::Degenerate(_))));
         }
     }
 

@@ -24,9 +24,7 @@ impl SphericalDistances {
         for (row, &(i, j)) in PAIRS.iter().enumerate() {
             let dij = (ps[i] - ps[j]).norm(); // eq. (1)
             if dij < 1e-12 {
-                return Err(FeatureError::Degenerate(
-                    "two points project to the same image point",
-                ));
+                return Err(FeatureError::Degenerate("two points project to the same image point"));
             }
             d[row] = dij;
             // eq. (4): (1/d_ij) (p_is^T Gamma_j / |P_j| + p_js^T Gamma_i / |P_i|), Gamma_k = I - p_ks p_ks^T.
@@ -39,16 +37,9 @@ impl SphericalDistances {
     }
 
     /// The spherical points and estimated ranges of the first three points of a view.
-    pub fn spherical_points(
-        view: &View,
-        est: &Estimates,
-    ) -> Result<([Vector3<f64>; 3], [f64; 3]), FeatureError> {
+    pub fn spherical_points(view: &View, est: &Estimates) -> Result<([Vector3<f64>; 3], [f64; 3]), FeatureError> {
         require_points(view, 3)?;
-        let ps = [
-            view.sphere_point(0),
-            view.sphere_point(1),
-            view.sphere_point(2),
-        ];
+        let ps = [view.sphere_point(0), view.sphere_point(1), view.sphere_point(2)];
         let ranges = [
             range_of(view, est, 0)?,
             range_of(view, est, 1)?,
@@ -68,12 +59,7 @@ impl Feature for SphericalDistances {
     }
 
     /// L_{s_t} = [L_v 0] (eq. (5)): the zero rotation block is the invariance to rotations.
-    fn measure(
-        &self,
-        view: &View,
-        _reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, _reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         let (ps, ranges) = Self::spherical_points(view, est)?;
         let (d, lv) = Self::distances_and_lv(&ps, &ranges)?;
         let mut l = DMatrix::zeros(3, 6);
@@ -94,11 +80,7 @@ pub fn det_lv_factorised(p: &[Vector3<f64>; 3]) -> f64 {
     let k = |i: usize, j: usize| 1.0 - n[i] / n[j] * cos(i, j);
     let alpha = |i: usize, j: usize| 1.0 / ((p[i] / n[i] - p[j] / n[j]).norm() * n[i] * n[j]);
     let triple = Matrix3::from_columns(&[p[1], p[0], p[2]]).determinant();
-    alpha(0, 1)
-        * alpha(0, 2)
-        * alpha(1, 2)
-        * (k(1, 0) * k(0, 2) * k(2, 1) + k(0, 1) * k(2, 0) * k(1, 2))
-        * triple
+    alpha(0, 1) * alpha(0, 2) * alpha(1, 2) * (k(1, 0) * k(0, 2) * k(2, 1) + k(0, 1) * k(2, 0) * k(1, 2)) * triple
 }
 
 /// Signed distance, in the plane of the three points, from the orthogonal projection of the camera
@@ -108,8 +90,7 @@ pub fn det_lv_factorised(p: &[Vector3<f64>; 3]) -> f64 {
 pub fn circumcircle_distance(p: &[Vector3<f64>; 3]) -> f64 {
     let (a, b) = (p[0] - p[2], p[1] - p[2]);
     let axb = a.cross(&b);
-    let centre = p[2]
-        + (b * a.norm_squared() - a * b.norm_squared()).cross(&axb) / (2.0 * axb.norm_squared());
+    let centre = p[2] + (b * a.norm_squared() - a * b.norm_squared()).cross(&axb) / (2.0 * axb.norm_squared());
     let radius = (p[0] - centre).norm();
     let n = axb.normalize();
     let foot = n * p[0].dot(&n);
@@ -168,13 +149,7 @@ mod tests {
             let m = SphericalDistances
                 .measure(&view, &reference, &true_estimates(&target, &pose))
                 .unwrap();
-            assert_eq!(
-                m.l.view((0, 3), (3, 3))
-                    .iter()
-                    .filter(|x| **x != 0.0)
-                    .count(),
-                0
-            );
+            assert_eq!(m.l.view((0, 3), (3, 3)).iter().filter(|x| **x != 0.0).count(), 0);
             // A pure rotation of the camera (any size) leaves every d_ij unchanged.
             let w = Vector6::new(0.0, 0.0, 0.0, 0.1, -0.2, 0.15);
             let rotated = exp_twist(&w, 1.0).inverse() * pose;
@@ -226,19 +201,10 @@ mod tests {
         // the circumcircle (radius 0.5, centred on the object z axis, plane z = 0.15).
         for k in 0..12 {
             let phi = k as f64 * std::f64::consts::TAU / 12.0 + 0.1;
-            for &(rho, height) in &[
-                (0.5, -1.5),
-                (0.5, -0.8),
-                (0.3, -1.5),
-                (0.8, -1.2),
-                (0.0, -2.0),
-            ] {
+            for &(rho, height) in &[(0.5, -1.5), (0.5, -0.8), (0.3, -1.5), (0.8, -1.2), (0.0, -2.0)] {
                 let centre = Vector3::new(rho * phi.cos(), rho * phi.sin(), 0.15 + height);
                 // Camera frame parallel to the object frame: cTo has translation -centre.
-                let pose = crate::geometry::Pose::from_parts(
-                    (-centre).into(),
-                    nalgebra::Rotation3::identity(),
-                );
+                let pose = crate::geometry::Pose::from_parts((-centre).into(), nalgebra::Rotation3::identity());
                 let p = camera_points(&pose);
                 let det = normalised_det(&p);
                 let dist = circumcircle_distance(&p);
@@ -254,18 +220,12 @@ mod tests {
         // simple zero of the determinant, not a small value everywhere near it.
         let det_at = |rho: f64| {
             let centre = Vector3::new(rho * 0.3f64.cos(), rho * 0.3f64.sin(), -1.0);
-            let pose = crate::geometry::Pose::from_parts(
-                (-centre).into(),
-                nalgebra::Rotation3::identity(),
-            );
+            let pose = crate::geometry::Pose::from_parts((-centre).into(), nalgebra::Rotation3::identity());
             normalised_det(&camera_points(&pose))
         };
         let slopes = [1e-2, 1e-3, 1e-4].map(|eps| det_at(0.5 + eps) / eps);
         assert!(slopes[2].abs() > 1e-2);
-        assert!(
-            ((slopes[1] - slopes[2]) / slopes[2]).abs() < 1e-2,
-            "{slopes:?}"
-        );
+        assert!(((slopes[1] - slopes[2]) / slopes[2]).abs() < 1e-2, "{slopes:?}");
         assert!(det_at(0.5 - 1e-4).signum() != det_at(0.5 + 1e-4).signum());
         // Aligned points: |P1, P0, P2| = 0, whatever the camera position.
         let aligned = [

@@ -19,12 +19,7 @@ impl Feature for Stack {
         self.parts.iter().map(|p| p.dim()).sum()
     }
 
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         let k = self.dim();
         let mut s = DVector::zeros(k);
         let mut l = DMatrix::zeros(k, 6);
@@ -44,10 +39,7 @@ impl Feature for Stack {
         let mut row = 0;
         for part in &self.parts {
             let d = part.dim();
-            let pe = part.error(
-                &s.rows(row, d).into_owned(),
-                &s_star.rows(row, d).into_owned(),
-            );
+            let pe = part.error(&s.rows(row, d).into_owned(), &s_star.rows(row, d).into_owned());
             e.rows_mut(row, d).copy_from(&pe);
             row += d;
         }
@@ -77,20 +69,9 @@ mod tests {
                 tu: [0.2, -0.1, 0.3],
             }
             .to_pose();
-            let view = View::capture(
-                &Camera::default(),
-                &Camera::default(),
-                &pose,
-                &three_points(0.5),
-            )
-            .unwrap();
-            let reference = View::capture(
-                &Camera::default(),
-                &Camera::default(),
-                &desired,
-                &three_points(0.5),
-            )
-            .unwrap();
+            let view = View::capture(&Camera::default(), &Camera::default(), &pose, &three_points(0.5)).unwrap();
+            let reference =
+                View::capture(&Camera::default(), &Camera::default(), &desired, &three_points(0.5)).unwrap();
             let m = f
                 .measure(
                     &view,

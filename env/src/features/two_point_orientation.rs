@@ -102,32 +102,19 @@ impl Feature for TwoPointOrientation {
     }
 
     /// L_xi = [-L_w L_{w,v}, L_w] (eq. (6), from eqs. (14)-(16)).
-    fn measure(
-        &self,
-        view: &View,
-        reference: &View,
-        est: &Estimates,
-    ) -> Result<Measured, FeatureError> {
+    fn measure(&self, view: &View, reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {
         require_points(view, self.i.max(self.j) + 1)?;
         let frame = TwoPointFrame::new(&view.sphere_point(self.i), &view.sphere_point(self.j))?;
-        let frame_star = TwoPointFrame::new(
-            &reference.sphere_point(self.i),
-            &reference.sphere_point(self.j),
-        )?
-        .v;
+        let frame_star = TwoPointFrame::new(&reference.sphere_point(self.i), &reference.sphere_point(self.j))?.v;
         let lwv = frame.l_omega_v(range_of(view, est, self.i)?, range_of(view, est, self.j)?);
         let frame = frame.v;
         let (xi, lw) = match self.orientation {
             Orientation::Xi => {
-                let xi = theta_u(&Rotation3::from_matrix_unchecked(
-                    frame * frame_star.transpose(),
-                ));
+                let xi = theta_u(&Rotation3::from_matrix_unchecked(frame * frame_star.transpose()));
                 (xi, l_omega(&xi, -1.0))
             }
             Orientation::XiPrime => {
-                let xi = theta_u(&Rotation3::from_matrix_unchecked(
-                    frame_star * frame.transpose(),
-                ));
+                let xi = theta_u(&Rotation3::from_matrix_unchecked(frame_star * frame.transpose()));
                 (xi, l_omega(&xi, 1.0))
             }
         };

@@ -4,11 +4,7 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// `sin(x) / x`, with its Taylor series near 0 so that it is exact to machine precision there.
 pub fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-4 {
-        1.0 - x * x / 6.0
-    } else {
-        x.sin() / x
-    }
+    if x.abs() < 1e-4 { 1.0 - x * x / 6.0 } else { x.sin() / x }
 }
 
 /// `(1 - cos x) / x^2`, the second Rodrigues coefficient, robust near 0.
@@ -42,11 +38,7 @@ pub fn rotation_from_theta_u(tu: &Vector3<f64>) -> Rotation3<f64> {
 /// it comes from the symmetric part `(R + R^T)/2 - cos(theta) I = (1 - cos(theta)) u u^T`.
 pub fn theta_u(r: &Rotation3<f64>) -> Vector3<f64> {
     let m = r.matrix();
-    let a = Vector3::new(
-        m[(2, 1)] - m[(1, 2)],
-        m[(0, 2)] - m[(2, 0)],
-        m[(1, 0)] - m[(0, 1)],
-    ) * 0.5;
+    let a = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5;
     let s = a.norm();
     let c = ((m.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
     let theta = s.atan2(c);
@@ -55,9 +47,7 @@ pub fn theta_u(r: &Rotation3<f64>) -> Vector3<f64> {
     }
     // Near pi: u u^T from the symmetric part, using the largest diagonal element for stability.
     let one_c = 1.0 - c;
-    let k = (0..3)
-        .max_by(|&i, &j| m[(i, i)].total_cmp(&m[(j, j)]))
-        .unwrap_or(0);
+    let k = (0..3).max_by(|&i, &j| m[(i, i)].total_cmp(&m[(j, j)])).unwrap_or(0);
     let mut u = Vector3::zeros();
     u[k] = ((m[(k, k)] - c) / one_c).max(0.0).sqrt();
     for j in 0..3 {
@@ -110,10 +100,7 @@ mod tests {
             for _ in 0..50 {
                 let tu = random_axis(&mut rng) * theta;
                 let back = theta_u(&rotation_from_theta_u(&tu));
-                assert!(
-                    (back - tu).norm() < 1e-9,
-                    "theta {theta}: {tu:?} -> {back:?}"
-                );
+                assert!((back - tu).norm() < 1e-9, "theta {theta}: {tu:?} -> {back:?}");
             }
         }
     }

@@ -44,10 +44,7 @@ mod tests {
         let (out, k) = s.apply(&v);
         assert!((k - 2.0).abs() < 1e-15);
         assert!((out - v / 2.0).norm() < 1e-15);
-        assert!(
-            out.iter().take(3).all(|x| x.abs() <= 1.0)
-                && out.iter().skip(3).all(|x| x.abs() <= s.w_max)
-        );
+        assert!(out.iter().take(3).all(|x| x.abs() <= 1.0) && out.iter().skip(3).all(|x| x.abs() <= s.w_max));
         let small = Vector6::repeat(0.1);
         assert_eq!(s.apply(&small), (small, 1.0));
     }

@@ -124,15 +124,12 @@ impl ServoLaw {
     ) -> Result<Self, LawError> {
         let radius = target.ball.map_or(1.0, |b| b.radius) * config.radius_scale;
         let from_distance = if target.points.len() >= 2 {
-            desired_depth_from_distance(&reference, (target.point(1) - target.point(0)).norm())
-                .unwrap_or(f64::NAN)
+            desired_depth_from_distance(&reference, (target.point(1) - target.point(0)).norm()).unwrap_or(f64::NAN)
         } else {
             f64::NAN
         };
         let est = Estimates {
-            depths: config
-                .depth
-                .resolve(&desired_depths, &desired_depths, from_distance),
+            depths: config.depth.resolve(&desired_depths, &desired_depths, from_distance),
             radius,
         };
         let desired = feature.measure(&reference, &reference, &est)?;
@@ -155,11 +152,10 @@ impl ServoLaw {
     /// The estimates the law uses at a pose whose true point depths are `true_depths`.
     pub fn estimates(&self, true_depths: &[f64]) -> Estimates {
         Estimates {
-            depths: self.config.depth.resolve(
-                true_depths,
-                &self.desired_depths,
-                self.from_distance,
-            ),
+            depths: self
+                .config
+                .depth
+                .resolve(true_depths, &self.desired_depths, self.from_distance),
             radius: self.radius,
         }
     }
@@ -223,9 +219,7 @@ fn block_triangular_solve(l: &DMatrix<f64>, e: &DVector<f64>) -> Result<Vector6<
         return Err(LawError::NotBlockTriangular("not 6 x 6"));
     }
     if l.view((0, 3), (3, 3)).iter().any(|x| *x != 0.0) {
-        return Err(LawError::NotBlockTriangular(
-            "upper-right block is not zero",
-        ));
+        return Err(LawError::NotBlockTriangular("upper-right block is not zero"));
     }
     let a: Matrix3<f64> = l.fixed_view::<3, 3>(0, 0).into_owned();
     let c: Matrix3<f64> = l.fixed_view::<3, 3>(3, 0).into_owned();
@@ -310,12 +304,7 @@ mod tests {
                 let z = crate::task::depths(&target, &pose);
                 let a = block.command(&view, &z).unwrap();
                 let b = pinv.command(&view, &z).unwrap();
-                assert!(
-                    (a.v - b.v).norm() < 1e-9 * (1.0 + b.v.norm()),
-                    "{:?} vs {:?}",
-                    a.v,
-                    b.v
-                );
+                assert!((a.v - b.v).norm() < 1e-9 * (1.0 + b.v.norm()), "{:?} vs {:?}", a.v, b.v);
                 // w = +L_{w,v} v + lambda xi: the exact inverse of eq. (18). Eq. (20) as printed
                 // (w = -L_{w,v} v + lambda xi) is not the inverse whenever v != 0.
                 let est = block.estimates(&z);

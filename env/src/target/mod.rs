@@ -75,9 +75,7 @@ impl TargetSpec {
             Self::Points { points } => coplanar_points(points),
             Self::Sphere { radius } => sphere(*radius),
             Self::CcTarget { radius, mark } => cc_target(*radius, mark.unwrap_or(radius / 2.0)),
-            Self::SpecialSphere { radius, angle } => {
-                special_sphere(*radius, angle.unwrap_or(40f64.to_radians()))
-            }
+            Self::SpecialSphere { radius, angle } => special_sphere(*radius, angle.unwrap_or(40f64.to_radians())),
         }
     }
 }

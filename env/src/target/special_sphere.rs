@@ -6,10 +6,7 @@ use super::{Ball, Target};
 /// plane, so that P1P2 = lambda1 r3 + lambda2 r2 as eq. (29) requires.
 pub fn special_sphere(radius: f64, angle: f64) -> Target {
     Target {
-        points: vec![
-            [0.0, 0.0, -radius],
-            [0.0, radius * angle.sin(), -radius * angle.cos()],
-        ],
+        points: vec![[0.0, 0.0, -radius], [0.0, radius * angle.sin(), -radius * angle.cos()]],
         ball: Some(Ball {
             centre: [0.0; 3],
             radius,

@@ -132,9 +132,5 @@ impl ServoConfig {
 
 /// True depth of every target point at pose cTo.
 pub fn depths(target: &Target, c_t_o: &Pose) -> Vec<f64> {
-    target
-        .points
-        .iter()
-        .map(|p| (c_t_o * Point3::from(*p)).z)
-        .collect()
+    target.points.iter().map(|p| (c_t_o * Point3::from(*p)).z).collect()
 }

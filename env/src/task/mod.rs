@@ -6,6 +6,4 @@ mod simulate;
 
 pub use config::depths;
 pub use config::{ConfigError, ServoConfig};
-pub use simulate::{
-    Commands, FirstCommands, Iteration, Outcome, Run, Summary, first_commands, simulate,
-};
+pub use simulate::{Commands, FirstCommands, Iteration, Outcome, Run, ServoLoop, Summary, first_commands, simulate};

@@ -186,10 +186,7 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
         initial_cond_lv: first.and_then(|i| i.cond_lv),
         max_translation_speed: iterations.iter().map(|i| speed(&i.v)).fold(0.0, f64::max),
     };
-    Ok(Run {
-        iterations,
-        summary,
-    })
+    Ok(Run { iterations, summary })
 }
 
 /// The first command at the initial pose under each interaction choice.

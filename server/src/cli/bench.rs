@@ -1,5 +1,96 @@
-//! `servoarena bench`: figures printed, not asserted (DESIGN §5).
+//! `servoarena bench`: ns per feature + L evaluation and per FreeCamera law step, for every
+//! feature set. Figures are printed, never asserted (DESIGN §5).
 
-pub fn run(_iterations: usize) -> Result<(), Box<dyn std::error::Error>> {
-    Err("bench is not built yet".into())
+use servoarena_env::camera::View;
+use servoarena_env::task::{ServoConfig, ServoLoop};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// One case per feature set, on its natural target, as a servo config.
+fn cases() -> Vec<(&'static str, String)> {
+    let three = r#""target": {"kind": "three_points"}, "desired": {"t": [0, 0, 2.35], "tu": [0, 0, 0]}, "initial": {"t": [0.05, -0.03, -0.1], "tu": [0.05, -0.04, 0.1]}"#;
+    let four = r#""target": {"kind": "four_points"}, "desired": {"t": [0, 0, 0.75], "tu": [0, 0, 0]}, "initial": {"t": [0.02, -0.01, -0.05], "tu": [0.05, -0.04, 0.1]}"#;
+    let ball = |kind: &str| {
+        format!(
+            r#""target": {{"kind": "{kind}", "radius": 0.1}}, "desired": {{"t": [0, 0, 0.8], "tu": [0, 0, 0]}}, "initial": {{"t": [0.02, -0.01, -0.03], "tu": [0.03, -0.02, 0.05]}}"#
+        )
+    };
+    let special = ball("special_sphere");
+    let cc = ball("cc_target");
+    let off_axis = r#""target": {"kind": "sphere", "radius": 0.1}, "desired": {"t": [0.2, 0.12, 1.0], "tu": [0, 0, 0]}, "initial": {"t": [0.02, -0.01, -0.03], "tu": [0.03, -0.02, 0.05]}"#;
+    let c = |feature: &str, solver: &str, rest: &str| {
+        format!(r#"{{"feature": {feature}, "law": {{"solver": "{solver}"}}, {rest}}}"#)
+    };
+    vec![
+        (
+            "s_sp (eq. 20 closed form)",
+            c(r#"{"kind": "s_sp"}"#, "block_triangular", three),
+        ),
+        (
+            "s_sp (pseudo-inverse)",
+            c(r#"{"kind": "s_sp"}"#, "pseudo_inverse", three),
+        ),
+        ("s_pp, 3 points", c(r#"{"kind": "s_pp"}"#, "pseudo_inverse", three)),
+        ("s_pp, 4 points", c(r#"{"kind": "s_pp"}"#, "pseudo_inverse", four)),
+        ("pbvs", c(r#"{"kind": "pbvs"}"#, "pseudo_inverse", four)),
+        ("s (sphere)", c(r#"{"kind": "s"}"#, "pseudo_inverse", &ball("sphere"))),
+        ("s_p (sphere)", c(r#"{"kind": "s_p"}"#, "pseudo_inverse", off_axis)),
+        (
+            "s_n (special sphere)",
+            c(r#"{"kind": "s_n", "marks": "surface"}"#, "pseudo_inverse", &special),
+        ),
+        (
+            "s_n_st (special sphere)",
+            c(r#"{"kind": "s_n_st", "marks": "surface"}"#, "pseudo_inverse", &special),
+        ),
+        ("s_cc (CC target)", c(r#"{"kind": "s_cc"}"#, "pseudo_inverse", &cc)),
+    ]
+}
+
+/// Mean ns of `f` over `n` calls, best of three rounds.
+fn time(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..n {
+                f();
+            }
+            t.elapsed().as_nanos() as f64 / n as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+pub fn run(iterations: usize) -> Result<(), Box<dyn std::error::Error>> {
+    println!("{:<28} {:>16} {:>16}", "feature set", "measure s,L ns", "law step ns");
+    for (label, json) in cases() {
+        let config = ServoConfig::from_json(&json)?;
+        let target = config.target();
+        let feature = config.feature(&target);
+        let cam = config.camera;
+        let reference = View::capture(&cam, &cam, &config.desired_pose(), &target)?;
+        let pose = config.initial_pose();
+        let view = View::capture(&cam, &cam, &pose, &target)?;
+        let law = config.law(&target)?;
+        let est = law.estimates(&servoarena_env::task::depths(&target, &pose));
+        let measure = time(iterations, || {
+            black_box(feature.measure(black_box(&view), &reference, &est).ok());
+        });
+        // A full step: image formation, features, L, law, saturation, exp-map integration. The
+        // loop restarts from the initial pose every 200 steps so it never sits at convergence.
+        let mut servo = ServoLoop::new(&config)?;
+        let start = servo.camera.clone();
+        let (mut k, mut failed) = (0, 0);
+        let step = time(iterations, || {
+            k += 1;
+            if k % 200 == 0 {
+                servo.camera = start.clone();
+            }
+            failed += black_box(servo.step()).is_err() as usize;
+        });
+        if failed > 0 || feature.measure(&view, &reference, &est).is_err() {
+            return Err(format!("{label}: {failed} failed steps; a failing step is not a timing").into());
+        }
+        println!("{label:<28} {measure:>16.0} {step:>16.0}");
+    }
+    Ok(())
 }

@@ -9,8 +9,7 @@ fn load(path: &Path) -> Result<ServoConfig, Box<dyn std::error::Error>> {
     if path == Path::new("-") {
         std::io::stdin().read_to_string(&mut text)?;
     } else {
-        text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     }
     Ok(ServoConfig::from_json(&text)?)
 }

@@ -1,0 +1,108 @@
+//! End-to-end tests of the real `servoarena` binary: `features` and `simulate` on every shipped
+//! config, JSON in and out, and structured errors for bad input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_servoarena"))
+}
+
+fn configs() -> Vec<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    let mut out = vec![];
+    for dir in ["tro2011", "tro2009"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            out.push(e.unwrap().path());
+        }
+    }
+    out.sort();
+    assert!(out.len() >= 18, "the example configs are missing");
+    out
+}
+
+#[test]
+fn simulate_prints_one_json_line_per_iteration_then_the_summary() {
+    for path in configs() {
+        let out = bin().arg("simulate").arg(&path).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let summary = &lines.last().unwrap()["summary"];
+        let n = summary["iterations"].as_u64().unwrap() as usize;
+        assert_eq!(lines.len(), n + 2, "{}", path.display());
+        for (k, it) in lines[..lines.len() - 1].iter().enumerate() {
+            assert_eq!(it["k"].as_u64().unwrap() as usize, k);
+            assert_eq!(it["v"].as_array().unwrap().len(), 6);
+            assert!(it["e2"].as_f64().unwrap().is_finite());
+            assert!(it["pose"]["t"].is_array() && it["pose"]["tu"].is_array());
+        }
+        assert!(summary["outcome"]["kind"].is_string());
+    }
+}
+
+#[test]
+fn features_prints_s_e_l_and_the_three_first_commands() {
+    for path in configs() {
+        let out = bin().arg("features").arg(&path).output().unwrap();
+        assert!(out.status.success(), "{}", path.display());
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let k = v["s"].as_array().unwrap().len();
+        assert_eq!(v["s_star"].as_array().unwrap().len(), k);
+        assert_eq!(v["e"].as_array().unwrap().len(), k);
+        assert_eq!(v["l"].as_array().unwrap().len(), k);
+        assert!(
+            v["l"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|r| r.as_array().unwrap().len() == 6)
+        );
+        for which in ["current", "desired", "mean"] {
+            assert_eq!(v["commands"][which].as_array().unwrap().len(), 6);
+        }
+    }
+}
+
+#[test]
+fn a_pure_rotation_case_gives_zero_translation_in_the_first_s_sp_command() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/tro2011/rotation-s_sp.json");
+    let out = bin().arg("features").arg(path).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for which in ["current", "desired", "mean"] {
+        let c = v["commands"][which].as_array().unwrap();
+        let t: f64 = c[..3].iter().map(|x| x.as_f64().unwrap().powi(2)).sum::<f64>().sqrt();
+        let w: f64 = c[3..].iter().map(|x| x.as_f64().unwrap().powi(2)).sum::<f64>().sqrt();
+        assert!(t < 1e-12 && w > 1e-2, "{which}: |v| {t}, |w| {w}");
+    }
+}
+
+#[test]
+fn bad_configs_give_a_json_error_and_exit_code_2() {
+    let cases = [
+        "{",
+        r#"{"target": {"kind": "three_points"}}"#,
+        r#"{"target": {"kind": "nope"}, "feature": {"kind": "s_sp"}, "desired": {"t": [0,0,1], "tu": [0,0,0]}, "initial": {"t": [0,0,0], "tu": [0,0,0]}}"#,
+        r#"{"target": {"kind": "three_points"}, "feature": {"kind": "s_sp"}, "dt": -1, "desired": {"t": [0,0,2.35], "tu": [0,0,0]}, "initial": {"t": [0,0,0], "tu": [0,0,0]}}"#,
+        r#"{"target": {"kind": "three_points"}, "feature": {"kind": "s_sp"}, "desired": {"t": [0,0,-2], "tu": [0,0,0]}, "initial": {"t": [0,0,0], "tu": [0,0,0]}}"#,
+        r#"{"target": {"kind": "sphere", "radius": 0.1}, "feature": {"kind": "s_sp"}, "desired": {"t": [0,0,1], "tu": [0,0,0]}, "initial": {"t": [0,0,0], "tu": [0,0,0]}}"#,
+    ];
+    for text in cases {
+        for cmd in ["features", "simulate"] {
+            let path = std::env::temp_dir().join(format!("servoarena-bad-{}.json", std::process::id()));
+            std::fs::write(&path, text).unwrap();
+            let out = bin().arg(cmd).arg(&path).output().unwrap();
+            assert_eq!(out.status.code(), Some(2), "{cmd} {text}");
+            let err: serde_json::Value = serde_json::from_slice(&out.stderr)
+                .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
+            assert!(!err["error"].as_str().unwrap().is_empty());
+        }
+    }
+    let out = bin().args(["simulate", "/nonexistent.json"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
