@@ -205,7 +205,7 @@ impl ServoLaw {
 fn pseudo_inverse_times(l: &DMatrix<f64>, e: &DVector<f64>) -> Result<Vector6<f64>, LawError> {
     let svd = l.clone().svd(true, true);
     let smax = svd.singular_values.max();
-    if !(smax > 0.0) || !smax.is_finite() {
+    if !smax.is_normal() {
         return Err(LawError::Singular);
     }
     let x = svd.solve(e, smax * 1e-12).map_err(|_| LawError::Singular)?;

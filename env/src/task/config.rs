@@ -74,7 +74,7 @@ impl ServoConfig {
         if !(self.dt > 0.0 && self.dt.is_finite()) {
             return bad("dt must be a positive number");
         }
-        if !(self.threshold > 0.0) {
+        if self.threshold.is_nan() || self.threshold <= 0.0 {
             return bad("threshold must be positive");
         }
         if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
