@@ -1,6 +1,7 @@
 //! T-RO 2011 §IV-A on the FreeCamera: the theorems asserted, the rest recorded in
 //! target/results/tro2011-iva.json (which law converges where, final pose errors, cond(L_v)).
 
+use servoarena_env::features::{FeatureSet, Orientation};
 use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
 use std::path::PathBuf;
 
@@ -56,6 +57,27 @@ fn near_the_cylinder_uniform_depth_errors_leave_cond_lv_unchanged() {
     let exact = run("near-cylinder-s_sp").summary.initial_cond_lv.unwrap();
     let scaled = run("near-cylinder-depth-errors-s_sp").summary.initial_cond_lv.unwrap();
     assert!((exact - scaled).abs() < 1e-9 * exact, "{exact} vs {scaled}");
+}
+
+#[test]
+fn xi_and_xi_prime_give_the_same_control() {
+    // §II-B: "the corresponding control laws give exactly the same result".
+    for case in ["complex-s_sp", "near-cylinder-s_sp", "translation-s_sp"] {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/tro2011")
+            .join(format!("{case}.json"));
+        let mut config = ServoConfig::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let a = simulate(&config).unwrap();
+        config.feature = FeatureSet::SSp {
+            orientation: Orientation::XiPrime,
+        };
+        let b = simulate(&config).unwrap();
+        assert_eq!(a.iterations.len(), b.iterations.len(), "{case}");
+        for (x, y) in a.iterations.iter().zip(&b.iterations) {
+            let d: f64 = x.v.iter().zip(&y.v).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+            assert!(d < 1e-9, "{case}: commands differ by {d:e} at {}", x.k);
+        }
+    }
 }
 
 #[test]

@@ -66,6 +66,8 @@ impl Default for Camera {
 pub enum CameraError {
     #[error("point {0} cannot be projected (behind the camera or at the blind spot of the mirror)")]
     NotProjectable(usize),
+    #[error("point {0} is hidden behind the ball")]
+    Occluded(usize),
     #[error("point {0} projects outside the image")]
     OutsideImage(usize),
     #[error("the sphere's image is not a closed ellipse in front of the camera: {0}")]

@@ -326,6 +326,55 @@ mod tests {
     }
 
     #[test]
+    fn desired_and_mean_invert_l_star_and_the_average() {
+        let (law, _) = law(Solver::PseudoInverse, DepthSource::True);
+        let target = three_points(0.5);
+        let cam = Camera::default();
+        let pose = PoseVector {
+            t: [0.1, -0.1, 2.2],
+            tu: [0.1, -0.2, 0.3],
+        }
+        .to_pose();
+        let view = View::capture(&cam, &cam, &pose, &target).unwrap();
+        let z = crate::task::depths(&target, &pose);
+        let [cur, des, mean] = [Interaction::Current, Interaction::Desired, Interaction::Mean]
+            .map(|i| law.command_with(&view, &z, i).unwrap());
+        assert_eq!(des.l, law.desired().l);
+        assert!((&mean.l - (&cur.l + &law.desired().l) * 0.5).norm() < 1e-15);
+        assert!(
+            (cur.l.clone() - &des.l).norm() > 1e-3,
+            "L and L* must differ away from the goal"
+        );
+        for o in [&cur, &des, &mean] {
+            let expected = -o.lambda * o.l.clone().pseudo_inverse(1e-12).unwrap() * &o.error;
+            assert!((DVector::from_column_slice(o.raw.as_slice()) - expected).norm() < 1e-10);
+        }
+        // At the desired view the error is zero, and so is every command.
+        let reference = View::capture(
+            &cam,
+            &cam,
+            &PoseVector {
+                t: [0.0, 0.0, 2.35],
+                tu: [0.0; 3],
+            }
+            .to_pose(),
+            &target,
+        )
+        .unwrap();
+        let zd = crate::task::depths(
+            &target,
+            &PoseVector {
+                t: [0.0, 0.0, 2.35],
+                tu: [0.0; 3],
+            }
+            .to_pose(),
+        );
+        for i in [Interaction::Current, Interaction::Desired, Interaction::Mean] {
+            assert!(law.command_with(&reference, &zd, i).unwrap().v.norm() < 1e-12);
+        }
+    }
+
+    #[test]
     fn block_solver_rejects_a_coupled_matrix() {
         let l = DMatrix::from_element(6, 6, 1.0);
         assert!(matches!(
