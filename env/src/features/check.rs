@@ -9,6 +9,15 @@ use nalgebra::{DVector, Point3, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The desired pose of T-RO 2011 §IV-A: c*t_o = (0, 0, 2.35) m, no rotation.
+pub fn tro2011_desired() -> Pose {
+    PoseVector {
+        t: [0.0, 0.0, 2.35],
+        tu: [0.0; 3],
+    }
+    .to_pose()
+}
+
 /// True estimates at a pose: the depth of every point and the true radius.
 pub fn true_estimates(target: &Target, c_t_o: &Pose) -> Estimates {
     Estimates {

@@ -101,20 +101,12 @@ pub fn circumcircle_distance(p: &[Vector3<f64>; 3]) -> f64 {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::{check_against_finite_differences, random_pose, true_estimates};
-    use crate::geometry::{PoseVector, exp_twist};
+    use crate::features::check::{check_against_finite_differences, random_pose, tro2011_desired, true_estimates};
+    use crate::geometry::exp_twist;
     use crate::target::three_points;
     use nalgebra::{Point3, Vector6};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-
-    fn desired() -> crate::geometry::Pose {
-        PoseVector {
-            t: [0.0, 0.0, 2.35],
-            tu: [0.0; 3],
-        }
-        .to_pose()
-    }
 
     fn camera_points(pose: &crate::geometry::Pose) -> [Vector3<f64>; 3] {
         let t = three_points(0.5);
@@ -127,7 +119,7 @@ mod tests {
             &SphericalDistances,
             &three_points(0.5),
             &Camera::default(),
-            &desired(),
+            &tro2011_desired(),
             0.5,
             0.6,
             200,
@@ -140,9 +132,9 @@ mod tests {
         let cam = Camera::unified(Default::default(), 0.0, 1.0);
         let target = three_points(0.5);
         let mut rng = ChaCha8Rng::seed_from_u64(22);
-        let reference = View::capture(&cam, &cam, &desired(), &target).unwrap();
+        let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();
         for _ in 0..200 {
-            let pose = random_pose(&mut rng, &desired(), 0.4, 0.5);
+            let pose = random_pose(&mut rng, &tro2011_desired(), 0.4, 0.5);
             let Ok(view) = View::capture(&cam, &cam, &pose, &target) else {
                 continue;
             };
@@ -167,10 +159,10 @@ mod tests {
         let target = three_points(0.5);
         let cam = Camera::default();
         let mut rng = ChaCha8Rng::seed_from_u64(23);
-        let reference = View::capture(&cam, &cam, &desired(), &target).unwrap();
+        let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();
         let mut checked = 0;
         while checked < 200 {
-            let pose = random_pose(&mut rng, &desired(), 0.8, 0.6);
+            let pose = random_pose(&mut rng, &tro2011_desired(), 0.8, 0.6);
             let Ok(view) = View::capture(&cam, &cam, &pose, &target) else {
                 continue;
             };

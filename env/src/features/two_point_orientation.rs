@@ -132,19 +132,10 @@ impl Feature for TwoPointOrientation {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::{check_against_finite_differences, random_pose, true_estimates};
-    use crate::geometry::PoseVector;
+    use crate::features::check::{check_against_finite_differences, random_pose, tro2011_desired, true_estimates};
     use crate::target::three_points;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-
-    fn desired() -> crate::geometry::Pose {
-        PoseVector {
-            t: [0.0, 0.0, 2.35],
-            tu: [0.0; 3],
-        }
-        .to_pose()
-    }
 
     #[test]
     fn xi_interaction_matrix_matches_finite_differences() {
@@ -153,7 +144,7 @@ mod tests {
             &f,
             &three_points(0.5),
             &Camera::default(),
-            &desired(),
+            &tro2011_desired(),
             0.5,
             0.8,
             200,
@@ -171,7 +162,7 @@ mod tests {
             &f,
             &three_points(0.5),
             &Camera::default(),
-            &desired(),
+            &tro2011_desired(),
             0.5,
             0.8,
             200,
@@ -186,7 +177,7 @@ mod tests {
             &TwoPointOrientation::default(),
             &three_points(0.5),
             &cam,
-            &desired(),
+            &tro2011_desired(),
             0.5,
             0.8,
             200,
@@ -199,10 +190,10 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(34);
         let target = three_points(0.5);
         let cam = Camera::default();
-        let reference = View::capture(&cam, &cam, &desired(), &target).unwrap();
+        let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();
         let mut n = 0;
         while n < 200 {
-            let pose = random_pose(&mut rng, &desired(), 0.3, 1.2);
+            let pose = random_pose(&mut rng, &tro2011_desired(), 0.3, 1.2);
             let Ok(view) = View::capture(&cam, &cam, &pose, &target) else {
                 continue;
             };

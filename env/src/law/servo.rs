@@ -82,6 +82,10 @@ pub enum LawError {
     Feature(#[from] FeatureError),
     #[error("the interaction matrix is singular")]
     Singular,
+    #[error(
+        "the desired depth cannot be estimated from the distance between points 0 and 1: the target has fewer than two points"
+    )]
+    NoDepthEstimate,
     #[error("the block-triangular solver needs a 6 x 6 matrix with a zero upper-right block ({0})")]
     NotBlockTriangular(&'static str),
 }
