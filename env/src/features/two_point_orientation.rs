@@ -138,36 +138,23 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     #[test]
-    fn xi_interaction_matrix_matches_finite_differences() {
-        let f = TwoPointOrientation::default();
-        check_against_finite_differences(
-            &f,
-            &three_points(0.5),
-            &Camera::default(),
-            &tro2011_desired(),
-            0.5,
-            0.8,
-            200,
-            31,
-        );
-    }
-
-    #[test]
-    fn xi_prime_interaction_matrix_matches_finite_differences() {
-        let f = TwoPointOrientation {
-            orientation: Orientation::XiPrime,
-            ..Default::default()
-        };
-        check_against_finite_differences(
-            &f,
-            &three_points(0.5),
-            &Camera::default(),
-            &tro2011_desired(),
-            0.5,
-            0.8,
-            200,
-            32,
-        );
+    fn xi_and_xi_prime_interaction_matrices_match_finite_differences() {
+        for (orientation, seed) in [(Orientation::Xi, 31), (Orientation::XiPrime, 32)] {
+            let f = TwoPointOrientation {
+                orientation,
+                ..Default::default()
+            };
+            check_against_finite_differences(
+                &f,
+                &three_points(0.5),
+                &Camera::default(),
+                &tro2011_desired(),
+                0.5,
+                0.8,
+                200,
+                seed,
+            );
+        }
     }
 
     #[test]
