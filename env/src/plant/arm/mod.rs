@@ -1,0 +1,505 @@
+//! The arm plant: a Rapier reduced-coordinates multibody (read from a URDF) carrying the camera
+//! on its flange, with joint position, velocity and torque limits (DESIGN §3).
+//!
+//! One control period takes joint velocities (a camera twist is mapped to them first, see
+//! [`jacobian`]), shapes them to the limits, and then either integrates them exactly
+//! (`kinematic`, as ViSP's simulated Viper850) or hands them to torque-limited velocity motors
+//! and steps the physics under gravity (`dynamic`). Collisions of the moving links with the
+//! table and the target are detected after each period.
+
+mod collision;
+mod jacobian;
+mod model;
+
+pub use collision::Obstacle;
+pub use jacobian::TaskJacobian;
+pub use model::{ArmError, ArmModel, JointLimits, UR5E_URDF, UrdfSource, pose_from_rapier};
+
+use crate::geometry::{Pose, PoseVector};
+use nalgebra::{DVector, Vector6};
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// How joints follow their commands.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dynamics {
+    /// Joints track the commanded velocities exactly; limits are enforced here.
+    #[default]
+    Kinematic,
+    /// Velocity motors with the URDF's torque limits, under gravity: the arm lags and sags.
+    Dynamic,
+}
+
+/// Everything that defines an arm plant, as written in an env spec.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    #[serde(default)]
+    pub urdf: UrdfSource,
+    /// The link the camera is mounted on.
+    #[serde(default = "tool0")]
+    pub end_effector: String,
+    /// fTc: the camera in the end-effector frame (optical axis along the flange's z by default).
+    #[serde(default = "camera_mount")]
+    pub hand_eye: PoseVector,
+    #[serde(default)]
+    pub dynamics: Dynamics,
+    /// Control period (s): one env step.
+    #[serde(default = "period")]
+    pub control_period: f64,
+    /// Physics steps per control period (dynamic mode).
+    #[serde(default = "substeps")]
+    pub substeps: usize,
+    /// Rapier solver iterations per physics step (dynamic mode).
+    #[serde(default = "one")]
+    pub solver_iterations: usize,
+    /// Drive stiffness (N m/rad) on the integrated velocity command q_ref (dynamic mode).
+    #[serde(default = "motor_stiffness")]
+    pub motor_stiffness: f64,
+    /// Drive damping (N m s/rad): torque = k (q_ref - q) + d (q_dot* - q_dot), clipped to the effort limit.
+    #[serde(default = "motor_damping")]
+    pub motor_damping: f64,
+    /// Deceleration (rad/s^2) the drives allow themselves before a position limit (dynamic mode):
+    /// an arm with inertia cannot stop dead at a limit, so the command slows down as the limit
+    /// nears, |q_dot| <= sqrt(2 a d), as industrial controllers do. Kinematic joints stop dead.
+    #[serde(default = "braking")]
+    pub braking: f64,
+    /// Damping of the least-squares camera-twist mapping.
+    #[serde(default = "dls_damping")]
+    pub dls_damping: f64,
+    /// Joint configuration at which the camera is at its desired pose (the built-in arm's home
+    /// looks straight down); zeros for a user's URDF when absent.
+    #[serde(default)]
+    pub home: Option<Vec<f64>>,
+    /// z of the table's top face in the base frame (m); None: no table.
+    #[serde(default = "table_top")]
+    pub table_top: Option<f64>,
+}
+
+fn tool0() -> String {
+    "tool0".into()
+}
+fn camera_mount() -> PoseVector {
+    PoseVector {
+        t: [0.0, 0.0, 0.03],
+        tu: [0.0, 0.0, 0.0],
+    }
+}
+fn period() -> f64 {
+    0.04
+}
+fn substeps() -> usize {
+    2
+}
+fn one() -> usize {
+    1
+}
+fn motor_stiffness() -> f64 {
+    5e4
+}
+fn motor_damping() -> f64 {
+    1000.0
+}
+fn braking() -> f64 {
+    10.0
+}
+fn dls_damping() -> f64 {
+    1e-3
+}
+fn table_top() -> Option<f64> {
+    Some(-0.07)
+}
+
+impl Default for ArmConfig {
+    fn default() -> Self {
+        serde_json::from_str("{}").expect("every field has a default")
+    }
+}
+
+/// The built-in arm's home: shoulder up, elbow bent, flange (and camera) looking straight down.
+pub const UR5E_HOME: [f64; 6] = [
+    0.0,
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+    0.0,
+];
+
+/// A joint command, before shaping to the limits.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ArmCommand {
+    /// (v, w) of the camera, in the camera frame.
+    CameraTwist(Vector6<f64>),
+    JointVelocities(DVector<f64>),
+}
+
+/// What one control period did, reported in the env's info.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ArmReport {
+    pub q: Vec<f64>,
+    pub q_dot: Vec<f64>,
+    /// The joint velocities sent after shaping.
+    pub q_dot_command: Vec<f64>,
+    /// Joints whose command was cut to stay inside their position limits.
+    pub joint_limits: Vec<bool>,
+    /// The common factor the joint velocities were divided by to respect their limits (>= 1).
+    pub saturation: f64,
+    /// sqrt(det(J J^T)) of the camera Jacobian at the end of the period.
+    pub manipulability: f64,
+    /// Condition number of the camera Jacobian at the end of the period.
+    pub cond_j: f64,
+    /// The obstacle a moving link touches at the end of the period.
+    pub collision: Option<String>,
+}
+
+/// One arm in its world.
+pub struct Arm {
+    model: Arc<ArmModel>,
+    pub config: ArmConfig,
+    hand_eye: Pose,
+    world: PhysicsWorld,
+    mb: MultibodyJointHandle,
+    /// Multibody link id and assembly id of each controlled joint, root first.
+    links: Vec<usize>,
+    dofs: Vec<usize>,
+    ee: usize,
+    /// The centre of mass of the camera's link, in that link's frame.
+    ee_com: rapier3d::math::Vector,
+    arm_colliders: Vec<(ColliderHandle, usize)>,
+    obstacles: Vec<(ColliderHandle, String)>,
+    q: Vec<f64>,
+    q_dot: Vec<f64>,
+    /// The drives' reference: the integral of the commanded joint velocities (dynamic mode).
+    q_ref: Vec<f64>,
+}
+
+impl Arm {
+    /// Builds the world: the arm at configuration `q`, the table, and `obstacles`.
+    pub fn new(model: Arc<ArmModel>, config: ArmConfig, obstacles: &[Obstacle], q: &[f64]) -> Result<Self, ArmError> {
+        let bad = |m: &str| Err(ArmError::Invalid(m.to_string()));
+        if !(config.control_period > 0.0 && config.control_period <= 1.0) {
+            return bad("control_period must be in (0, 1] s");
+        }
+        if !(1..=100).contains(&config.substeps) || !(1..=50).contains(&config.solver_iterations) {
+            return bad("substeps must be in 1..=100 and solver_iterations in 1..=50");
+        }
+        let gains = [
+            config.motor_stiffness,
+            config.motor_damping,
+            config.dls_damping,
+            config.braking,
+        ];
+        if !gains.iter().all(|g| *g >= 0.0 && g.is_finite()) {
+            return bad("motor_stiffness, motor_damping, braking and dls_damping must be finite and non-negative");
+        }
+        if q.len() != model.dof() || q.iter().any(|x| !x.is_finite()) {
+            return Err(ArmError::Invalid(format!(
+                "a configuration needs {} finite joint angles",
+                model.dof()
+            )));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = (config.control_period / config.substeps as f64) as f32;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        let robot = model.robot.clone();
+        let handles = robot.insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            rapier3d_urdf::UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let handle_of = |k: usize| {
+            handles.joints[k]
+                .joint
+                .ok_or_else(|| ArmError::Invalid("a joint did not load".into()))
+        };
+        let mb = handle_of(model.chain[0])?;
+        let link_of = |w: &PhysicsWorld, h| w.multibody_joints.get(h).map(|(_, l)| l);
+        let mut links = Vec::new();
+        for &k in &model.chain {
+            links.push(
+                link_of(&world, handle_of(k)?).ok_or_else(|| ArmError::Invalid("joint not in the multibody".into()))?,
+            );
+        }
+        let ee_body = handles.links[model.ee_link].body;
+        let ee = world
+            .multibody_joints
+            .rigid_body_link(ee_body)
+            .map(|l| l.id)
+            .ok_or_else(|| ArmError::Invalid("the end effector is not in the multibody".into()))?;
+        let ee_com = world.bodies[ee_body].local_center_of_mass();
+        // Collisions are found by our own tests after each period (collision.rs), so the
+        // solver does no contact work: the arm's colliders take part in no Rapier pair.
+        let mut arm_colliders = Vec::new();
+        for link in &handles.links {
+            let id = world.multibody_joints.rigid_body_link(link.body).map(|l| l.id);
+            for c in &link.colliders {
+                world.colliders[c.handle].set_enabled(false);
+                if let Some(id) = id.filter(|id| *id != 0) {
+                    arm_colliders.push((c.handle, id));
+                }
+            }
+        }
+        let mut all = Vec::new();
+        if let Some(top) = config.table_top {
+            all.push(Obstacle::table(top));
+        }
+        all.extend(obstacles.iter().cloned());
+        let obstacles = all.into_iter().map(|o| o.insert(&mut world)).collect();
+        let dofs = {
+            let (m, _) = world.multibody_joints.get_mut(mb).expect("just inserted");
+            m.forward_kinematics(&world.bodies, true);
+            links.iter().map(|&l| m.link(l).expect("link").assembly_id()).collect()
+        };
+        let hand_eye = config.hand_eye.to_pose();
+        let n = model.dof();
+        let mut arm = Self {
+            model,
+            config,
+            hand_eye,
+            world,
+            mb,
+            links,
+            dofs,
+            ee,
+            ee_com,
+            arm_colliders,
+            obstacles,
+            q: vec![0.0; n],
+            q_dot: vec![0.0; n],
+            q_ref: vec![0.0; n],
+        };
+        arm.set_configuration(q);
+        if arm.config.dynamics == Dynamics::Dynamic {
+            arm.configure_motors();
+        }
+        Ok(arm)
+    }
+
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    pub fn q_dot(&self) -> &[f64] {
+        &self.q_dot
+    }
+
+    fn multibody(&self) -> &Multibody {
+        self.world.multibody_joints.get(self.mb).expect("the arm's multibody").0
+    }
+
+    fn multibody_mut(&mut self) -> &mut Multibody {
+        self.world
+            .multibody_joints
+            .get_mut(self.mb)
+            .expect("the arm's multibody")
+            .0
+    }
+
+    /// Puts the joints at `q` at rest and updates the link poses (resets and IK).
+    pub fn set_configuration(&mut self, q: &[f64]) {
+        let (links, dofs) = (self.links.clone(), self.dofs.clone());
+        let m = self.multibody_mut();
+        let mut disp = vec![0.0f32; m.ndofs()];
+        for ((&l, &d), &qi) in links.iter().zip(&dofs).zip(q) {
+            disp[d] = qi as f32 - m.link(l).expect("link").joint().coords()[3];
+        }
+        m.apply_displacements(&disp);
+        m.generalized_velocity_mut().fill(0.0);
+        self.refresh();
+        self.q_dot.iter_mut().for_each(|v| *v = 0.0);
+        // Keep the exact f64 angles (Rapier holds them rounded to f32).
+        self.q.copy_from_slice(q);
+        self.q_ref.copy_from_slice(q);
+    }
+
+    /// Forward kinematics and Jacobians at the current coordinates; rigid bodies follow.
+    fn refresh(&mut self) {
+        let PhysicsWorld {
+            multibody_joints,
+            bodies,
+            ..
+        } = &mut self.world;
+        let (m, _) = multibody_joints.get_mut(self.mb).expect("the arm's multibody");
+        m.forward_kinematics(bodies, false);
+        m.update_rigid_bodies(bodies, false);
+    }
+
+    fn configure_motors(&mut self) {
+        let links = self.links.clone();
+        let limits = self.model.limits.clone();
+        let m = self.multibody_mut();
+        for (&l, lim) in links.iter().zip(&limits) {
+            let data = &mut m.link_mut(l).expect("link").joint.data;
+            data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+            data.set_motor_max_force(JointAxis::AngX, lim.effort as f32);
+        }
+    }
+
+    /// wTe: the end-effector frame in the base (world) frame.
+    pub fn end_effector_pose(&self) -> Pose {
+        pose_from_rapier(self.multibody().link(self.ee).expect("ee link").local_to_world()) * self.model.ee_offset
+    }
+
+    /// wTc: the camera in the world frame.
+    pub fn camera_pose(&self) -> Pose {
+        self.end_effector_pose() * self.hand_eye
+    }
+
+    /// The camera-point Jacobian, 6 x n, in the camera frame: v_c = J q_dot.
+    pub fn jacobian(&self) -> TaskJacobian {
+        self.jacobian_at(None)
+    }
+
+    /// The Jacobian at the current configuration displaced by `dq` (the state is not touched):
+    /// Rapier's forward kinematics of the camera's branch, whose linear rows are at the link's
+    /// centre of mass, moved to the camera point.
+    fn jacobian_at(&self, dq: Option<&[f64]>) -> TaskJacobian {
+        let m = self.multibody();
+        let disp = dq.map(|dq| {
+            let mut d = vec![0.0f32; m.ndofs()];
+            for (&a, x) in self.dofs.iter().zip(dq) {
+                d[a] = *x as f32;
+            }
+            d
+        });
+        let mut body = nalgebra::Matrix6xX::<f32>::zeros(m.ndofs());
+        let link = m.forward_kinematics_single_link(&self.world.bodies, self.ee, disp.as_deref(), Some(&mut body));
+        let link = pose_from_rapier(&link);
+        let c = self.ee_com;
+        let com = link * nalgebra::Point3::new(c.x as f64, c.y as f64, c.z as f64);
+        let w_t_c = link * self.model.ee_offset * self.hand_eye;
+        TaskJacobian::from_com_jacobian(&body, &self.dofs, &com.coords, &w_t_c)
+    }
+
+    /// Joint velocities for a command: the camera twist through damped least squares, then one
+    /// common factor for the velocity limits, then a per-joint cut at the position limits.
+    ///
+    /// A twist is held over the whole period, as a robot's own controller holds it: the joint
+    /// velocities are those that realise it at the middle of the period (J evaluated at
+    /// q + q_dot0 T/2), so that the camera follows the twist to second order in T.
+    fn shape(&self, command: &ArmCommand) -> (Vec<f64>, f64, Vec<bool>) {
+        let t = self.config.control_period;
+        let raw: Vec<f64> = match command {
+            ArmCommand::CameraTwist(v) => {
+                let mu = self.config.dls_damping;
+                let half: Vec<f64> = self.jacobian().dls(v, mu).iter().map(|x| x * t / 2.0).collect();
+                self.jacobian_at(Some(&half)).dls(v, mu).iter().copied().collect()
+            }
+            ArmCommand::JointVelocities(qd) => qd.iter().copied().collect(),
+        };
+        let limits = &self.model.limits;
+        let saturation = raw
+            .iter()
+            .zip(limits)
+            .map(|(v, l)| v.abs() / l.velocity)
+            .fold(1.0, f64::max);
+        let mut hit = vec![false; raw.len()];
+        let brake = match self.config.dynamics {
+            Dynamics::Kinematic => f64::INFINITY,
+            Dynamics::Dynamic => self.config.braking,
+        };
+        let q_dot = raw
+            .iter()
+            .zip(limits)
+            // The drives' reference, so that it never passes a limit (it is q in kinematic mode).
+            .zip(&self.q_ref)
+            .zip(&mut hit)
+            .map(|(((v, l), q), h)| {
+                let v = v / saturation;
+                let stop = |d: f64| (2.0 * brake * d.max(0.0)).sqrt();
+                let (lo, hi) = (
+                    ((l.lower - q) / t).max(-stop(q - l.lower)),
+                    ((l.upper - q) / t).min(stop(l.upper - q)),
+                );
+                *h = v < lo || v > hi;
+                v.clamp(lo.min(0.0), hi.max(0.0))
+            })
+            .collect();
+        (q_dot, saturation, hit)
+    }
+
+    /// One control period.
+    pub fn step(&mut self, command: &ArmCommand) -> ArmReport {
+        let (q_dot, saturation, joint_limits) = self.shape(command);
+        match self.config.dynamics {
+            Dynamics::Kinematic => {
+                let t = self.config.control_period;
+                let q: Vec<f64> = self.q.iter().zip(&q_dot).map(|(q, v)| q + v * t).collect();
+                self.set_configuration(&q);
+                self.q_dot.copy_from_slice(&q_dot);
+            }
+            Dynamics::Dynamic => self.step_dynamics(&q_dot),
+        }
+        let j = self.jacobian();
+        ArmReport {
+            q: self.q.clone(),
+            q_dot: self.q_dot.clone(),
+            q_dot_command: q_dot,
+            joint_limits,
+            saturation,
+            manipulability: j.manipulability(),
+            cond_j: j.condition_number(),
+            collision: self.collision(),
+        }
+    }
+
+    /// The drives: a stiff position loop on the integrated command plus velocity feed-forward,
+    /// as a velocity-controlled industrial arm runs them; torque clipped to the effort limits.
+    fn step_dynamics(&mut self, q_dot: &[f64]) {
+        let (links, dofs) = (self.links.clone(), self.dofs.clone());
+        let limits = self.model.limits.clone();
+        let (k, d) = (self.config.motor_stiffness as f32, self.config.motor_damping as f32);
+        let h = self.config.control_period / self.config.substeps as f64;
+        for _ in 0..self.config.substeps {
+            for (r, v) in self.q_ref.iter_mut().zip(q_dot) {
+                *r += v * h;
+            }
+            let q_ref = self.q_ref.clone();
+            let m = self.multibody_mut();
+            for ((&l, v), r) in links.iter().zip(q_dot).zip(&q_ref) {
+                m.link_mut(l)
+                    .expect("link")
+                    .joint
+                    .data
+                    .set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
+            }
+            self.world.step();
+            // The drives' velocity limit: gravity may not push a joint faster than its rating.
+            let m = self.multibody_mut();
+            let mut v = m.generalized_velocity_mut();
+            for (&a, l) in dofs.iter().zip(&limits) {
+                let max = l.velocity as f32;
+                v[a] = v[a].clamp(-max, max);
+            }
+        }
+        self.refresh();
+        let m = self.multibody();
+        let (q, v): (Vec<f64>, Vec<f64>) = links
+            .iter()
+            .zip(&dofs)
+            .map(|(&l, &d)| {
+                (
+                    m.link(l).expect("link").joint().coords()[3] as f64,
+                    m.generalized_velocity()[d] as f64,
+                )
+            })
+            .unzip();
+        self.q = q;
+        self.q_dot = v;
+    }
+
+    /// The first obstacle a moving link intersects, if any.
+    pub fn collision(&self) -> Option<String> {
+        let m = self.multibody();
+        collision::first_contact(&self.world.colliders, m, &self.arm_colliders, &self.obstacles)
+    }
+}

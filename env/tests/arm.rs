@@ -1,0 +1,341 @@
+//! The arm plant: the URDF against the published DH table, the camera Jacobian against finite
+//! differences, exact tracking in kinematic mode, limits in both modes, collisions, user URDFs.
+
+use nalgebra::{DVector, Matrix3, Matrix4, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use servoarena_env::geometry::{Pose, skew, theta_u};
+use servoarena_env::plant::arm::{ArmError, UR5E_HOME, UrdfSource};
+use servoarena_env::plant::{Arm, ArmCommand, ArmConfig, ArmModel, Dynamics};
+use std::sync::Arc;
+
+fn model() -> Arc<ArmModel> {
+    Arc::new(ArmModel::load(&UrdfSource::Ur5e, "tool0").unwrap())
+}
+
+fn arm(dynamics: Dynamics, q: &[f64]) -> Arm {
+    let config = ArmConfig {
+        dynamics,
+        ..ArmConfig::default()
+    };
+    Arm::new(model(), config, &[], q).unwrap()
+}
+
+/// The UR5e flange pose from Universal Robots' standard DH table (DESIGN §3), in f64.
+fn dh_flange(q: &[f64]) -> Matrix4<f64> {
+    let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
+    let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
+    let alpha = [
+        std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        -std::f64::consts::FRAC_PI_2,
+        0.0,
+    ];
+    let mut t = Matrix4::identity();
+    for i in 0..6 {
+        let (ct, st, ca, sa) = (q[i].cos(), q[i].sin(), alpha[i].cos(), alpha[i].sin());
+        #[rustfmt::skip]
+        let ti = Matrix4::new(
+            ct, -st * ca, st * sa, a[i] * ct,
+            st, ct * ca, -ct * sa, a[i] * st,
+            0.0, sa, ca, d[i],
+            0.0, 0.0, 0.0, 1.0,
+        );
+        t *= ti;
+    }
+    t
+}
+
+fn random_q(rng: &mut ChaCha8Rng) -> Vec<f64> {
+    (0..6).map(|_| rng.random_range(-3.0..3.0)).collect()
+}
+
+/// The constant body twist that takes pose a to pose b in unit time: the SE(3) log of a^-1 b,
+/// v = V(w)^-1 t with V^-1 = I - [w]/2 + (1 - theta sin(theta) / (2 (1 - cos theta))) [w]^2 / theta^2.
+fn delta(a: &Pose, b: &Pose) -> Vector6<f64> {
+    let d = a.inverse() * b;
+    let w = theta_u(&d.rotation);
+    let th = w.norm();
+    let k = if th < 1e-6 {
+        1.0 / 12.0
+    } else {
+        (1.0 - th * th.sin() / (2.0 * (1.0 - th.cos()))) / (th * th)
+    };
+    let s = skew(&w);
+    let v = (Matrix3::identity() - s / 2.0 + s * s * k) * d.translation.vector;
+    Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
+#[test]
+fn urdf_forward_kinematics_matches_the_published_dh_table() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    for _ in 0..100 {
+        let q = random_q(&mut rng);
+        arm.set_configuration(&q);
+        let flange = arm.end_effector_pose().to_homogeneous();
+        let dh = dh_flange(&q);
+        assert!((flange - dh).abs().max() < 2e-6, "q {q:?}\nurdf {flange}\ndh {dh}");
+    }
+}
+
+#[test]
+fn camera_jacobian_equals_finite_differences_on_random_configurations() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    let h = 1e-2;
+    for _ in 0..100 {
+        let q = random_q(&mut rng);
+        arm.set_configuration(&q);
+        let j = arm.jacobian().j;
+        let c0 = arm.camera_pose();
+        for k in 0..6 {
+            let mut qp = q.clone();
+            qp[k] += h;
+            arm.set_configuration(&qp);
+            let plus = delta(&c0, &arm.camera_pose());
+            qp[k] -= 2.0 * h;
+            arm.set_configuration(&qp);
+            let minus = delta(&c0, &arm.camera_pose());
+            let fd = (plus - minus) / (2.0 * h);
+            let col = j.column(k);
+            assert!(
+                (fd - col).norm() <= 1e-4 * (1.0 + col.norm()),
+                "q {q:?} joint {k}: fd {fd} vs J {col}"
+            );
+        }
+        arm.set_configuration(&q);
+    }
+}
+
+#[test]
+fn kinematic_mode_tracks_the_commanded_camera_twist() {
+    // The default period and damping: the plant holds the twist over the period (midpoint rule).
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    let dt = arm.config.control_period;
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..50 {
+        let v = Vector6::from_fn(|i, _| rng.random_range(-1.0..1.0) * if i < 3 { 0.1 } else { 0.3 });
+        let before = arm.camera_pose();
+        let report = arm.step(&ArmCommand::CameraTwist(v));
+        assert!(report.saturation == 1.0 && !report.joint_limits.iter().any(|h| *h));
+        let measured = delta(&before, &arm.camera_pose()) / dt;
+        assert!(
+            (measured - v).norm() <= 1e-3 * v.norm(),
+            "measured {measured} vs commanded {v}"
+        );
+    }
+}
+
+fn joints(v: &[f64]) -> ArmCommand {
+    ArmCommand::JointVelocities(DVector::from_row_slice(v))
+}
+
+#[test]
+fn joint_position_limits_hold_in_both_modes_under_commands_past_them() {
+    for dynamics in [Dynamics::Kinematic, Dynamics::Dynamic] {
+        // Start 0.2 rad inside the upper limits (lower for the shoulder lift, which gravity helps).
+        let mut arm = arm(dynamics, &UR5E_HOME);
+        let limits = arm.model().limits.clone();
+        let start: Vec<f64> = limits.iter().map(|l| l.upper - 0.2).collect();
+        arm.set_configuration(&start);
+        let mut hit = vec![false; 6];
+        let mut worst = 0.0f64;
+        for _ in 0..100 {
+            let r = arm.step(&joints(&[3.0; 6]));
+            for (h, x) in hit.iter_mut().zip(&r.joint_limits) {
+                *h |= *x;
+            }
+            for (q, l) in r.q.iter().zip(&limits) {
+                worst = worst.max(q - l.upper).max(l.lower - q);
+            }
+        }
+        assert!(worst <= 0.01, "{dynamics:?}: overshoot {worst} rad");
+        assert!(
+            hit.iter().all(|h| *h),
+            "{dynamics:?}: every joint was pushed into its limit: {hit:?}"
+        );
+        // And back down past the lower limits.
+        for _ in 0..200 {
+            let r = arm.step(&joints(&[-3.0; 6]));
+            for (q, l) in r.q.iter().zip(&limits) {
+                assert!(*q >= l.lower - 0.01, "{dynamics:?}: q {q} below {}", l.lower);
+            }
+        }
+        let q = arm.q();
+        assert!(
+            q.iter().zip(&limits).all(|(q, l)| (q - l.lower).abs() < 0.01),
+            "{dynamics:?}: resting on the lower limits: {q:?}"
+        );
+    }
+}
+
+#[test]
+fn joint_velocity_limits_are_kept_by_one_common_factor() {
+    for dynamics in [Dynamics::Kinematic, Dynamics::Dynamic] {
+        let mut arm = arm(dynamics, &UR5E_HOME);
+        let limits = arm.model().limits.clone();
+        // A twist far beyond what the joints can do: the direction is kept, the size is cut.
+        let v = Vector6::new(2.0, -1.0, 1.5, 3.0, 0.0, -2.0);
+        let r = arm.step(&ArmCommand::CameraTwist(v));
+        assert!(r.saturation > 1.0);
+        let cut = r
+            .q_dot_command
+            .iter()
+            .zip(&limits)
+            .map(|(q, l)| q.abs() / l.velocity)
+            .fold(0.0, f64::max);
+        assert!(
+            (cut - 1.0).abs() < 1e-9,
+            "{dynamics:?}: the fastest joint runs at its limit ({cut})"
+        );
+        for _ in 0..50 {
+            let r = arm.step(&joints(&[10.0, -10.0, 10.0, -10.0, 10.0, -10.0]));
+            for (qd, l) in r.q_dot.iter().zip(&limits) {
+                assert!(
+                    qd.abs() <= l.velocity * (1.0 + 1e-6),
+                    "{dynamics:?}: |q_dot| {qd} above {}",
+                    l.velocity
+                );
+            }
+            if r.joint_limits.iter().any(|h| *h) {
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn dynamic_mode_holds_its_pose_under_gravity_and_tracks_commands() {
+    let mut arm = arm(Dynamics::Dynamic, &UR5E_HOME);
+    for _ in 0..50 {
+        arm.step(&joints(&[0.0; 6]));
+    }
+    let sag = arm
+        .q()
+        .iter()
+        .zip(&UR5E_HOME)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(sag < 0.01, "sag after 2 s: {sag} rad");
+    // A constant joint velocity for 1 s: the arm lags, then follows.
+    let v = [0.3, -0.2, 0.25, 0.4, -0.3, 0.5];
+    for _ in 0..25 {
+        arm.step(&joints(&v));
+    }
+    let err = arm
+        .q()
+        .iter()
+        .zip(UR5E_HOME.iter().zip(&v))
+        .map(|(q, (h, v))| (q - (h + v)).abs())
+        .fold(0.0, f64::max);
+    assert!(err < 0.02, "tracking error after 1 s: {err} rad");
+}
+
+#[test]
+fn torque_limits_bind_a_weak_arm_sags() {
+    // The same arm with 2 N m drives cannot hold its own weight at the shoulder.
+    let text = servoarena_env::plant::arm::UR5E_URDF.replace("effort=\"150\"", "effort=\"2\"");
+    let model = Arc::new(ArmModel::load(&UrdfSource::Text(text), "tool0").unwrap());
+    let config = ArmConfig {
+        dynamics: Dynamics::Dynamic,
+        ..ArmConfig::default()
+    };
+    let mut arm = Arm::new(model, config, &[], &UR5E_HOME).unwrap();
+    let (mut prev, mut fastest) = (arm.q()[1], 0.0f64);
+    for _ in 0..10 {
+        arm.step(&joints(&[0.0; 6]));
+        fastest = fastest.max((arm.q()[1] - prev).abs());
+        prev = arm.q()[1];
+    }
+    assert!(
+        (arm.q()[1] - UR5E_HOME[1]).abs() > 0.05,
+        "the shoulder falls: {}",
+        arm.q()[1]
+    );
+    assert!(fastest > 0.0);
+}
+
+#[test]
+fn driving_the_camera_into_the_table_is_a_collision() {
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    assert_eq!(arm.collision(), None);
+    let mut hit = None;
+    for _ in 0..200 {
+        // The camera looks down at home: +z of the camera is down.
+        let r = arm.step(&ArmCommand::CameraTwist(Vector6::new(0.0, 0.0, 0.3, 0.0, 0.0, 0.0)));
+        if r.collision.is_some() {
+            hit = r.collision;
+            break;
+        }
+    }
+    assert_eq!(hit.as_deref(), Some("table"));
+    // The camera's height when it hit is near the table top (-0.07 m) plus the tool's size.
+    let z = arm.camera_pose().translation.z;
+    assert!(z < 0.1, "camera at z = {z}");
+}
+
+const TWO_LINK: &str = r#"<robot name="two">
+  <link name="base"/>
+  <link name="a"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.25 0 0"/><geometry><box size="0.5 0.05 0.05"/></geometry></collision></link>
+  <link name="b"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.5"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0.5 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="b"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>"#;
+
+#[test]
+fn a_users_urdf_loads_with_its_end_effector_and_limits() {
+    let model = Arc::new(ArmModel::load(&UrdfSource::Text(TWO_LINK.into()), "tip").unwrap());
+    assert_eq!(model.names, ["j1", "j2"]);
+    assert_eq!(model.limits[0].velocity, 1.0);
+    let arm = Arm::new(model, ArmConfig::default(), &[], &[0.0, 0.0]).unwrap();
+    // tip = base + (0, 0, 0.5) + (0.5, 0, 0) + (0.3, 0, 0): the squeezed fixed link is composed.
+    let p = arm.end_effector_pose().translation.vector;
+    assert!((p - nalgebra::Vector3::new(0.8, 0.0, 0.5)).norm() < 1e-6, "{p}");
+    assert_eq!(arm.jacobian().j.ncols(), 2);
+}
+
+#[test]
+fn bad_urdfs_are_errors_not_panics() {
+    let cases = [
+        ("not xml", UrdfSource::Text("<robot".into()), "tip"),
+        ("no such link", UrdfSource::Text(TWO_LINK.into()), "gripper"),
+        (
+            "missing link",
+            UrdfSource::Text(TWO_LINK.replace("<child link=\"b\"/>", "<child link=\"zz\"/>")),
+            "tip",
+        ),
+        (
+            "no limits",
+            UrdfSource::Text(TWO_LINK.replace("velocity=\"1\"", "velocity=\"0\"")),
+            "tip",
+        ),
+        (
+            "continuous",
+            UrdfSource::Text(TWO_LINK.replace("type=\"revolute\"", "type=\"continuous\"")),
+            "tip",
+        ),
+        ("root", UrdfSource::Text(TWO_LINK.into()), "base"),
+    ];
+    for (what, source, ee) in cases {
+        let r = ArmModel::load(&source, ee);
+        assert!(r.is_err(), "{what}: {:?}", r.map(|m| m.names));
+    }
+    let model = model();
+    let bad = ArmConfig {
+        control_period: -1.0,
+        ..ArmConfig::default()
+    };
+    assert!(matches!(
+        Arm::new(model.clone(), bad, &[], &UR5E_HOME),
+        Err(ArmError::Invalid(_))
+    ));
+    assert!(Arm::new(model, ArmConfig::default(), &[], &[0.0; 5]).is_err());
+}

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Measures gymnasium's Reacher-v5 (the peer) and, when built, servoarena's envs in the same run,
+# then prints each servoarena env's rate as a multiple of the peer's.
+# Usage: scripts/bench-arm.sh [--steps N] [--seed S]   (arguments go to bench_peer.py)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+VENV="${VENV:-target/bench-venv}"
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+PY="$VENV/bin/python"
+if ! "$PY" -c 'import gymnasium, mujoco, numpy' 2>/dev/null; then
+    "$PY" -m pip install -q "gymnasium[mujoco]" numpy
+fi
+
+peer="$("$PY" scripts/bench_peer.py "$@")"
+echo "$peer"
+
+BIN="${SERVOARENA:-target/release/servoarena}"
+if [ ! -x "$BIN" ]; then
+    echo "($BIN not built: peer only; build with cargo build --release)" >&2
+    exit 0
+fi
+if ! ours="$("$BIN" bench-envs --json)"; then
+    echo "error: '$BIN bench-envs --json' failed (is the subcommand in this build?)" >&2
+    exit 1
+fi
+echo "$ours"
+
+PEER_JSON="$peer" OURS="$ours" "$PY" - <<'EOF'
+import json, os
+peer = json.loads(os.environ["PEER_JSON"])
+for line in os.environ["OURS"].splitlines():
+    try:
+        row = json.loads(line)
+    except ValueError:
+        continue
+    if isinstance(row, dict) and "env" in row and "steps_per_s" in row:
+        ratio = row["steps_per_s"] / peer["steps_per_s"]
+        print(f'{row["env"]}: {row["steps_per_s"]:.0f} steps/s = {ratio:.2f}x '
+              f'{peer["peer"]} ({peer["steps_per_s"]:.0f})')
+EOF
