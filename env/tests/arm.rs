@@ -1,10 +1,10 @@
 //! The arm plant: the URDF against the published DH table, the camera Jacobian against finite
 //! differences, exact tracking in kinematic mode, limits in both modes, collisions, user URDFs.
 
-use nalgebra::{DVector, Matrix3, Matrix4, Vector6};
+use nalgebra::{DVector, Matrix4, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use servoarena_env::geometry::{Pose, skew, theta_u};
+use servoarena_env::geometry::{Pose, log_twist};
 use servoarena_env::plant::arm::{ArmError, UR5E_HOME, UrdfSource};
 use servoarena_env::plant::{Arm, ArmCommand, ArmConfig, ArmModel, Dynamics};
 use std::sync::Arc;
@@ -52,20 +52,9 @@ fn random_q(rng: &mut ChaCha8Rng) -> Vec<f64> {
     (0..6).map(|_| rng.random_range(-3.0..3.0)).collect()
 }
 
-/// The constant body twist that takes pose a to pose b in unit time: the SE(3) log of a^-1 b,
-/// v = V(w)^-1 t with V^-1 = I - [w]/2 + (1 - theta sin(theta) / (2 (1 - cos theta))) [w]^2 / theta^2.
+/// The constant body twist that takes pose a to pose b in unit time.
 fn delta(a: &Pose, b: &Pose) -> Vector6<f64> {
-    let d = a.inverse() * b;
-    let w = theta_u(&d.rotation);
-    let th = w.norm();
-    let k = if th < 1e-6 {
-        1.0 / 12.0
-    } else {
-        (1.0 - th * th.sin() / (2.0 * (1.0 - th.cos()))) / (th * th)
-    };
-    let s = skew(&w);
-    let v = (Matrix3::identity() - s / 2.0 + s * s * k) * d.translation.vector;
-    Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+    log_twist(&(a.inverse() * b))
 }
 
 #[test]
@@ -338,4 +327,24 @@ fn bad_urdfs_are_errors_not_panics() {
         Err(ArmError::Invalid(_))
     ));
     assert!(Arm::new(model, ArmConfig::default(), &[], &[0.0; 5]).is_err());
+}
+
+#[test]
+fn reach_puts_the_camera_at_a_requested_pose_or_says_it_cannot() {
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    let home = arm.camera_pose();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for _ in 0..20 {
+        let d = Vector6::from_fn(|i, _| rng.random_range(-1.0..1.0) * if i < 3 { 0.1 } else { 0.3 });
+        let goal = home * servoarena_env::geometry::exp_twist(&d, 1.0);
+        arm.set_configuration(&UR5E_HOME);
+        arm.reach(&goal).unwrap();
+        assert!(log_twist(&(arm.camera_pose().inverse() * goal)).norm() < 1e-5);
+    }
+    // Two metres away is out of reach: an error, and the arm is where it was.
+    let mut far = home;
+    far.translation.vector.x += 2.0;
+    arm.set_configuration(&UR5E_HOME);
+    assert!(arm.reach(&far).is_err());
+    assert_eq!(arm.q(), UR5E_HOME);
 }

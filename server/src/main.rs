@@ -28,6 +28,26 @@ enum Command {
         #[arg(long)]
         summary_only: bool,
     },
+    /// Lists the registered env ids and their spec hashes.
+    Envs {
+        /// Print every spec in full (one JSON line each).
+        #[arg(long)]
+        full: bool,
+    },
+    /// Runs one episode: one JSON line per step, then the summary.
+    Run {
+        /// A registered env id (`servoarena envs`) or an env spec file ending in .json.
+        #[arg(long)]
+        env: String,
+        /// `default` (the env's feature set with its paper's law), `zero`, or a feature set kind.
+        #[arg(long, default_value = "default")]
+        controller: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print only the summary line.
+        #[arg(long)]
+        summary_only: bool,
+    },
     /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
     Bench {
         /// Timed repetitions per measurement.
@@ -41,6 +61,13 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Features { config } => cli::inspect::features(&config),
         Command::Simulate { config, summary_only } => cli::inspect::simulate(&config, summary_only),
+        Command::Envs { full } => cli::episode::envs(full),
+        Command::Run {
+            env,
+            controller,
+            seed,
+            summary_only,
+        } => cli::episode::run(&env, &controller, seed, summary_only),
         Command::Bench { iterations } => cli::bench::run(iterations),
     };
     match result {

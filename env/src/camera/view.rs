@@ -24,6 +24,18 @@ impl View {
     /// Images `target` at pose `c_t_o` with the true camera `truth`, and reads the pixels back
     /// with `believed` (T-RO 2009 Fig. 4: calibration errors enter at the pixel-to-metre step).
     pub fn capture(truth: &Camera, believed: &Camera, c_t_o: &Pose, target: &Target) -> Result<Self, CameraError> {
+        Self::capture_noisy(truth, believed, c_t_o, target, &mut || Vector2::zeros())
+    }
+
+    /// `capture` with pixel noise: `noise()` is added to the pixel coordinates of every point
+    /// and of the ellipse centre, after the visibility checks (noise does not hide a point).
+    pub fn capture_noisy(
+        truth: &Camera,
+        believed: &Camera,
+        c_t_o: &Pose,
+        target: &Target,
+        noise: &mut dyn FnMut() -> Vector2<f64>,
+    ) -> Result<Self, CameraError> {
         let ball = target.ball.map(|b| {
             (
                 (c_t_o * nalgebra::Point3::from(Vector3::from(b.centre))).coords,
@@ -41,7 +53,7 @@ impl View {
             if !truth.in_image(&px) {
                 return Err(CameraError::OutsideImage(i));
             }
-            points.push(believed.to_metre(&px));
+            points.push(believed.to_metre(&(px + noise())));
         }
         let ball = match ball {
             None => None,
@@ -56,6 +68,12 @@ impl View {
                 if !corners.iter().all(|c| truth.in_image(c)) {
                     return Err(CameraError::SphereOutsideImage);
                 }
+                let n = noise();
+                let px = EllipseMoments {
+                    gx: px.gx + n.x,
+                    gy: px.gy + n.y,
+                    ..px
+                };
                 Some(px.to_metre(believed))
             }
         };

@@ -53,9 +53,38 @@ pub fn exp_twist(v: &Vector6<f64>, dt: f64) -> Pose {
     Pose::from_parts(Translation3::from(vmat * u), rotation_from_theta_u(&w))
 }
 
+/// log of SE(3): the constant body twist that produces `p` in unit time (inverse of `exp_twist`).
+///
+/// w = theta-u(R) and v = V(w)^-1 t, V^-1 = I - [w]x / 2 + (1 - th sin th / (2 (1 - cos th))) [w]x^2 / th^2.
+pub fn log_twist(p: &Pose) -> Vector6<f64> {
+    let w = theta_u(&p.rotation);
+    let theta = w.norm();
+    let k = skew(&w);
+    let c = if theta < 1e-4 {
+        1.0 / 12.0 + theta * theta / 720.0
+    } else {
+        (1.0 - theta * theta.sin() / (2.0 * (1.0 - theta.cos()))) / (theta * theta)
+    };
+    let v = (Matrix3::identity() - 0.5 * k + c * k * k) * p.translation.vector;
+    Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_twist_inverts_exp_twist() {
+        for (v, dt) in [
+            (Vector6::new(0.3, -0.1, 0.2, 0.4, -0.7, 0.9), 1.0),
+            (Vector6::new(0.3, -0.1, 0.2, 1e-6, 2e-6, 0.0), 1.0),
+            (Vector6::new(-1.0, 0.5, 0.2, 0.0, 0.0, 0.0), 0.5),
+            (Vector6::new(0.1, 0.2, 0.3, 2.0, -1.0, 1.5), 1.0),
+        ] {
+            let back = log_twist(&exp_twist(&v, dt)) / dt;
+            assert!((back - v).norm() < 1e-12 * (1.0 + v.norm()), "{back} vs {v}");
+        }
+    }
 
     #[test]
     fn exp_twist_of_pure_translation_and_pure_rotation() {

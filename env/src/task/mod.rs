@@ -1,9 +1,22 @@
-//! Config-driven runs of a built-in law on the FreeCamera: the `features` and `simulate`
-//! inspection tools. Versioned scenarios and gymnasium episodes come with the arm issue.
+//! Scenarios and episodes: versioned env specs (`registry`), the gymnasium-exact episode state
+//! machine (`episode`), rewards, controllers and the one-episode runner; and the config-driven
+//! FreeCamera runs behind `servoarena features|simulate`.
 
 mod config;
+mod controller;
+mod episode;
+mod registry;
+mod reward;
+mod run;
 mod simulate;
+mod spec;
 
 pub use config::depths;
 pub use config::{ConfigError, ServoConfig};
+pub use controller::{Controller, LawController, Task, Zero, controller_by_name};
+pub use episode::{Env, EnvError, Info, Observation, Reason, ResetOptions, Step};
+pub use registry::{env_ids, make_spec};
+pub use reward::reward;
+pub use run::{EpisodeRun, EpisodeSummary, TraceStep, run_episode};
 pub use simulate::{Commands, FirstCommands, Iteration, Outcome, Run, ServoLoop, Summary, first_commands, simulate};
+pub use spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, RewardSpec, SpecError, fnv1a};

@@ -10,6 +10,7 @@
 mod collision;
 mod jacobian;
 mod model;
+mod reach;
 
 pub use collision::Obstacle;
 pub use jacobian::TaskJacobian;

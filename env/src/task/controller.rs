@@ -1,0 +1,136 @@
+//! Controllers: one trait for the built-in laws and for anything else that acts on observations.
+
+use super::episode::{Env, Observation};
+use crate::camera::View;
+use crate::features::FeatureSet;
+use crate::law::{LawConfig, ServoLaw, Solver};
+use crate::target::Target;
+
+/// What a controller is told at the start of an episode: the desired image and depths (the
+/// "teaching by showing" a visual servo needs), the target's known geometry and the period.
+pub struct Task<'a> {
+    pub desired: &'a View,
+    pub desired_depths: &'a [f64],
+    pub target: &'a Target,
+    pub dt: f64,
+    /// The action's bounds, one per component: camera twist (6) or joint velocities.
+    pub action_bounds: &'a [f64],
+}
+
+impl<'a> Task<'a> {
+    /// The task of the env's current episode.
+    pub fn of(env: &'a Env, action_bounds: &'a [f64]) -> Option<Self> {
+        let (desired, desired_depths) = env.desired()?;
+        Some(Self {
+            desired,
+            desired_depths,
+            target: env.target(),
+            dt: env.spec().dt(),
+            action_bounds,
+        })
+    }
+}
+
+/// Anything that turns observations into actions.
+pub trait Controller {
+    fn name(&self) -> String;
+    /// Called after each reset, before the first `act`.
+    fn reset(&mut self, task: &Task) -> Result<(), String>;
+    fn act(&mut self, obs: &Observation) -> Result<Vec<f64>, String>;
+}
+
+/// A built-in servo law (the papers' baselines) as a controller: camera twists.
+pub struct LawController {
+    pub feature: FeatureSet,
+    pub config: LawConfig,
+    law: Option<ServoLaw>,
+}
+
+impl LawController {
+    pub fn new(feature: FeatureSet, config: LawConfig) -> Self {
+        Self {
+            feature,
+            config,
+            law: None,
+        }
+    }
+
+    /// The law the papers pair with a feature set: eq. (20)'s closed form for s_sp, the
+    /// pseudo-inverse law for the others; gain 0.5, saturation 1 m/s and 90 deg/s.
+    pub fn default_for(feature: FeatureSet) -> Self {
+        let solver = match feature {
+            FeatureSet::SSp { .. } => Solver::BlockTriangular,
+            _ => Solver::PseudoInverse,
+        };
+        Self::new(
+            feature,
+            LawConfig {
+                solver,
+                ..LawConfig::default()
+            },
+        )
+    }
+}
+
+impl Controller for LawController {
+    fn name(&self) -> String {
+        serde_json::to_value(&self.feature)
+            .ok()
+            .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(String::from))
+            .unwrap_or_else(|| "law".into())
+    }
+
+    fn reset(&mut self, task: &Task) -> Result<(), String> {
+        if task.action_bounds.len() != 6 {
+            return Err("a servo law outputs camera twists; this env takes joint velocities".into());
+        }
+        let feature = self.feature.build_for(task.target.points.len());
+        let law = ServoLaw::new(
+            feature,
+            self.config.clone(),
+            task.desired.clone(),
+            task.desired_depths.to_vec(),
+            task.target,
+        )
+        .map_err(|e| e.to_string())?;
+        self.law = Some(law);
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &Observation) -> Result<Vec<f64>, String> {
+        let law = self.law.as_ref().ok_or("act before reset")?;
+        let out = law.command(&obs.view, &obs.depths).map_err(|e| e.to_string())?;
+        Ok(out.v.iter().copied().collect())
+    }
+}
+
+/// Sends zero: the do-nothing baseline.
+pub struct Zero(usize);
+
+impl Controller for Zero {
+    fn name(&self) -> String {
+        "zero".into()
+    }
+    fn reset(&mut self, task: &Task) -> Result<(), String> {
+        self.0 = task.action_bounds.len();
+        Ok(())
+    }
+    fn act(&mut self, _: &Observation) -> Result<Vec<f64>, String> {
+        Ok(vec![0.0; self.0])
+    }
+}
+
+/// A controller by name: `default` (the env's own feature set with its paper's law), `zero`,
+/// or a feature set kind (`s_sp`, `s_pp`, `s_t`, `s`, `s_p`, `s_n`, `s_n_st`, `s_cc`, `pbvs`)
+/// with its default law.
+pub fn controller_by_name(name: &str, env_feature: &FeatureSet) -> Result<Box<dyn Controller>, String> {
+    match name {
+        "zero" => Ok(Box::new(Zero(0))),
+        "default" => Ok(Box::new(LawController::default_for(env_feature.clone()))),
+        kind => {
+            let feature: FeatureSet = serde_json::from_value(serde_json::json!({ "kind": kind }))
+                .map_err(|_| format!("unknown controller {kind:?}: use default, zero or a feature set kind"))?;
+            Ok(Box::new(LawController::default_for(feature)))
+        }
+    }
+}

@@ -1,0 +1,100 @@
+//! The versioned env ids, `<Target>-<Plant>-v<N>` (DESIGN §4), and the spec each one builds.
+//!
+//! v1, all targets: the papers' camera (600 px focal lengths, (320, 240), 640 x 480), the desired
+//! image at 0.5 m from the target as in the papers' set-ups scaled to an arm's workspace, initial
+//! poses within +-5 cm (x, y), +-10 cm (z) and 20 degrees of the desired one, ||e||^2 < 1e-4 for
+//! success, 500 steps of 0.04 s (20 s) before truncation, reward `negative_error_v1`.
+
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, RewardSpec, SpecError};
+use crate::camera::Camera;
+use crate::features::{FeatureSet, Marks, Orientation};
+use crate::geometry::PoseVector;
+use crate::plant::{ArmConfig, Dynamics};
+use crate::target::TargetSpec;
+
+const TARGETS: [&str; 5] = ["ThreePoints", "FourPoints", "Sphere", "CCTarget", "SpecialSphere"];
+const PLANTS: [&str; 3] = ["FreeCamera", "Arm", "ArmDynamic"];
+
+/// Every registered env id, in a fixed order.
+pub fn env_ids() -> Vec<String> {
+    TARGETS
+        .iter()
+        .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")))
+        .collect()
+}
+
+/// The spec of a registered env id.
+pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
+    let unknown = || SpecError::UnknownId(id.to_string());
+    let mut parts = id.split('-');
+    let (target, plant, version) = (
+        parts.next().ok_or_else(unknown)?,
+        parts.next().ok_or_else(unknown)?,
+        parts.next().ok_or_else(unknown)?,
+    );
+    if parts.next().is_some() || version != "v1" {
+        return Err(unknown());
+    }
+    let (target_spec, feature, depth) = match target {
+        // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
+        "ThreePoints" => (
+            TargetSpec::ThreePoints { r: 0.1 },
+            FeatureSet::SSp {
+                orientation: Orientation::Xi,
+            },
+            0.47,
+        ),
+        "FourPoints" => (TargetSpec::FourPoints { side: 0.1 }, FeatureSet::SPp { n: None }, 0.5),
+        "Sphere" => (TargetSpec::Sphere { radius: 0.05 }, FeatureSet::S, 0.5),
+        "CCTarget" => (
+            TargetSpec::CcTarget {
+                radius: 0.05,
+                mark: None,
+            },
+            FeatureSet::SCc,
+            0.5,
+        ),
+        "SpecialSphere" => (
+            TargetSpec::SpecialSphere {
+                radius: 0.05,
+                angle: None,
+            },
+            FeatureSet::SN { marks: Marks::Surface },
+            0.5,
+        ),
+        _ => return Err(unknown()),
+    };
+    let plant = match plant {
+        "FreeCamera" => PlantSpec::FreeCamera { dt: 0.04 },
+        "Arm" => PlantSpec::Arm(Box::default()),
+        "ArmDynamic" => PlantSpec::Arm(Box::new(ArmConfig {
+            dynamics: Dynamics::Dynamic,
+            ..ArmConfig::default()
+        })),
+        _ => return Err(unknown()),
+    };
+    Ok(EnvSpec {
+        id: id.to_string(),
+        target: target_spec,
+        plant,
+        camera: Camera::default(),
+        calibration_error: None,
+        pixel_noise: 0.0,
+        feature,
+        desired: PoseVector {
+            t: [0.0, 0.0, depth],
+            tu: [0.0; 3],
+        },
+        initial: InitialPoses {
+            translation: [0.05, 0.05, 0.1],
+            rotation: 20f64.to_radians(),
+        },
+        depths: DepthInfo::True,
+        action: ActionSpec::CameraTwist,
+        twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
+        threshold: 1e-4,
+        max_steps: 500,
+        max_cond_j: 1e4,
+        reward: RewardSpec::NegativeErrorV1,
+    })
+}

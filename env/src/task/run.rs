@@ -1,0 +1,90 @@
+//! One episode of a controller on an env: the trace and the summary `servoarena run` prints.
+
+use super::controller::{Controller, Task};
+use super::episode::{Env, EnvError, Reason, ResetOptions};
+use serde::Serialize;
+
+/// One step of the trace.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TraceStep {
+    pub k: usize,
+    pub action: Vec<f64>,
+    pub reward: f64,
+    pub e2: f64,
+    pub s: Vec<f64>,
+    pub q: Vec<f64>,
+    pub state_hash: String,
+}
+
+/// How an episode went.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeSummary {
+    pub env: String,
+    pub spec_hash: String,
+    pub controller: String,
+    pub seed: u64,
+    pub steps: usize,
+    #[serde(rename = "return")]
+    pub episode_return: f64,
+    pub reason: Option<Reason>,
+    pub is_success: bool,
+    pub final_e2: f64,
+    /// Set when the controller failed to produce an action (the episode stops there).
+    pub controller_error: Option<String>,
+    pub state_hash: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeRun {
+    pub trace: Vec<TraceStep>,
+    pub summary: EpisodeSummary,
+}
+
+/// Runs `controller` on `env` from `reset(seed)` to the end of the episode.
+pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, seed: u64) -> Result<EpisodeRun, EnvError> {
+    let (mut obs, mut info) = env.reset(Some(seed), &ResetOptions::default())?;
+    let bounds = env.action_bounds();
+    let task = Task::of(env, &bounds).expect("reset gives an episode");
+    let mut controller_error = controller.reset(&task).err();
+    let mut trace = Vec::new();
+    let mut ret = 0.0;
+    while controller_error.is_none() {
+        let action = match controller.act(&obs) {
+            Ok(a) => a,
+            Err(e) => {
+                controller_error = Some(e);
+                break;
+            }
+        };
+        let step = env.step(&action)?;
+        ret += step.reward;
+        trace.push(TraceStep {
+            k: step.info.step,
+            action,
+            reward: step.reward,
+            e2: step.info.e2,
+            s: step.obs.s.clone(),
+            q: step.obs.q.clone(),
+            state_hash: step.info.state_hash.clone(),
+        });
+        obs = step.obs;
+        info = step.info;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    let summary = EpisodeSummary {
+        env: env.spec().id.clone(),
+        spec_hash: env.spec_hash().to_string(),
+        controller: controller.name(),
+        seed,
+        steps: info.step,
+        episode_return: ret,
+        is_success: info.is_success == Some(true),
+        reason: info.reason,
+        final_e2: info.e2,
+        controller_error,
+        state_hash: info.state_hash,
+    };
+    Ok(EpisodeRun { trace, summary })
+}

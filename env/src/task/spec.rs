@@ -1,0 +1,193 @@
+//! An env spec: everything that defines a versioned scenario, and its hash.
+//!
+//! A spec is data (JSON in and out). Any change to what it builds — dynamics, reward,
+//! observation, limits, termination — is a new version of the env id (DESIGN §4); the hash of
+//! the spec's canonical JSON goes into every result so that runs of different specs never mix.
+
+use crate::camera::{Camera, Intrinsics};
+use crate::features::FeatureSet;
+use crate::geometry::PoseVector;
+use crate::plant::ArmConfig;
+use crate::target::TargetSpec;
+use serde::{Deserialize, Serialize};
+
+/// What moves the camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlantSpec {
+    /// The camera is the robot, wTc <- wTc exp(v dt).
+    FreeCamera {
+        #[serde(default = "period")]
+        dt: f64,
+    },
+    /// The arm, with the camera on its flange.
+    Arm(Box<ArmConfig>),
+}
+
+fn period() -> f64 {
+    0.04
+}
+
+/// What an action is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActionSpec {
+    /// (v, w) of the camera in the camera frame, bounded per axis (m/s, rad/s).
+    #[default]
+    CameraTwist,
+    /// Joint velocities (rad/s), bounded by the joints' velocity limits (arm only).
+    JointVelocities,
+}
+
+/// The seeded distribution of initial poses: c*Tc = (t, theta-u) with t uniform in
+/// [-translation, translation] per axis and a rotation about a uniformly random axis by an
+/// angle uniform in [0, rotation]. Draws where the target is not fully visible, or (arm) the
+/// pose is out of reach, outside the joint limits or in contact, are rejected and redrawn.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialPoses {
+    /// m, per axis of the desired camera frame.
+    pub translation: [f64; 3],
+    /// rad.
+    pub rotation: f64,
+}
+
+/// The depths the controllers are given with each observation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthInfo {
+    /// The true depth of every point at the current pose (the papers' simulations).
+    #[default]
+    True,
+    /// The depths at the desired pose, constant over the episode.
+    Desired,
+}
+
+/// The reward, versioned with the spec (see `reward.rs`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RewardSpec {
+    /// r = -||e|| each step; a failure that ends the episode costs the steps it leaves, at 1 each.
+    NegativeErrorV1,
+}
+
+/// A scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvSpec {
+    /// `<Target>-<Plant>-v<N>`.
+    pub id: String,
+    pub target: TargetSpec,
+    pub plant: PlantSpec,
+    /// The true camera (the papers' 600/600/320/240 perspective camera, 640 x 480, by default;
+    /// fish-eye and paracatadioptric through xi of the unified model).
+    #[serde(default)]
+    pub camera: Camera,
+    /// Relative errors on the intrinsics the controllers' view is read with.
+    #[serde(default)]
+    pub calibration_error: Option<Intrinsics>,
+    /// Standard deviation of Gaussian noise on measured pixel coordinates (px).
+    #[serde(default)]
+    pub pixel_noise: f64,
+    /// The feature set observed (and scored).
+    pub feature: FeatureSet,
+    /// c*To: the target in the desired camera frame.
+    pub desired: PoseVector,
+    pub initial: InitialPoses,
+    #[serde(default)]
+    pub depths: DepthInfo,
+    #[serde(default)]
+    pub action: ActionSpec,
+    /// Bounds of a camera-twist action per axis: (m/s, rad/s).
+    #[serde(default = "twist_bounds")]
+    pub twist_bounds: [f64; 2],
+    /// Success when ||e||^2 falls below this.
+    pub threshold: f64,
+    /// Steps before the episode is truncated.
+    pub max_steps: usize,
+    /// The episode ends as `singular` when cond(J) of the arm exceeds this.
+    #[serde(default = "max_cond")]
+    pub max_cond_j: f64,
+    pub reward: RewardSpec,
+}
+
+fn twist_bounds() -> [f64; 2] {
+    [1.0, std::f64::consts::FRAC_PI_2]
+}
+fn max_cond() -> f64 {
+    1e4
+}
+
+/// Why a spec cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    #[error("unknown env id {0:?} (see `servoarena envs`)")]
+    UnknownId(String),
+    #[error("invalid env spec: {0}")]
+    Invalid(String),
+    #[error("invalid env spec: {0}")]
+    Parse(#[from] serde_json::Error),
+}
+
+impl EnvSpec {
+    pub fn from_json(text: &str) -> Result<Self, SpecError> {
+        let s: Self = serde_json::from_str(text)?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn validate(&self) -> Result<(), SpecError> {
+        let bad = |m: &str| Err(SpecError::Invalid(m.to_string()));
+        if !(self.pixel_noise >= 0.0 && self.pixel_noise.is_finite()) {
+            return bad("pixel_noise must be finite and non-negative");
+        }
+        if !(self.threshold > 0.0 && self.threshold.is_finite()) {
+            return bad("threshold must be positive");
+        }
+        if self.max_steps == 0 || self.max_steps > 1_000_000 {
+            return bad("max_steps must be in 1..=1000000");
+        }
+        if !self.twist_bounds.iter().all(|b| *b > 0.0 && b.is_finite()) {
+            return bad("twist_bounds must be positive");
+        }
+        let i = &self.initial;
+        if !(i.translation.iter().all(|t| *t >= 0.0 && t.is_finite())
+            && (0.0..=std::f64::consts::PI).contains(&i.rotation))
+        {
+            return bad("initial.translation must be non-negative and initial.rotation in [0, pi]");
+        }
+        if let PlantSpec::FreeCamera { dt } = self.plant {
+            if !(dt > 0.0 && dt <= 1.0) {
+                return bad("dt must be in (0, 1] s");
+            }
+            if self.action == ActionSpec::JointVelocities {
+                return bad("a free camera takes camera twists, not joint velocities");
+            }
+        }
+        Ok(())
+    }
+
+    /// The control period (s).
+    pub fn dt(&self) -> f64 {
+        match &self.plant {
+            PlantSpec::FreeCamera { dt } => *dt,
+            PlantSpec::Arm(a) => a.control_period,
+        }
+    }
+
+    /// FNV-1a (64 bit) of the canonical JSON, as 16 hex digits.
+    pub fn hash(&self) -> String {
+        let json = serde_json::to_string(self).expect("a spec serialises");
+        format!("{:016x}", fnv1a(json.as_bytes()))
+    }
+}
+
+/// FNV-1a, 64 bit: small, stable across platforms and Rust versions (unlike `DefaultHasher`).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
