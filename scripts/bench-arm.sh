@@ -12,6 +12,8 @@ if ! "$PY" -c 'import gymnasium, mujoco, numpy' 2>/dev/null; then
     "$PY" -m pip install -q "gymnasium[mujoco]" numpy
 fi
 
+# The peer runs before and after ours; the ratio uses the mean of the two (this machine's rate
+# drifts between runs).
 peer="$("$PY" scripts/bench_peer.py "$@")"
 echo "$peer"
 
@@ -25,10 +27,14 @@ if ! ours="$("$BIN" bench-envs --json)"; then
     exit 1
 fi
 echo "$ours"
+peer2="$("$PY" scripts/bench_peer.py "$@")"
+echo "$peer2"
 
-PEER_JSON="$peer" OURS="$ours" "$PY" - <<'EOF'
+PEER_JSON="$peer" PEER2_JSON="$peer2" OURS="$ours" "$PY" - <<'EOF'
 import json, os
 peer = json.loads(os.environ["PEER_JSON"])
+peer2 = json.loads(os.environ["PEER2_JSON"])
+peer["steps_per_s"] = (peer["steps_per_s"] + peer2["steps_per_s"]) / 2
 for line in os.environ["OURS"].splitlines():
     try:
         row = json.loads(line)
@@ -36,6 +42,6 @@ for line in os.environ["OURS"].splitlines():
         continue
     if isinstance(row, dict) and "env" in row and "steps_per_s" in row:
         ratio = row["steps_per_s"] / peer["steps_per_s"]
-        print(f'{row["env"]}: {row["steps_per_s"]:.0f} steps/s = {ratio:.2f}x '
+        print(f'{row["env"]} ({row.get("actions", "")}): {row["steps_per_s"]:.0f} steps/s = {ratio:.2f}x '
               f'{peer["peer"]} ({peer["steps_per_s"]:.0f})')
 EOF

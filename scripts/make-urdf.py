@@ -21,7 +21,7 @@ LOWER, UPPER = -math.pi, math.pi
 RADIUS = [0.06, 0.054, 0.04, 0.045, 0.045, 0.04]
 NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
 LINKS = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]
-# The camera body on the flange: a 6 cm x 4 cm x 3 cm box, 0.2 kg, centred 1.5 cm out along z.
+# The camera body on the flange: a 6 cm x 4 cm x 3 cm box, 0.2 kg, from the flange 3 cm out along z.
 CAMERA = (0.06, 0.04, 0.03, 0.2)
 
 
@@ -74,12 +74,29 @@ def main():
     lines += link("base_link", 4.0, (0, 0, 0.05), base_i,
                   [((0, 0, 0.045), (0, 0, 0), '<cylinder radius="0.075" length="0.09"/>')])
     parent, origin, rpy = "base_link", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    w, h, depth, m_cam = CAMERA
     for i in range(6):
         seg = (A[i], 0.0, D[i])
         com = tuple(c / 2 for c in seg)
-        lines += link(LINKS[i], MASS[i], com, rod(MASS[i], RADIUS[i], seg),
-                      [(com, capsule_rpy(seg),
-                        f'<capsule radius="{f(RADIUS[i])}" length="{f(math.sqrt(A[i] ** 2 + D[i] ** 2))}"/>')])
+        mass, inertia = MASS[i], rod(MASS[i], RADIUS[i], seg)
+        collisions = [(com, capsule_rpy(seg),
+                       f'<capsule radius="{f(RADIUS[i])}" length="{f(math.sqrt(A[i] ** 2 + D[i] ** 2))}"/>')]
+        if i == 5:
+            # The camera body rides on the last link, just past the flange (fewer Rapier links make
+            # a cheaper mass matrix; tool0 stays as an empty frame).
+            cam_com = (0.0, 0.0, D[5] + depth / 2)
+            total = mass + m_cam
+            both = tuple((mass * a + m_cam * b) / total for a, b in zip(com, cam_com))
+            cam_i = [m_cam * (h * h + depth * depth) / 12, m_cam * (w * w + depth * depth) / 12,
+                     m_cam * (w * w + h * h) / 12]
+            # Parallel axes: both centres lie on the z axis of the link.
+            dz_w, dz_c = com[2] - both[2], cam_com[2] - both[2]
+            inertia = [[inertia[0][0] + mass * dz_w ** 2 + cam_i[0] + m_cam * dz_c ** 2, 0, 0],
+                       [0, inertia[1][1] + mass * dz_w ** 2 + cam_i[1] + m_cam * dz_c ** 2, 0],
+                       [0, 0, inertia[2][2] + cam_i[2]]]
+            mass, com = total, both
+            collisions.append((cam_com, (0, 0, 0), f'<box size="{f(w)} {f(h)} {f(depth)}"/>'))
+        lines += link(LINKS[i], mass, com, inertia, collisions)
         lines += [f'  <joint name="{NAMES[i]}_joint" type="revolute">',
                   f'    <parent link="{parent}"/>',
                   f'    <child link="{LINKS[i]}"/>',
@@ -88,13 +105,8 @@ def main():
                   f'    <limit lower="{f(LOWER)}" upper="{f(UPPER)}" effort="{f(EFFORT[i])}" velocity="{f(VELOCITY)}"/>',
                   "  </joint>"]
         parent, origin, rpy = LINKS[i], seg, (ALPHA[i], 0.0, 0.0)
-    # tool0: the flange frame (DH frame 6), carrying the camera body.
-    w, h, depth, m = CAMERA
-    cam_i = [[m * (h * h + depth * depth) / 12, 0, 0], [0, m * (w * w + depth * depth) / 12, 0],
-             [0, 0, m * (w * w + h * h) / 12]]
-    lines += link("tool0", m, (0, 0, depth / 2), cam_i,
-                  [((0, 0, depth / 2), (0, 0, 0), f'<box size="{f(w)} {f(h)} {f(depth)}"/>')])
-    lines += ['  <joint name="flange_joint" type="fixed">',
+    # tool0: the flange frame (DH frame 6), an empty frame the camera is mounted on.
+    lines += ['  <link name="tool0"/>','  <joint name="flange_joint" type="fixed">',
               f'    <parent link="{parent}"/>',
               '    <child link="tool0"/>',
               f'    <origin xyz="{" ".join(f(c) for c in origin)}" rpy="{" ".join(f(c) for c in rpy)}"/>',

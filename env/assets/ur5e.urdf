@@ -105,13 +105,17 @@
   </joint>
   <link name="wrist_3_link">
     <inertial>
-      <origin xyz="0 0 0.0498" rpy="0 0 0"/>
-      <mass value="0.365"/>
-      <inertia ixx="0.0004477382" ixy="0" ixz="0" iyy="0.0004477382" iyz="0" izz="0.000292"/>
+      <origin xyz="0 0 0.0727380530973" rpy="0 0 0"/>
+      <mass value="0.565"/>
+      <inertia ixx="0.00103193569853" ixy="0" ixz="0" iyy="0.00106526903186" iyz="0" izz="0.000378666666667"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.0498" rpy="0 0 0"/>
       <geometry><capsule radius="0.04" length="0.0996"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1146" rpy="0 0 0"/>
+      <geometry><box size="0.06 0.04 0.03"/></geometry>
     </collision>
   </link>
   <joint name="wrist_3_joint" type="revolute">
@@ -121,17 +125,7 @@
     <axis xyz="0 0 1"/>
     <limit lower="-3.14159265359" upper="3.14159265359" effort="28" velocity="3.14159265359"/>
   </joint>
-  <link name="tool0">
-    <inertial>
-      <origin xyz="0 0 0.015" rpy="0 0 0"/>
-      <mass value="0.2"/>
-      <inertia ixx="4.16666666667e-05" ixy="0" ixz="0" iyy="7.5e-05" iyz="0" izz="8.66666666667e-05"/>
-    </inertial>
-    <collision>
-      <origin xyz="0 0 0.015" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.04 0.03"/></geometry>
-    </collision>
-  </link>
+  <link name="tool0"/>
   <joint name="flange_joint" type="fixed">
     <parent link="wrist_3_link"/>
     <child link="tool0"/>

@@ -78,7 +78,7 @@ fn camera_jacobian_equals_finite_differences_on_random_configurations() {
     for _ in 0..100 {
         let q = random_q(&mut rng);
         arm.set_configuration(&q);
-        let j = arm.jacobian().j;
+        let j = arm.jacobian().j.clone();
         let c0 = arm.camera_pose();
         for k in 0..6 {
             let mut qp = q.clone();

@@ -1,7 +1,11 @@
 //! `servoarena`: the command-line entry point (inspection tools and benchmarks; the HTTP server
 //! comes with the server issue).
 
+mod alloc_count;
 mod cli;
+
+#[global_allocator]
+static ALLOC: alloc_count::Counting = alloc_count::Counting;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -48,6 +52,17 @@ enum Command {
         #[arg(long)]
         summary_only: bool,
     },
+    /// Env steps per second in-process (FreeCamera, Arm, ArmDynamic) and heap per env instance.
+    BenchEnvs {
+        #[arg(long, default_value_t = 100_000)]
+        steps: usize,
+        /// One JSON line per figure.
+        #[arg(long)]
+        json: bool,
+        /// Only this env id.
+        #[arg(long)]
+        env: Option<String>,
+    },
     /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
     Bench {
         /// Timed repetitions per measurement.
@@ -69,6 +84,7 @@ fn main() -> ExitCode {
             summary_only,
         } => cli::episode::run(&env, &controller, seed, summary_only),
         Command::Bench { iterations } => cli::bench::run(iterations),
+        Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

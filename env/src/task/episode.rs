@@ -10,7 +10,7 @@
 //! still succeed.
 
 use super::reward::reward;
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, PlantSpec, SpecError, fnv1a};
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, PlantSpec, SpecError};
 use crate::camera::{Camera, View};
 use crate::features::{Estimates, Feature};
 use crate::geometry::{Pose, PoseVector, rotation_from_theta_u};
@@ -75,9 +75,15 @@ pub struct Info {
     /// Whether the action was outside its bounds and clipped.
     pub action_clipped: bool,
     pub arm: Option<ArmReport>,
-    /// FNV-1a of the plant state and the observation (16 hex digits).
-    pub state_hash: String,
-    pub spec_hash: String,
+    /// FNV-1a of the plant state and the observation (16 hex digits on the wire).
+    #[serde(serialize_with = "hex")]
+    pub state_hash: u64,
+    #[serde(serialize_with = "hex")]
+    pub spec_hash: u64,
+}
+
+fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{h:016x}"))
 }
 
 /// One step's result.
@@ -156,12 +162,14 @@ struct Episode {
     k: usize,
     done: bool,
     last: Observation,
+    /// ||e|| of `last`.
+    e_norm: f64,
 }
 
 /// A scenario that runs episodes.
 pub struct Env {
     spec: Arc<EnvSpec>,
-    spec_hash: String,
+    spec_hash: u64,
     target: Target,
     feature: Box<dyn Feature>,
     truth: Camera,
@@ -215,8 +223,8 @@ impl Env {
         &self.spec
     }
 
-    pub fn spec_hash(&self) -> &str {
-        &self.spec_hash
+    pub fn spec_hash(&self) -> u64 {
+        self.spec_hash
     }
 
     pub fn target(&self) -> &Target {
@@ -334,8 +342,9 @@ impl Env {
                         k: 0,
                         done: false,
                         last: empty_observation(),
+                        e_norm: f64::NAN,
                     };
-                    episode.last = self
+                    (episode.last, episode.e_norm) = self
                         .observe(&episode, rng)
                         .map_err(|e| EnvError::NoInitialPose(format!("the feature cannot be computed: {e}")))?;
                     return Ok(episode);
@@ -357,8 +366,8 @@ impl Env {
         }
     }
 
-    /// The image, the spec's feature and the depths at the current pose.
-    fn observe(&self, ep: &Episode, rng: &mut ChaCha8Rng) -> Result<Observation, String> {
+    /// The image, the spec's feature and the depths at the current pose, and ||e||.
+    fn observe(&self, ep: &Episode, rng: &mut ChaCha8Rng) -> Result<(Observation, f64), String> {
         let c_t_o = ep.plant.camera_pose().inverse() * ep.w_t_o;
         let sigma = ep.pixel_noise;
         let mut noise = || {
@@ -383,13 +392,15 @@ impl Env {
             Plant::Free(_) => Vec::new(),
             Plant::Arm(a) => a.q().to_vec(),
         };
-        Ok(Observation {
-            s: m.s.iter().copied().collect(),
-            s_star: ep.s_star.iter().copied().collect(),
+        let e_norm = self.feature.error(&m.s, &ep.s_star).norm();
+        let obs = Observation {
+            s: m.s.data.into(),
+            s_star: ep.s_star.as_slice().to_vec(),
             q,
             view,
             depths,
-        })
+        };
+        Ok((obs, e_norm))
     }
 
     /// The action's length and bounds: a camera twist (6) or one velocity per joint.
@@ -436,23 +447,25 @@ impl Env {
         };
         ep.k += 1;
         let observed = self.observe(&ep, &mut rng);
-        let e_norm = |obs: &Observation| self.feature.error(&DVector::from_vec(obs.s.clone()), &ep.s_star).norm();
         let reason = if let Some(c) = report.as_ref().and_then(|r| r.collision.clone()) {
             Some(Reason::Collision(c))
         } else if let Err(e) = &observed {
             Some(Reason::TargetLost(e.clone()))
-        } else if report.as_ref().is_some_and(|r| r.cond_j.is_nan() || r.cond_j > self.spec.max_cond_j) {
+        } else if report
+            .as_ref()
+            .is_some_and(|r| r.cond_j.is_nan() || r.cond_j > self.spec.max_cond_j)
+        {
             Some(Reason::Singular)
-        } else if observed.as_ref().is_ok_and(|o| e_norm(o).powi(2) < self.spec.threshold) {
+        } else if observed.as_ref().is_ok_and(|(_, e)| e * e < self.spec.threshold) {
             Some(Reason::Success)
         } else {
             None
         };
         // A lost target leaves the last image as the observation.
-        if let Ok(obs) = observed {
-            ep.last = obs;
+        if let Ok((obs, e)) = observed {
+            (ep.last, ep.e_norm) = (obs, e);
         }
-        let e = e_norm(&ep.last);
+        let e = ep.e_norm;
         let failed = matches!(
             reason,
             Some(Reason::Collision(_) | Reason::TargetLost(_) | Reason::Singular)
@@ -481,16 +494,15 @@ impl Env {
     }
 
     fn info(&self, ep: &Episode, reason: Option<Reason>, action_clipped: bool, arm: Option<ArmReport>) -> Info {
-        let e = self.feature.error(&DVector::from_vec(ep.last.s.clone()), &ep.s_star);
         Info {
             step: ep.k,
-            e2: e.norm_squared(),
+            e2: ep.e_norm * ep.e_norm,
             is_success: reason.as_ref().map(|r| *r == Reason::Success),
             reason,
             action_clipped,
             arm,
-            state_hash: format!("{:016x}", state_hash(ep)),
-            spec_hash: self.spec_hash.clone(),
+            state_hash: state_hash(ep),
+            spec_hash: self.spec_hash,
         }
     }
 }
@@ -611,15 +623,15 @@ fn empty_observation() -> Observation {
 
 /// FNV-1a over the bits of the step count, the camera pose, the joint state and s.
 fn state_hash(ep: &Episode) -> u64 {
-    let mut bytes = Vec::with_capacity(256);
-    bytes.extend((ep.k as u64).to_le_bytes());
+    let mut h = Fnv1a::default();
+    h.write(&(ep.k as u64).to_le_bytes());
     let m = ep.plant.camera_pose().to_homogeneous();
-    let joints: Vec<f64> = match &ep.plant {
-        Plant::Free(_) => Vec::new(),
-        Plant::Arm(a) => a.q().iter().chain(a.q_dot()).copied().collect(),
+    let joints: &[&[f64]] = match &ep.plant {
+        Plant::Free(_) => &[],
+        Plant::Arm(a) => &[a.q(), a.q_dot()],
     };
-    for x in m.iter().chain(&joints).chain(&ep.last.s) {
-        bytes.extend(x.to_bits().to_le_bytes());
+    for x in m.iter().chain(joints.iter().flat_map(|j| j.iter())).chain(&ep.last.s) {
+        h.write(&x.to_bits().to_le_bytes());
     }
-    fnv1a(&bytes)
+    h.0
 }

@@ -13,14 +13,20 @@ pub struct TraceStep {
     pub e2: f64,
     pub s: Vec<f64>,
     pub q: Vec<f64>,
-    pub state_hash: String,
+    #[serde(serialize_with = "hex")]
+    pub state_hash: u64,
+}
+
+fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{h:016x}"))
 }
 
 /// How an episode went.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeSummary {
     pub env: String,
-    pub spec_hash: String,
+    #[serde(serialize_with = "hex")]
+    pub spec_hash: u64,
     pub controller: String,
     pub seed: u64,
     pub steps: usize,
@@ -31,7 +37,8 @@ pub struct EpisodeSummary {
     pub final_e2: f64,
     /// Set when the controller failed to produce an action (the episode stops there).
     pub controller_error: Option<String>,
-    pub state_hash: String,
+    #[serde(serialize_with = "hex")]
+    pub state_hash: u64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -65,7 +72,7 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, seed: u64) ->
             e2: step.info.e2,
             s: step.obs.s.clone(),
             q: step.obs.q.clone(),
-            state_hash: step.info.state_hash.clone(),
+            state_hash: step.info.state_hash,
         });
         obs = step.obs;
         info = step.info;
@@ -75,7 +82,7 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, seed: u64) ->
     }
     let summary = EpisodeSummary {
         env: env.spec().id.clone(),
-        spec_hash: env.spec_hash().to_string(),
+        spec_hash: env.spec_hash(),
         controller: controller.name(),
         seed,
         steps: info.step,

@@ -175,19 +175,28 @@ impl EnvSpec {
         }
     }
 
-    /// FNV-1a (64 bit) of the canonical JSON, as 16 hex digits.
-    pub fn hash(&self) -> String {
-        let json = serde_json::to_string(self).expect("a spec serialises");
-        format!("{:016x}", fnv1a(json.as_bytes()))
+    /// FNV-1a (64 bit) of the canonical JSON.
+    pub fn hash(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        h.write(serde_json::to_string(self).expect("a spec serialises").as_bytes());
+        h.0
     }
 }
 
 /// FNV-1a, 64 bit: small, stable across platforms and Rust versions (unlike `DefaultHasher`).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
     }
-    h
+}
+
+impl Fnv1a {
+    pub fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= *b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
 }

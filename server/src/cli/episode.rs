@@ -20,7 +20,7 @@ pub fn envs(full: bool) -> Result<(), Box<dyn std::error::Error>> {
         if full {
             println!("{}", serde_json::to_string(&spec)?);
         } else {
-            println!("{id}\t{}", spec.hash());
+            println!("{id}\t{:016x}", spec.hash());
         }
     }
     Ok(())

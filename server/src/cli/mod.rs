@@ -1,5 +1,6 @@
 //! The subcommands.
 
 pub mod bench;
+pub mod bench_envs;
 pub mod episode;
 pub mod inspect;

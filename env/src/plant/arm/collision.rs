@@ -55,8 +55,13 @@ pub(super) fn first_contact(
         let collider = &colliders[c];
         let local = collider.position_wrt_parent().copied().unwrap_or_default();
         let pose = *multibody.link(link)?.local_to_world() * local;
+        let aabb = collider.shape().compute_aabb(&pose);
         for (o, name) in obstacles {
             let obstacle = &colliders[*o];
+            // Bounding boxes first: most pairs are far apart.
+            if !aabb.intersects(&obstacle.compute_aabb()) {
+                continue;
+            }
             if query::intersection_test(&pose, collider.shape(), obstacle.position(), obstacle.shape())
                 .is_ok_and(|i| i.intersecting)
             {

@@ -2,7 +2,7 @@
 //! joint velocities.
 
 use crate::geometry::{Pose, skew};
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 
 /// J (6 x n) with v_c = J q_dot: rows (v, w) of the camera, in the camera frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -35,28 +35,54 @@ impl TaskJacobian {
         Self { j }
     }
 
-    /// q_dot = J^T (J J^T + mu^2 I)^-1 v: the least-squares joint velocities, damped so that they
-    /// stay bounded near singularities (Nakamura-Hanafusa / Wampler).
+    /// The Gram matrix of the smaller side: J^T J (n x n) when n <= 6, else J J^T (6 x 6). Its
+    /// eigenvalues are the squared singular values of J that can be non-zero.
+    fn gram(&self) -> (DMatrix<f64>, bool) {
+        let n = self.j.ncols();
+        let small = n <= 6;
+        let m = if small { n } else { 6 };
+        let mut g = DMatrix::zeros(m, m);
+        for a in 0..m {
+            for b in a..m {
+                let x = if small {
+                    self.j.column(a).dot(&self.j.column(b))
+                } else {
+                    self.j.row(a).dot(&self.j.row(b))
+                };
+                g[(a, b)] = x;
+                g[(b, a)] = x;
+            }
+        }
+        (g, small)
+    }
+
+    /// Damped least squares, the joint velocities minimising ||J q_dot - v||^2 + mu^2 ||q_dot||^2
+    /// (Nakamura-Hanafusa, Wampler): (J^T J + mu^2 I)^-1 J^T v, or J^T (J J^T + mu^2 I)^-1 v
+    /// for a redundant arm. Zero when the system cannot be solved (mu = 0 at a singularity).
     pub fn dls(&self, v: &Vector6<f64>, mu: f64) -> DVector<f64> {
-        let jjt: Matrix6<f64> = (&self.j * self.j.transpose()).fixed_view::<6, 6>(0, 0).into_owned();
-        let a = jjt + Matrix6::identity() * (mu * mu);
-        match a.cholesky() {
-            Some(c) => self.j.transpose() * DVector::from_column_slice(c.solve(v).as_slice()),
-            None => DVector::zeros(self.j.ncols()),
+        let (mut g, small) = self.gram();
+        for i in 0..g.nrows() {
+            g[(i, i)] += mu * mu;
+        }
+        let v = DVector::from_column_slice(v.as_slice());
+        let Some(c) = g.cholesky() else {
+            return DVector::zeros(self.j.ncols());
+        };
+        if small {
+            c.solve(&(self.j.transpose() * v))
+        } else {
+            self.j.transpose() * c.solve(&v)
         }
     }
 
-    /// Yoshikawa's manipulability sqrt(det(J J^T)).
-    pub fn manipulability(&self) -> f64 {
-        (&self.j * self.j.transpose()).determinant().max(0.0).sqrt()
-    }
-
-    /// sigma_max / sigma_min of J (infinite at a singularity).
-    pub fn condition_number(&self) -> f64 {
-        let s = self.j.singular_values();
-        let (max, min) = s
+    /// Yoshikawa's manipulability sqrt(det(J J^T)) (sqrt(det(J^T J)) for an arm of fewer than
+    /// six joints), and the condition number sigma_max / sigma_min of J (infinite when singular).
+    pub fn manipulability_and_condition(&self) -> (f64, f64) {
+        let ev = self.gram().0.symmetric_eigenvalues();
+        let (max, min) = ev
             .iter()
             .fold((0.0f64, f64::INFINITY), |(a, b), x| (a.max(*x), b.min(*x)));
-        if min > 0.0 { max / min } else { f64::INFINITY }
+        let w = ev.iter().map(|x| x.max(0.0)).product::<f64>().sqrt();
+        (w, if min > 0.0 { (max / min).sqrt() } else { f64::INFINITY })
     }
 }

@@ -175,6 +175,7 @@ pub struct Arm {
     q_dot: Vec<f64>,
     /// The drives' reference: the integral of the commanded joint velocities (dynamic mode).
     q_ref: Vec<f64>,
+    jacobian: TaskJacobian,
 }
 
 impl Arm {
@@ -273,6 +274,9 @@ impl Arm {
             q: vec![0.0; n],
             q_dot: vec![0.0; n],
             q_ref: vec![0.0; n],
+            jacobian: TaskJacobian {
+                j: nalgebra::DMatrix::zeros(6, n),
+            },
         };
         arm.set_configuration(q);
         if arm.config.dynamics == Dynamics::Dynamic {
@@ -332,6 +336,7 @@ impl Arm {
         let (m, _) = multibody_joints.get_mut(self.mb).expect("the arm's multibody");
         m.forward_kinematics(bodies, false);
         m.update_rigid_bodies(bodies, false);
+        self.jacobian = self.jacobian_at(None);
     }
 
     fn configure_motors(&mut self) {
@@ -345,6 +350,23 @@ impl Arm {
         }
     }
 
+    /// The joint torques that hold the arm against gravity, tau = -sum_i J_i^T m_i g over the
+    /// links' centres of mass (Rapier's body Jacobians are at the centres of mass).
+    fn gravity_torques(&self) -> Vec<f64> {
+        let m = self.multibody();
+        let g = self.world.gravity;
+        let mut tau = vec![0.0; self.dofs.len()];
+        for link in m.links().skip(1) {
+            let mass = self.world.bodies[link.rigid_body_handle()].mass();
+            let j = m.body_jacobian(link.link_id());
+            for (t, &a) in tau.iter_mut().zip(&self.dofs) {
+                let f = mass * (j[(0, a)] * g.x + j[(1, a)] * g.y + j[(2, a)] * g.z);
+                *t -= f as f64;
+            }
+        }
+        tau
+    }
+
     /// wTe: the end-effector frame in the base (world) frame.
     pub fn end_effector_pose(&self) -> Pose {
         pose_from_rapier(self.multibody().link(self.ee).expect("ee link").local_to_world()) * self.model.ee_offset
@@ -355,9 +377,10 @@ impl Arm {
         self.end_effector_pose() * self.hand_eye
     }
 
-    /// The camera-point Jacobian, 6 x n, in the camera frame: v_c = J q_dot.
-    pub fn jacobian(&self) -> TaskJacobian {
-        self.jacobian_at(None)
+    /// The camera-point Jacobian, 6 x n, in the camera frame: v_c = J q_dot (kept up to date
+    /// with the configuration).
+    pub fn jacobian(&self) -> &TaskJacobian {
+        &self.jacobian
     }
 
     /// The Jacobian at the current configuration displaced by `dq` (the state is not touched):
@@ -440,21 +463,22 @@ impl Arm {
             }
             Dynamics::Dynamic => self.step_dynamics(&q_dot),
         }
-        let j = self.jacobian();
+        let (manipulability, cond_j) = self.jacobian().manipulability_and_condition();
         ArmReport {
             q: self.q.clone(),
             q_dot: self.q_dot.clone(),
             q_dot_command: q_dot,
             joint_limits,
             saturation,
-            manipulability: j.manipulability(),
-            cond_j: j.condition_number(),
+            manipulability,
+            cond_j,
             collision: self.collision(),
         }
     }
 
-    /// The drives: a stiff position loop on the integrated command plus velocity feed-forward,
-    /// as a velocity-controlled industrial arm runs them; torque clipped to the effort limits.
+    /// The drives: a stiff position loop on the integrated command, velocity feed-forward and
+    /// gravity compensation, as a velocity-controlled industrial arm runs them; the torque is
+    /// clipped to the effort limits.
     fn step_dynamics(&mut self, q_dot: &[f64]) {
         let (links, dofs) = (self.links.clone(), self.dofs.clone());
         let limits = self.model.limits.clone();
@@ -464,14 +488,17 @@ impl Arm {
             for (r, v) in self.q_ref.iter_mut().zip(q_dot) {
                 *r += v * h;
             }
+            let hold = self.gravity_torques();
             let q_ref = self.q_ref.clone();
             let m = self.multibody_mut();
-            for ((&l, v), r) in links.iter().zip(q_dot).zip(&q_ref) {
+            for (((&l, v), r), g) in links.iter().zip(q_dot).zip(&q_ref).zip(&hold) {
+                // Gravity feed-forward enters as an offset of the position target: k (r + g/k - q).
+                let target = (*r + g / k as f64) as f32;
                 m.link_mut(l)
                     .expect("link")
                     .joint
                     .data
-                    .set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
+                    .set_motor(JointAxis::AngX, target, *v as f32, k, d);
             }
             self.world.step();
             // The drives' velocity limit: gravity may not push a joint faster than its rating.
