@@ -82,6 +82,11 @@ def main():
         collisions = [(com, capsule_rpy(seg),
                        f'<capsule radius="{f(RADIUS[i])}" length="{f(math.sqrt(A[i] ** 2 + D[i] ** 2))}"/>')]
         if i == 5:
+            # The last capsule ends at the flange (not a radius beyond it), where the camera sits.
+            r = RADIUS[5]
+            com = (0.0, 0.0, (D[5] - r) / 2)
+            inertia = rod(mass, r, (0.0, 0.0, D[5] - r))
+            collisions = [(com, (0, 0, 0), f'<capsule radius="{f(r)}" length="{f(D[5] - r)}"/>')]
             # The camera body rides on the last link, just past the flange (fewer Rapier links make
             # a cheaper mass matrix; tool0 stays as an empty frame).
             cam_com = (0.0, 0.0, D[5] + depth / 2)

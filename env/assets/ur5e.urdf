@@ -105,13 +105,13 @@
   </joint>
   <link name="wrist_3_link">
     <inertial>
-      <origin xyz="0 0 0.0727380530973" rpy="0 0 0"/>
+      <origin xyz="0 0 0.059817699115" rpy="0 0 0"/>
       <mass value="0.565"/>
-      <inertia ixx="0.00103193569853" ixy="0" ixz="0" iyy="0.00106526903186" iyz="0" izz="0.000378666666667"/>
+      <inertia ixx="0.00122481935634" ixy="0" ixz="0" iyy="0.00125815268968" iyz="0" izz="0.000378666666667"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 0.0498" rpy="0 0 0"/>
-      <geometry><capsule radius="0.04" length="0.0996"/></geometry>
+      <origin xyz="0 0 0.0298" rpy="0 0 0"/>
+      <geometry><capsule radius="0.04" length="0.0596"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0.1146" rpy="0 0 0"/>

@@ -8,6 +8,7 @@ use crate::camera::{Camera, Intrinsics};
 use crate::features::FeatureSet;
 use crate::geometry::PoseVector;
 use crate::plant::ArmConfig;
+use crate::plant::arm::{UR5E_URDF, UrdfSource};
 use crate::target::TargetSpec;
 use serde::{Deserialize, Serialize};
 
@@ -175,10 +176,16 @@ impl EnvSpec {
         }
     }
 
-    /// FNV-1a (64 bit) of the canonical JSON.
+    /// FNV-1a (64 bit) of the canonical JSON and, for the built-in arm, of its URDF (which the
+    /// JSON names but does not contain).
     pub fn hash(&self) -> u64 {
         let mut h = Fnv1a::default();
         h.write(serde_json::to_string(self).expect("a spec serialises").as_bytes());
+        if let PlantSpec::Arm(a) = &self.plant
+            && a.urdf == UrdfSource::Ur5e
+        {
+            h.write(UR5E_URDF.as_bytes());
+        }
         h.0
     }
 }

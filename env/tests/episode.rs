@@ -1,0 +1,470 @@
+//! Episodes: every env id, gymnasium's semantics, every termination reason provoked on purpose,
+//! refused input changes nothing, reset options, determinism within and across processes, and
+//! the built-in laws' success rates on the arm.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use servoarena_env::geometry::PoseVector;
+use servoarena_env::task::{
+    ActionSpec, Controller, Env, EnvError, EnvSpec, Fnv1a, LawController, PlantSpec, Reason, ResetOptions, Task,
+    controller_by_name, env_ids, make_spec, run_episode,
+};
+
+fn env(id: &str) -> Env {
+    Env::new(make_spec(id).unwrap()).unwrap()
+}
+
+fn none() -> ResetOptions {
+    ResetOptions::default()
+}
+
+#[test]
+fn every_env_id_resets_and_steps() {
+    let ids = env_ids();
+    assert_eq!(ids.len(), 15);
+    for id in &ids {
+        let mut e = env(id);
+        let (obs, info) = e.reset(Some(7), &none()).unwrap();
+        assert_eq!(obs.s.len(), obs.s_star.len(), "{id}");
+        assert_eq!(obs.q.len(), if id.contains("FreeCamera") { 0 } else { 6 }, "{id}");
+        assert_eq!(obs.vector().len(), obs.s.len() * 2 + obs.q.len());
+        assert_eq!((info.step, info.reason.clone(), info.is_success), (0, None, None));
+        let mut law = controller_by_name("default", &e.spec().feature).unwrap();
+        let bounds = e.action_bounds();
+        law.reset(&Task::of(&e, &bounds).unwrap()).unwrap();
+        let mut obs = obs;
+        let e2_start = info.e2;
+        for k in 1..=20 {
+            let s = e.step(&law.act(&obs).unwrap()).unwrap();
+            assert_eq!(s.info.step, k);
+            assert!(!s.terminated && !s.truncated, "{id}: ended at {k}: {:?}", s.info.reason);
+            assert!(s.reward <= 0.0 && s.reward.is_finite());
+            assert_eq!(s.info.arm.is_some(), !id.contains("FreeCamera"));
+            obs = s.obs;
+        }
+        let e2 = e.step(&law.act(&obs).unwrap()).unwrap().info.e2;
+        assert!(e2 < e2_start, "{id}: the law reduces the error ({e2_start} -> {e2})");
+    }
+}
+
+#[test]
+fn spec_hashes_are_pinned_so_that_a_change_bumps_the_version() {
+    // If one of these changes, the env's behaviour changed: add a v2 instead of editing v1.
+    let pinned = include_str!("spec_hashes.txt");
+    let now: String = env_ids()
+        .iter()
+        .map(|id| format!("{id} {:016x}\n", make_spec(id).unwrap().hash()))
+        .collect();
+    assert_eq!(now, pinned);
+}
+
+#[test]
+fn specs_round_trip_through_json_and_bad_ones_are_refused() {
+    for id in env_ids() {
+        let spec = make_spec(&id).unwrap();
+        let back = EnvSpec::from_json(&serde_json::to_string(&spec).unwrap()).unwrap();
+        assert_eq!(back, spec);
+        assert_eq!(back.hash(), spec.hash());
+    }
+    let good = serde_json::to_value(make_spec("Sphere-Arm-v1").unwrap()).unwrap();
+    for (field, value) in [
+        ("max_steps", serde_json::json!(0)),
+        ("threshold", serde_json::json!(-1.0)),
+        ("pixel_noise", serde_json::json!(-0.5)),
+        ("twist_bounds", serde_json::json!([0.0, 1.0])),
+        ("unknown_field", serde_json::json!(1)),
+        (
+            "initial",
+            serde_json::json!({"translation": [0.1, 0.1, 0.1], "rotation": 7.0}),
+        ),
+    ] {
+        let mut bad = good.clone();
+        bad[field] = value;
+        assert!(EnvSpec::from_json(&bad.to_string()).is_err(), "{field}");
+    }
+    assert!(make_spec("Sphere-Arm-v9").is_err());
+    assert!(make_spec("Cube-Arm-v1").is_err());
+    assert!(make_spec("Sphere").is_err());
+}
+
+#[test]
+fn gymnasium_call_order_is_enforced() {
+    let mut e = env("Sphere-FreeCamera-v1");
+    assert_eq!(e.step(&[0.0; 6]).unwrap_err(), EnvError::NotReset);
+    // Same seed, same start; no seed continues the stream (a different start).
+    let a = e.reset(Some(3), &none()).unwrap().0.s;
+    let b = e.reset(Some(3), &none()).unwrap().0.s;
+    let c = e.reset(None, &none()).unwrap().0.s;
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    // After the end, step is refused until reset.
+    let mut spec = make_spec("Sphere-FreeCamera-v1").unwrap();
+    spec.max_steps = 2;
+    let mut e = Env::new(spec).unwrap();
+    e.reset(Some(0), &none()).unwrap();
+    assert!(!e.step(&[0.0; 6]).unwrap().truncated);
+    let last = e.step(&[0.0; 6]).unwrap();
+    assert!(last.truncated && !last.terminated);
+    assert_eq!(last.info.reason, Some(Reason::TimeLimit));
+    assert_eq!(last.info.is_success, Some(false));
+    assert_eq!(e.step(&[0.0; 6]).unwrap_err(), EnvError::EpisodeOver);
+    assert!(e.reset(None, &none()).is_ok());
+}
+
+#[test]
+fn success_ends_the_episode_with_is_success() {
+    let mut e = env("ThreePoints-Arm-v1");
+    let mut law = LawController::default_for(e.spec().feature.clone());
+    let run = run_episode(&mut e, &mut law, 11).unwrap();
+    assert_eq!(run.summary.reason, Some(Reason::Success));
+    assert!(run.summary.is_success);
+    assert!(run.summary.final_e2 < 1e-4);
+    assert!(run.summary.steps < 500);
+}
+
+/// Steps `action` until the episode ends; the last step.
+fn until_end(e: &mut Env, action: &[f64]) -> servoarena_env::task::Step {
+    loop {
+        let s = e.step(action).unwrap();
+        if s.terminated || s.truncated {
+            return s;
+        }
+    }
+}
+
+#[test]
+fn target_lost_when_the_camera_turns_away() {
+    for id in ["ThreePoints-FreeCamera-v1", "Sphere-Arm-v1"] {
+        let mut e = env(id);
+        e.reset(Some(1), &none()).unwrap();
+        let s = until_end(&mut e, &[0.0, 0.0, 0.0, 0.0, 0.5, 0.0]);
+        assert!(s.terminated, "{id}");
+        assert!(
+            matches!(s.info.reason, Some(Reason::TargetLost(_))),
+            "{id}: {:?}",
+            s.info.reason
+        );
+        assert_eq!(s.info.is_success, Some(false));
+        // The episode stops: the cost of the steps left, at least 1 each.
+        assert!(s.reward <= -((500 - s.info.step + 1) as f64), "{id}: {}", s.reward);
+    }
+}
+
+#[test]
+fn collision_with_the_target_and_with_the_table() {
+    // Straight at the sphere from 20 cm. Its image fills the view 12.5 cm from the centre, so
+    // a 0.4 s period carries the camera from a visible target into contact in one step; the
+    // contact is checked first.
+    let mut spec = make_spec("Sphere-Arm-v1").unwrap();
+    if let PlantSpec::Arm(arm) = &mut spec.plant {
+        arm.control_period = 0.4;
+    }
+    let mut e = Env::new(spec).unwrap();
+    let close = PoseVector {
+        t: [0.0, 0.0, 0.3],
+        tu: [0.0; 3],
+    };
+    e.reset(
+        Some(2),
+        &ResetOptions {
+            initial: Some(close),
+            ..none()
+        },
+    )
+    .unwrap();
+    let s = until_end(&mut e, &[0.0, 0.0, 0.5, 0.0, 0.0, 0.0]);
+    assert_eq!(
+        s.info.reason,
+        Some(Reason::Collision("target".into())),
+        "{:?}",
+        s.info.arm
+    );
+    // The shoulder tips the whole arm down into the table within one 1 s period (joint
+    // velocities; the target leaves the image on the way, but contact is checked first).
+    let mut spec = make_spec("FourPoints-Arm-v1").unwrap();
+    spec.action = ActionSpec::JointVelocities;
+    if let PlantSpec::Arm(arm) = &mut spec.plant {
+        arm.control_period = 1.0;
+    }
+    let mut e = Env::new(spec).unwrap();
+    e.reset(Some(2), &none()).unwrap();
+    let s = until_end(&mut e, &[0.0, 1.2, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(
+        s.info.reason,
+        Some(Reason::Collision("table".into())),
+        "{:?}",
+        s.info.arm
+    );
+}
+
+#[test]
+fn singular_when_the_arm_jacobian_is_ill_conditioned() {
+    // The bound is lowered below the condition number of the home posture, so the first step
+    // trips it (a wrist singularity cannot be reached without losing the target first).
+    let mut spec = make_spec("Sphere-Arm-v1").unwrap();
+    spec.max_cond_j = 1.5;
+    let mut e = Env::new(spec).unwrap();
+    e.reset(Some(0), &none()).unwrap();
+    let s = e.step(&[0.0; 6]).unwrap();
+    assert_eq!(s.info.reason, Some(Reason::Singular));
+    assert!(s.terminated && s.info.arm.unwrap().cond_j > 1.5);
+}
+
+#[test]
+fn a_joint_limit_is_reported_and_does_not_end_the_episode() {
+    let mut spec = make_spec("SpecialSphere-Arm-v1").unwrap();
+    spec.action = ActionSpec::JointVelocities;
+    let mut e = Env::new(spec).unwrap();
+    // Wrist 3 turns the camera about its optical axis: the centred sphere and its marks stay in view.
+    let mut q = servoarena_env::plant::arm::UR5E_HOME.to_vec();
+    q[5] = 3.0;
+    e.reset(Some(0), &ResetOptions { q: Some(q), ..none() }).unwrap();
+    let mut reported = false;
+    for _ in 0..20 {
+        let s = e.step(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]).unwrap();
+        let arm = s.info.arm.unwrap();
+        reported |= arm.joint_limits[5];
+        assert!(!s.terminated, "{:?}", s.info.reason);
+        assert!(arm.q[5] <= std::f64::consts::PI + 1e-9);
+    }
+    assert!(reported);
+}
+
+#[test]
+fn refused_input_changes_nothing() {
+    let mut a = env("ThreePoints-Arm-v1");
+    let mut b = env("ThreePoints-Arm-v1");
+    a.reset(Some(5), &none()).unwrap();
+    b.reset(Some(5), &none()).unwrap();
+    for bad in [
+        vec![0.0; 5],
+        vec![f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0],
+        vec![0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0],
+    ] {
+        assert!(matches!(a.step(&bad), Err(EnvError::BadAction(_))));
+    }
+    let bad_options = [
+        ResetOptions {
+            q: Some(vec![0.0; 3]),
+            ..none()
+        },
+        ResetOptions {
+            pixel_noise: Some(-1.0),
+            ..none()
+        },
+        ResetOptions {
+            initial: Some(PoseVector {
+                t: [f64::NAN, 0.0, 0.0],
+                tu: [0.0; 3],
+            }),
+            ..none()
+        },
+        // Behind the target: not visible.
+        ResetOptions {
+            initial: Some(PoseVector {
+                t: [0.0, 0.0, 1.0],
+                tu: [0.0; 3],
+            }),
+            ..none()
+        },
+    ];
+    for o in &bad_options {
+        assert!(a.reset(Some(9), o).is_err(), "{o:?}");
+    }
+    // The episode goes on as if nothing had been asked.
+    let v = [0.01, -0.02, 0.0, 0.0, 0.05, 0.0];
+    for _ in 0..5 {
+        assert_eq!(a.step(&v).unwrap().info, b.step(&v).unwrap().info);
+    }
+    // Out-of-bounds actions are clipped and flagged.
+    let s = a.step(&[5.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+    assert!(s.info.action_clipped);
+}
+
+#[test]
+fn reset_options_set_the_start_the_goal_and_the_noise() {
+    // An explicit c*Tc: the free camera starts exactly there.
+    let mut e = env("Sphere-FreeCamera-v1");
+    let initial = PoseVector {
+        t: [0.02, -0.01, 0.05],
+        tu: [0.0, 0.1, 0.0],
+    };
+    e.reset(
+        Some(0),
+        &ResetOptions {
+            initial: Some(initial),
+            ..none()
+        },
+    )
+    .unwrap();
+    let got = PoseVector::from_pose(&e.camera_pose().unwrap());
+    for i in 0..3 {
+        assert!((got.t[i] - initial.t[i]).abs() < 1e-12 && (got.tu[i] - initial.tu[i]).abs() < 1e-12);
+    }
+    // The same pose on the arm, reached by inverse kinematics (f32 physics: 1e-5).
+    let mut arm = env("Sphere-Arm-v1");
+    arm.reset(
+        Some(0),
+        &ResetOptions {
+            initial: Some(initial),
+            ..none()
+        },
+    )
+    .unwrap();
+    let rel = arm.desired_camera_pose().inverse() * arm.camera_pose().unwrap();
+    assert!((rel.translation.vector - nalgebra::Vector3::from(initial.t)).norm() < 1e-5);
+    // Starting at the desired pose, the error is zero; a new desired pose moves s*.
+    let zero = PoseVector {
+        t: [0.0; 3],
+        tu: [0.0; 3],
+    };
+    let (_, info) = e
+        .reset(
+            Some(0),
+            &ResetOptions {
+                initial: Some(zero),
+                ..none()
+            },
+        )
+        .unwrap();
+    assert!(info.e2 < 1e-20);
+    let s_star = e.reset(Some(0), &none()).unwrap().0.s_star;
+    let desired = PoseVector {
+        t: [0.0, 0.0, 0.6],
+        tu: [0.0; 3],
+    };
+    let moved = e
+        .reset(
+            Some(0),
+            &ResetOptions {
+                desired: Some(desired),
+                ..none()
+            },
+        )
+        .unwrap()
+        .0
+        .s_star;
+    assert_ne!(s_star, moved);
+    // Pixel noise: different images, but the same ones for the same seed.
+    let noisy = ResetOptions {
+        initial: Some(zero),
+        pixel_noise: Some(0.5),
+        ..none()
+    };
+    let (_, i1) = e.reset(Some(4), &noisy).unwrap();
+    let (_, i2) = e.reset(Some(4), &noisy).unwrap();
+    assert!(i1.e2 > 0.0);
+    assert_eq!(i1.e2, i2.e2);
+}
+
+/// 100 seeded episodes of 200 random actions (restarting on termination): one digest of every
+/// state hash and observation.
+fn digest(ids: &[&str]) -> u64 {
+    let mut h = Fnv1a::default();
+    for id in ids {
+        let mut e = env(id);
+        let bounds = e.action_bounds();
+        for seed in 0..100u64 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (obs, info) = e.reset(Some(seed), &none()).unwrap();
+            h.write(&info.state_hash.to_le_bytes());
+            for x in obs.vector() {
+                h.write(&x.to_le_bytes());
+            }
+            for _ in 0..200 {
+                let a: Vec<f64> = bounds.iter().map(|b| rng.random_range(-0.1..0.1) * b).collect();
+                let s = e.step(&a).unwrap();
+                h.write(&s.info.state_hash.to_le_bytes());
+                h.write(&s.reward.to_bits().to_le_bytes());
+                if s.terminated || s.truncated {
+                    e.reset(None, &none()).unwrap();
+                }
+            }
+        }
+    }
+    h.0
+}
+
+const DETERMINISM_IDS: [&str; 3] = [
+    "ThreePoints-FreeCamera-v1",
+    "SpecialSphere-Arm-v1",
+    "Sphere-ArmDynamic-v1",
+];
+
+/// Run by `determinism_across_runs_and_processes` in a second process.
+#[test]
+fn determinism_child() {
+    if std::env::var("SERVOARENA_DIGEST").is_ok() {
+        println!("DIGEST {:016x}", digest(&DETERMINISM_IDS));
+    }
+}
+
+#[test]
+fn determinism_across_runs_and_processes() {
+    let first = digest(&DETERMINISM_IDS);
+    assert_eq!(digest(&DETERMINISM_IDS), first, "twice in one process");
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "determinism_child", "--nocapture", "--test-threads", "1"])
+        .env("SERVOARENA_DIGEST", "1")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let other = text
+        .lines()
+        .find_map(|l| l.split("DIGEST ").nth(1))
+        .map(|d| d.trim())
+        .expect("the child prints its digest");
+    assert_eq!(other, format!("{first:016x}"), "in another process");
+}
+
+/// The fraction of seeds 0..n on which the env's built-in law succeeds.
+fn success_rate(id: &str, n: u64) -> f64 {
+    let mut e = env(id);
+    let mut law = LawController::default_for(e.spec().feature.clone());
+    let ok = (0..n)
+        .filter(|s| run_episode(&mut e, &mut law, *s).unwrap().summary.is_success)
+        .count();
+    ok as f64 / n as f64
+}
+
+#[test]
+fn built_in_laws_converge_on_the_arm_from_95_percent_of_seeded_starts() {
+    for id in ["ThreePoints-Arm-v1", "Sphere-Arm-v1", "SpecialSphere-Arm-v1"] {
+        let kinematic = success_rate(id, 100);
+        let dynamic = success_rate(&id.replace("-Arm-", "-ArmDynamic-"), 100);
+        println!(
+            "{id}: kinematic {:.0}%, dynamic {:.0}%",
+            kinematic * 100.0,
+            dynamic * 100.0
+        );
+        assert!(kinematic >= 0.95, "{id}: {kinematic}");
+    }
+}
+
+#[test]
+fn free_camera_and_kinematic_arm_agree_without_limits() {
+    // The arm holds each twist over the period to second order: the same law gives nearly the
+    // same episode on both plants.
+    let mut free = env("ThreePoints-FreeCamera-v1");
+    let mut arm = env("ThreePoints-Arm-v1");
+    let start = ResetOptions {
+        initial: Some(PoseVector {
+            t: [0.03, -0.02, 0.05],
+            tu: [0.1, -0.1, 0.2],
+        }),
+        ..none()
+    };
+    let (mut of, _) = free.reset(Some(0), &start).unwrap();
+    let (mut oa, _) = arm.reset(Some(0), &start).unwrap();
+    let mut lf = LawController::default_for(free.spec().feature.clone());
+    let mut la = LawController::default_for(arm.spec().feature.clone());
+    let b = free.action_bounds();
+    lf.reset(&Task::of(&free, &b).unwrap()).unwrap();
+    la.reset(&Task::of(&arm, &b).unwrap()).unwrap();
+    for _ in 0..50 {
+        of = free.step(&lf.act(&of).unwrap()).unwrap().obs;
+        oa = arm.step(&la.act(&oa).unwrap()).unwrap().obs;
+    }
+    let d: f64 = of.s.iter().zip(&oa.s).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-3, "s differs by {d}");
+}
