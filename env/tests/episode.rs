@@ -28,6 +28,14 @@ fn every_env_id_resets_and_steps() {
         assert_eq!(obs.s.len(), obs.s_star.len(), "{id}");
         assert_eq!(obs.q.len(), if id.contains("FreeCamera") { 0 } else { 6 }, "{id}");
         assert_eq!(obs.vector().len(), obs.s.len() * 2 + obs.q.len());
+        let (low, high) = e.observation_bounds();
+        assert_eq!(low.len(), obs.vector().len());
+        assert!(
+            obs.vector()
+                .iter()
+                .zip(low.iter().zip(&high))
+                .all(|(x, (l, h))| (*l..=*h).contains(&(*x as f64)))
+        );
         assert_eq!((info.step, info.reason.clone(), info.is_success), (0, None, None));
         let mut law = controller_by_name("default", &e.spec().feature).unwrap();
         let bounds = e.action_bounds();
@@ -467,4 +475,40 @@ fn free_camera_and_kinematic_arm_agree_without_limits() {
     }
     let d: f64 = of.s.iter().zip(&oa.s).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(d < 1e-3, "s differs by {d}");
+}
+
+#[test]
+fn a_fish_eye_camera_pixel_noise_and_calibration_errors_are_spec_options() {
+    // The unified model with xi = 0.8 (a fish-eye) and 0.5 px of noise: the sphere law converges
+    // (to ||e||^2 < 1e-3: noise keeps e from 1e-4).
+    let mut spec = make_spec("Sphere-Arm-v1").unwrap();
+    spec.camera.xi = 0.8;
+    spec.camera.phi = 1.8;
+    spec.camera.intrinsics.px = 300.0;
+    spec.camera.intrinsics.py = 300.0;
+    spec.pixel_noise = 0.5;
+    spec.threshold = 1e-3;
+    let rate = |spec: &EnvSpec| {
+        let mut e = Env::new(spec.clone()).unwrap();
+        let mut law = LawController::default_for(e.spec().feature.clone());
+        (0..10)
+            .filter(|s| run_episode(&mut e, &mut law, *s).unwrap().summary.is_success)
+            .count()
+    };
+    assert_eq!(rate(&spec), 10);
+    // Focal lengths believed 10% / 5% off on the perspective camera: the image the controller
+    // reads changes (s* with it), and the law still converges (T-RO 2009 §VI-B), more slowly:
+    // the gain the law believes is off, so it gets 60 s instead of 20.
+    let mut spec = make_spec("Sphere-Arm-v1").unwrap();
+    spec.max_steps = 1500;
+    let exact = Env::new(spec.clone()).unwrap().reset(Some(0), &none()).unwrap().0;
+    spec.calibration_error = Some(servoarena_env::camera::Intrinsics {
+        px: 0.1,
+        py: -0.05,
+        u0: 0.0,
+        v0: 0.0,
+    });
+    let off = Env::new(spec.clone()).unwrap().reset(Some(0), &none()).unwrap().0;
+    assert_ne!(exact.s_star, off.s_star);
+    assert_eq!(rate(&spec), 10);
 }

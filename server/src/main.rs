@@ -48,6 +48,9 @@ enum Command {
         controller: String,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Run this many episodes (seeds seed, seed+1, ...): one summary each, then the success rate.
+        #[arg(long, default_value_t = 1)]
+        episodes: u64,
         /// Print only the summary line.
         #[arg(long)]
         summary_only: bool,
@@ -81,8 +84,9 @@ fn main() -> ExitCode {
             env,
             controller,
             seed,
+            episodes,
             summary_only,
-        } => cli::episode::run(&env, &controller, seed, summary_only),
+        } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
         Command::Bench { iterations } => cli::bench::run(iterations),
         Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),
     };

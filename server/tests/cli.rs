@@ -106,3 +106,116 @@ fn bad_configs_give_a_json_error_and_exit_code_2() {
     let out = bin().args(["simulate", "/nonexistent.json"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn envs_lists_every_id_with_its_hash_and_run_prints_the_trace_and_summary() {
+    let out = bin().arg("envs").output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let ids: Vec<&str> = text.lines().map(|l| l.split('\t').next().unwrap()).collect();
+    assert_eq!(ids.len(), 15);
+    assert!(ids.contains(&"ThreePoints-Arm-v1") && ids.contains(&"SpecialSphere-ArmDynamic-v1"));
+    let run = |seed: &str| {
+        json_lines(
+            &bin()
+                .args([
+                    "run",
+                    "--env",
+                    "ThreePoints-Arm-v1",
+                    "--controller",
+                    "s_sp",
+                    "--seed",
+                    seed,
+                ])
+                .output()
+                .unwrap(),
+        )
+    };
+    let lines = run("4");
+    let summary = &lines.last().unwrap()["summary"];
+    assert_eq!(summary["reason"]["code"], "success");
+    assert_eq!(summary["is_success"], true);
+    assert_eq!(summary["steps"].as_u64().unwrap() as usize, lines.len() - 1);
+    for (k, step) in lines[..lines.len() - 1].iter().enumerate() {
+        assert_eq!(step["k"].as_u64().unwrap() as usize, k + 1);
+        assert_eq!(step["q"].as_array().unwrap().len(), 6);
+    }
+    // Same seed, same bits: the whole trace is reproduced by a second process.
+    assert_eq!(run("4"), lines);
+}
+
+#[test]
+fn run_over_many_episodes_reports_the_success_rate() {
+    let lines = json_lines(
+        &bin()
+            .args([
+                "run",
+                "--env",
+                "Sphere-FreeCamera-v1",
+                "--episodes",
+                "5",
+                "--seed",
+                "10",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(lines.len(), 6);
+    let seeds: Vec<u64> = lines[..5]
+        .iter()
+        .map(|l| l["summary"]["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [10, 11, 12, 13, 14]);
+    let agg = &lines[5]["aggregate"];
+    assert_eq!(agg["episodes"], 5);
+    assert_eq!(agg["success_rate"], 1.0);
+}
+
+#[test]
+fn run_refuses_unknown_envs_and_controllers_with_a_structured_error() {
+    for args in [
+        vec!["run", "--env", "Cube-Arm-v1"],
+        vec!["run", "--env", "Sphere-Arm-v1", "--controller", "magic"],
+        vec!["run", "--env", "missing-file.json"],
+    ] {
+        let out = bin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err: serde_json::Value = serde_json::from_slice(&out.stderr).unwrap();
+        assert!(err["error"].as_str().unwrap().len() > 10, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_spec_file_runs_like_a_registered_id() {
+    let full = bin().args(["envs", "--full"]).output().unwrap();
+    let first = String::from_utf8(full.stdout)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    let path = std::env::temp_dir().join(format!("servoarena-spec-{}.json", std::process::id()));
+    std::fs::write(&path, &first).unwrap();
+    let id: serde_json::Value = serde_json::from_str(&first).unwrap();
+    let by_file = json_lines(
+        &bin()
+            .args(["run", "--env", path.to_str().unwrap(), "--summary-only"])
+            .output()
+            .unwrap(),
+    );
+    let by_id = json_lines(
+        &bin()
+            .args(["run", "--env", id["id"].as_str().unwrap(), "--summary-only"])
+            .output()
+            .unwrap(),
+    );
+    std::fs::remove_file(&path).ok();
+    assert_eq!(by_file, by_id);
+}

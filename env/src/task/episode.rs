@@ -311,7 +311,17 @@ impl Env {
             }
             (PlantSpec::Arm(_), None) => unreachable!("an arm spec has a model"),
         };
-        // Where the episode starts.
+        // Where the episode starts: the target in view, `margin` px inside the border for draws.
+        let m = if options.initial.is_some() || options.q.is_some() {
+            0.0
+        } else {
+            self.spec.initial.margin
+        };
+        let mut inner = self.truth;
+        inner.intrinsics.u0 -= m;
+        inner.intrinsics.v0 -= m;
+        inner.width -= 2.0 * m;
+        inner.height -= 2.0 * m;
         let explicit = options.initial.is_some() || options.q.is_some();
         let mut why = String::new();
         for _ in 0..if explicit { 1 } else { MAX_DRAWS } {
@@ -327,7 +337,7 @@ impl Env {
             };
             match placed.and_then(|_| {
                 let c_t_o = plant.camera_pose().inverse() * w_t_o;
-                View::capture(&self.truth, &self.truth, &c_t_o, &self.target)
+                View::capture(&inner, &inner, &c_t_o, &self.target)
                     .map(|_| ())
                     .map_err(|e| format!("target not visible: {e}"))
             }) {
@@ -412,6 +422,16 @@ impl Env {
                 vec![v, v, v, w, w, w]
             }
         }
+    }
+
+    /// Bounds of `Observation::vector()`: unbounded feature components (their ranges depend on
+    /// the feature set and the camera), then the joint limits.
+    pub fn observation_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let k = self.feature.dim();
+        let limits = self.arm_model.as_ref().map_or(&[][..], |m| &m.limits[..]);
+        let low = std::iter::repeat_n(f64::NEG_INFINITY, 2 * k).chain(limits.iter().map(|l| l.lower));
+        let high = std::iter::repeat_n(f64::INFINITY, 2 * k).chain(limits.iter().map(|l| l.upper));
+        (low.collect(), high.collect())
     }
 
     /// Advances the episode by one control period.

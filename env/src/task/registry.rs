@@ -2,7 +2,8 @@
 //!
 //! v1, all targets: the papers' camera (600 px focal lengths, (320, 240), 640 x 480), the desired
 //! image at 0.5 m from the target as in the papers' set-ups scaled to an arm's workspace, initial
-//! poses within +-5 cm (x, y), +-10 cm (z) and 20 degrees of the desired one, ||e||^2 < 1e-4 for
+//! poses within +-5 cm (x, y), +-10 cm (z) and 20 degrees of the desired one with the target
+//! at least 20 px inside the image, ||e||^2 < 1e-4 for
 //! success, 500 steps of 0.04 s (20 s) before truncation, reward `negative_error_v1`.
 
 use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, RewardSpec, SpecError};
@@ -88,6 +89,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         initial: InitialPoses {
             translation: [0.05, 0.05, 0.1],
             rotation: 20f64.to_radians(),
+            margin: 20.0,
         },
         depths: DepthInfo::True,
         action: ActionSpec::CameraTwist,

@@ -42,8 +42,9 @@ pub enum ActionSpec {
 
 /// The seeded distribution of initial poses: c*Tc = (t, theta-u) with t uniform in
 /// [-translation, translation] per axis and a rotation about a uniformly random axis by an
-/// angle uniform in [0, rotation]. Draws where the target is not fully visible, or (arm) the
-/// pose is out of reach, outside the joint limits or in contact, are rejected and redrawn.
+/// angle uniform in [0, rotation]. Draws where the target is not fully visible at least
+/// `margin` pixels inside the image border, or (arm) the pose is out of reach, outside the
+/// joint limits or in contact, are rejected and redrawn.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialPoses {
@@ -51,6 +52,13 @@ pub struct InitialPoses {
     pub translation: [f64; 3],
     /// rad.
     pub rotation: f64,
+    /// px.
+    #[serde(default = "margin")]
+    pub margin: f64,
+}
+
+fn margin() -> f64 {
+    20.0
 }
 
 /// The depths the controllers are given with each observation.

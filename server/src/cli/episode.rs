@@ -26,18 +26,45 @@ pub fn envs(full: bool) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-pub fn run(env: &str, controller: &str, seed: u64, summary_only: bool) -> Result<(), Box<dyn std::error::Error>> {
+/// One episode with its trace, or, for `episodes > 1`, one summary per seed from `seed` on and
+/// the success rate.
+pub fn run(
+    env: &str,
+    controller: &str,
+    seed: u64,
+    episodes: u64,
+    summary_only: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
     let mut env = load_env(env)?;
     let mut controller = controller_by_name(controller, &env.spec().feature)?;
-    let run = run_episode(&mut env, controller.as_mut(), seed)?;
     let mut out = BufWriter::new(std::io::stdout().lock());
-    if !summary_only {
-        for step in &run.trace {
-            serde_json::to_writer(&mut out, step)?;
-            out.write_all(b"\n")?;
+    let (mut successes, mut steps, mut ret) = (0u64, 0usize, 0.0);
+    for s in seed..seed.saturating_add(episodes.max(1)) {
+        let run = run_episode(&mut env, controller.as_mut(), s)?;
+        if !summary_only && episodes <= 1 {
+            for step in &run.trace {
+                serde_json::to_writer(&mut out, step)?;
+                out.write_all(b"\n")?;
+            }
         }
+        successes += run.summary.is_success as u64;
+        steps += run.summary.steps;
+        ret += run.summary.episode_return;
+        serde_json::to_writer(&mut out, &serde_json::json!({ "summary": run.summary }))?;
+        out.write_all(b"\n")?;
     }
-    serde_json::to_writer(&mut out, &serde_json::json!({ "summary": run.summary }))?;
-    out.write_all(b"\n")?;
+    if episodes > 1 {
+        let n = episodes as f64;
+        let aggregate = serde_json::json!({ "aggregate": {
+            "env": env.spec().id,
+            "controller": controller.name(),
+            "episodes": episodes,
+            "success_rate": successes as f64 / n,
+            "mean_steps": steps as f64 / n,
+            "mean_return": ret / n,
+        }});
+        serde_json::to_writer(&mut out, &aggregate)?;
+        out.write_all(b"\n")?;
+    }
     Ok(())
 }
