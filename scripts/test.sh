@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Every test of the project, from a fresh clone: formatting, lints, the Rust tests in release mode
-# (unit, paper cases, end-to-end CLI), and a smoke run of the benchmark.
+# (unit, paper cases, arm, episodes, end-to-end CLI), and smoke runs of the benchmarks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --release -- -D warnings
 cargo test --release --workspace
 ./target/release/servoarena bench --iterations 2000 > /dev/null
+./target/release/servoarena bench-envs --steps 2000 > /dev/null

@@ -105,17 +105,20 @@ fn kinematic_mode_tracks_the_commanded_camera_twist() {
     let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
     let dt = arm.config.control_period;
     let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut worst = 0.0f64;
     for _ in 0..50 {
         let v = Vector6::from_fn(|i, _| rng.random_range(-1.0..1.0) * if i < 3 { 0.1 } else { 0.3 });
         let before = arm.camera_pose();
         let report = arm.step(&ArmCommand::CameraTwist(v));
         assert!(report.saturation == 1.0 && !report.joint_limits.iter().any(|h| *h));
         let measured = delta(&before, &arm.camera_pose()) / dt;
+        worst = worst.max((measured - v).norm() / v.norm());
         assert!(
             (measured - v).norm() <= 1e-3 * v.norm(),
             "measured {measured} vs commanded {v}"
         );
     }
+    eprintln!("kinematic twist tracking: worst relative error {worst:.2e}");
 }
 
 fn joints(v: &[f64]) -> ArmCommand {
@@ -141,6 +144,7 @@ fn joint_position_limits_hold_in_both_modes_under_commands_past_them() {
                 worst = worst.max(q - l.upper).max(l.lower - q);
             }
         }
+        eprintln!("{dynamics:?}: worst overshoot past a limit {worst:.2e} rad");
         assert!(worst <= 0.01, "{dynamics:?}: overshoot {worst} rad");
         assert!(
             hit.iter().all(|h| *h),
@@ -208,6 +212,7 @@ fn dynamic_mode_holds_its_pose_under_gravity_and_tracks_commands() {
         .zip(&UR5E_HOME)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
+    eprintln!("dynamic: drift after 2 s at rest {sag:.2e} rad");
     assert!(sag < 0.01, "sag after 2 s: {sag} rad");
     // A constant joint velocity for 1 s: the arm lags, then follows.
     let v = [0.3, -0.2, 0.25, 0.4, -0.3, 0.5];

@@ -328,6 +328,11 @@ impl Arm {
 
     /// Forward kinematics and Jacobians at the current coordinates; rigid bodies follow.
     fn refresh(&mut self) {
+        self.refresh_poses();
+        self.jacobian = self.jacobian_at(None);
+    }
+
+    fn refresh_poses(&mut self) {
         let PhysicsWorld {
             multibody_joints,
             bodies,
@@ -336,7 +341,15 @@ impl Arm {
         let (m, _) = multibody_joints.get_mut(self.mb).expect("the arm's multibody");
         m.forward_kinematics(bodies, false);
         m.update_rigid_bodies(bodies, false);
-        self.jacobian = self.jacobian_at(None);
+    }
+
+    /// Rapier's joint angles of the controlled joints (f32).
+    fn coordinates(&self) -> Vec<f32> {
+        let m = self.multibody();
+        self.links
+            .iter()
+            .map(|&l| m.link(l).expect("link").joint().coords()[3])
+            .collect()
     }
 
     fn configure_motors(&mut self) {
@@ -348,23 +361,6 @@ impl Arm {
             data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
             data.set_motor_max_force(JointAxis::AngX, lim.effort as f32);
         }
-    }
-
-    /// The joint torques that hold the arm against gravity, tau = -sum_i J_i^T m_i g over the
-    /// links' centres of mass (Rapier's body Jacobians are at the centres of mass).
-    fn gravity_torques(&self) -> Vec<f64> {
-        let m = self.multibody();
-        let g = self.world.gravity;
-        let mut tau = vec![0.0; self.dofs.len()];
-        for link in m.links().skip(1) {
-            let mass = self.world.bodies[link.rigid_body_handle()].mass();
-            let j = m.body_jacobian(link.link_id());
-            for (t, &a) in tau.iter_mut().zip(&self.dofs) {
-                let f = mass * (j[(0, a)] * g.x + j[(1, a)] * g.y + j[(2, a)] * g.z);
-                *t -= f as f64;
-            }
-        }
-        tau
     }
 
     /// wTe: the end-effector frame in the base (world) frame.
@@ -476,9 +472,10 @@ impl Arm {
         }
     }
 
-    /// The drives: a stiff position loop on the integrated command, velocity feed-forward and
-    /// gravity compensation, as a velocity-controlled industrial arm runs them; the torque is
-    /// clipped to the effort limits.
+    /// The drives: a stiff position loop on the integrated command plus velocity feed-forward, as
+    /// a velocity-controlled industrial arm runs them; the torque is clipped to the effort limits.
+    /// Gravity is not compensated: at rest the arm sags a few milliradians, as Rapier's implicit
+    /// drive holds it (0.007 rad at the shoulder at home with the defaults).
     fn step_dynamics(&mut self, q_dot: &[f64]) {
         let (links, dofs) = (self.links.clone(), self.dofs.clone());
         let limits = self.model.limits.clone();
@@ -488,41 +485,46 @@ impl Arm {
             for (r, v) in self.q_ref.iter_mut().zip(q_dot) {
                 *r += v * h;
             }
-            let hold = self.gravity_torques();
             let q_ref = self.q_ref.clone();
             let m = self.multibody_mut();
-            for (((&l, v), r), g) in links.iter().zip(q_dot).zip(&q_ref).zip(&hold) {
-                // Gravity feed-forward enters as an offset of the position target: k (r + g/k - q).
-                let target = (*r + g / k as f64) as f32;
+            for ((&l, v), r) in links.iter().zip(q_dot).zip(&q_ref) {
                 m.link_mut(l)
                     .expect("link")
                     .joint
                     .data
-                    .set_motor(JointAxis::AngX, target, *v as f32, k, d);
+                    .set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
             }
+            let before = self.coordinates();
             self.world.step();
-            // The drives' velocity limit: gravity may not push a joint faster than its rating.
+            // The drives' velocity limit holds on the motion itself: a joint that moved farther
+            // than its rating allows in this step is put back at the limit of that motion.
+            let after = self.coordinates();
             let m = self.multibody_mut();
-            let mut v = m.generalized_velocity_mut();
-            for (&a, l) in dofs.iter().zip(&limits) {
-                let max = l.velocity as f32;
-                v[a] = v[a].clamp(-max, max);
+            let mut fix = vec![0.0f32; m.ndofs()];
+            let mut clamped = false;
+            for (((&a, l), b), x) in dofs.iter().zip(&limits).zip(&before).zip(&after) {
+                let max = (l.velocity * h) as f32;
+                let moved = x - b;
+                if moved.abs() > max {
+                    fix[a] = moved.clamp(-max, max) - moved;
+                    clamped = true;
+                }
+                let mut v = m.generalized_velocity_mut();
+                v[a] = v[a].clamp(-l.velocity as f32, l.velocity as f32);
+            }
+            if clamped {
+                m.apply_displacements(&fix);
+                self.refresh_poses();
             }
         }
-        self.refresh();
-        let m = self.multibody();
-        let (q, v): (Vec<f64>, Vec<f64>) = links
-            .iter()
-            .zip(&dofs)
-            .map(|(&l, &d)| {
-                (
-                    m.link(l).expect("link").joint().coords()[3] as f64,
-                    m.generalized_velocity()[d] as f64,
-                )
-            })
-            .unzip();
+        // The pipeline's last act was the forward kinematics of the new coordinates.
+        self.jacobian = self.jacobian_at(None);
+        // q_dot is the motion over the period: Rapier keeps the velocity without its
+        // position-correction part, which is not how fast the joint moved.
+        let q: Vec<f64> = self.coordinates().iter().map(|x| *x as f64).collect();
+        let t = self.config.control_period;
+        self.q_dot = q.iter().zip(&self.q).map(|(new, old)| (new - old) / t).collect();
         self.q = q;
-        self.q_dot = v;
     }
 
     /// The first obstacle a moving link intersects, if any.
