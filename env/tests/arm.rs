@@ -13,6 +13,21 @@ fn model() -> Arc<ArmModel> {
     Arc::new(ArmModel::load(&UrdfSource::Ur5e, "tool0").unwrap())
 }
 
+/// The plants under test: kinematic; dynamic at a 0.04 s period (two 20 ms Rapier steps); and
+/// dynamic at 0.02 s (one step), as the ArmDynamic envs run it.
+fn plants() -> Vec<(&'static str, ArmConfig)> {
+    let dynamic = |control_period| ArmConfig {
+        dynamics: Dynamics::Dynamic,
+        control_period,
+        ..ArmConfig::default()
+    };
+    vec![
+        ("kinematic", ArmConfig::default()),
+        ("dynamic 0.04 s", dynamic(0.04)),
+        ("dynamic 0.02 s", dynamic(0.02)),
+    ]
+}
+
 fn arm(dynamics: Dynamics, q: &[f64]) -> Arm {
     let config = ArmConfig {
         dynamics,
@@ -127,9 +142,9 @@ fn joints(v: &[f64]) -> ArmCommand {
 
 #[test]
 fn joint_position_limits_hold_in_both_modes_under_commands_past_them() {
-    for dynamics in [Dynamics::Kinematic, Dynamics::Dynamic] {
-        // Start 0.2 rad inside the upper limits (lower for the shoulder lift, which gravity helps).
-        let mut arm = arm(dynamics, &UR5E_HOME);
+    for (dynamics, config) in plants() {
+        // Start 0.2 rad inside the upper limits.
+        let mut arm = Arm::new(model(), config, &[], &UR5E_HOME).unwrap();
         let limits = arm.model().limits.clone();
         let start: Vec<f64> = limits.iter().map(|l| l.upper - 0.2).collect();
         arm.set_configuration(&start);
@@ -144,31 +159,31 @@ fn joint_position_limits_hold_in_both_modes_under_commands_past_them() {
                 worst = worst.max(q - l.upper).max(l.lower - q);
             }
         }
-        eprintln!("{dynamics:?}: worst overshoot past a limit {worst:.2e} rad");
-        assert!(worst <= 0.01, "{dynamics:?}: overshoot {worst} rad");
+        eprintln!("{dynamics}: worst overshoot past a limit {worst:.2e} rad");
+        assert!(worst <= 0.01, "{dynamics}: overshoot {worst} rad");
         assert!(
             hit.iter().all(|h| *h),
-            "{dynamics:?}: every joint was pushed into its limit: {hit:?}"
+            "{dynamics}: every joint was pushed into its limit: {hit:?}"
         );
         // And back down past the lower limits.
         for _ in 0..200 {
             let r = arm.step(&joints(&[-3.0; 6]));
             for (q, l) in r.q.iter().zip(&limits) {
-                assert!(*q >= l.lower - 0.01, "{dynamics:?}: q {q} below {}", l.lower);
+                assert!(*q >= l.lower - 0.01, "{dynamics}: q {q} below {}", l.lower);
             }
         }
         let q = arm.q();
         assert!(
             q.iter().zip(&limits).all(|(q, l)| (q - l.lower).abs() < 0.01),
-            "{dynamics:?}: resting on the lower limits: {q:?}"
+            "{dynamics}: resting on the lower limits: {q:?}"
         );
     }
 }
 
 #[test]
 fn joint_velocity_limits_are_kept_by_one_common_factor() {
-    for dynamics in [Dynamics::Kinematic, Dynamics::Dynamic] {
-        let mut arm = arm(dynamics, &UR5E_HOME);
+    for (dynamics, config) in plants() {
+        let mut arm = Arm::new(model(), config, &[], &UR5E_HOME).unwrap();
         let limits = arm.model().limits.clone();
         // A twist far beyond what the joints can do: the direction is kept, the size is cut.
         let v = Vector6::new(2.0, -1.0, 1.5, 3.0, 0.0, -2.0);
@@ -182,14 +197,14 @@ fn joint_velocity_limits_are_kept_by_one_common_factor() {
             .fold(0.0, f64::max);
         assert!(
             (cut - 1.0).abs() < 1e-9,
-            "{dynamics:?}: the fastest joint runs at its limit ({cut})"
+            "{dynamics}: the fastest joint runs at its limit ({cut})"
         );
         for _ in 0..50 {
             let r = arm.step(&joints(&[10.0, -10.0, 10.0, -10.0, 10.0, -10.0]));
             for (qd, l) in r.q_dot.iter().zip(&limits) {
                 assert!(
                     qd.abs() <= l.velocity * (1.0 + 1e-6),
-                    "{dynamics:?}: |q_dot| {qd} above {}",
+                    "{dynamics}: |q_dot| {qd} above {}",
                     l.velocity
                 );
             }
@@ -202,30 +217,33 @@ fn joint_velocity_limits_are_kept_by_one_common_factor() {
 
 #[test]
 fn dynamic_mode_holds_its_pose_under_gravity_and_tracks_commands() {
-    let mut arm = arm(Dynamics::Dynamic, &UR5E_HOME);
-    for _ in 0..50 {
-        arm.step(&joints(&[0.0; 6]));
+    for (name, config) in plants().into_iter().skip(1) {
+        let steps = |seconds: f64| (seconds / config.control_period).round() as usize;
+        let mut arm = Arm::new(model(), config.clone(), &[], &UR5E_HOME).unwrap();
+        for _ in 0..steps(2.0) {
+            arm.step(&joints(&[0.0; 6]));
+        }
+        let sag = arm
+            .q()
+            .iter()
+            .zip(&UR5E_HOME)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!("{name}: drift after 2 s at rest {sag:.2e} rad");
+        assert!(sag < 0.01, "{name}: sag after 2 s: {sag} rad");
+        // A constant joint velocity for 1 s: the arm lags, then follows.
+        let v = [0.3, -0.2, 0.25, 0.4, -0.3, 0.5];
+        for _ in 0..steps(1.0) {
+            arm.step(&joints(&v));
+        }
+        let err = arm
+            .q()
+            .iter()
+            .zip(UR5E_HOME.iter().zip(&v))
+            .map(|(q, (h, v))| (q - (h + v)).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 0.02, "{name}: tracking error after 1 s: {err} rad");
     }
-    let sag = arm
-        .q()
-        .iter()
-        .zip(&UR5E_HOME)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    eprintln!("dynamic: drift after 2 s at rest {sag:.2e} rad");
-    assert!(sag < 0.01, "sag after 2 s: {sag} rad");
-    // A constant joint velocity for 1 s: the arm lags, then follows.
-    let v = [0.3, -0.2, 0.25, 0.4, -0.3, 0.5];
-    for _ in 0..25 {
-        arm.step(&joints(&v));
-    }
-    let err = arm
-        .q()
-        .iter()
-        .zip(UR5E_HOME.iter().zip(&v))
-        .map(|(q, (h, v))| (q - (h + v)).abs())
-        .fold(0.0, f64::max);
-    assert!(err < 0.02, "tracking error after 1 s: {err} rad");
 }
 
 #[test]

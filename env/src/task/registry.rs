@@ -4,7 +4,8 @@
 //! image at 0.5 m from the target as in the papers' set-ups scaled to an arm's workspace, initial
 //! poses within +-5 cm (x, y), +-10 cm (z) and 20 degrees of the desired one with the target
 //! at least 20 px inside the image, ||e||^2 < 1e-4 for
-//! success, 500 steps of 0.04 s (20 s) before truncation, reward `negative_error_v1`.
+//! success, 20 s before truncation (500 steps of 0.04 s; the dynamic arm is servoed at 50 Hz,
+//! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
 use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, RewardSpec, SpecError};
 use crate::camera::Camera;
@@ -70,9 +71,14 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         "Arm" => PlantSpec::Arm(Box::default()),
         "ArmDynamic" => PlantSpec::Arm(Box::new(ArmConfig {
             dynamics: Dynamics::Dynamic,
+            control_period: 0.02,
             ..ArmConfig::default()
         })),
         _ => return Err(unknown()),
+    };
+    let plant_dt = match &plant {
+        PlantSpec::FreeCamera { dt } => *dt,
+        PlantSpec::Arm(a) => a.control_period,
     };
     Ok(EnvSpec {
         id: id.to_string(),
@@ -95,7 +101,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
         threshold: 1e-4,
-        max_steps: 500,
+        max_steps: (20.0 / plant_dt).round() as usize,
         max_cond_j: 1e4,
         reward: RewardSpec::NegativeErrorV1,
     })

@@ -50,9 +50,10 @@ pub struct ArmConfig {
     /// Control period (s): one env step.
     #[serde(default = "period")]
     pub control_period: f64,
-    /// Physics steps per control period (dynamic mode).
-    #[serde(default = "substeps")]
-    pub substeps: usize,
+    /// Length of one Rapier step (s, dynamic mode): a period is round(control_period /
+    /// physics_dt) steps. 20 ms is the longest step at which the stiff drives stay accurate.
+    #[serde(default = "physics_dt")]
+    pub physics_dt: f64,
     /// Rapier solver iterations per physics step (dynamic mode).
     #[serde(default = "one")]
     pub solver_iterations: usize,
@@ -91,8 +92,8 @@ fn camera_mount() -> PoseVector {
 fn period() -> f64 {
     0.04
 }
-fn substeps() -> usize {
-    2
+fn physics_dt() -> f64 {
+    0.02
 }
 fn one() -> usize {
     1
@@ -111,6 +112,13 @@ fn dls_damping() -> f64 {
 }
 fn table_top() -> Option<f64> {
     Some(-0.07)
+}
+
+impl ArmConfig {
+    /// Rapier steps per control period.
+    pub fn substeps(&self) -> usize {
+        ((self.control_period / self.physics_dt).round() as usize).max(1)
+    }
 }
 
 impl Default for ArmConfig {
@@ -185,8 +193,11 @@ impl Arm {
         if !(config.control_period > 0.0 && config.control_period <= 1.0) {
             return bad("control_period must be in (0, 1] s");
         }
-        if !(1..=100).contains(&config.substeps) || !(1..=50).contains(&config.solver_iterations) {
-            return bad("substeps must be in 1..=100 and solver_iterations in 1..=50");
+        if !(config.physics_dt > 0.0 && config.control_period / config.physics_dt <= 1000.0) {
+            return bad("physics_dt must be positive, at most 1000 steps per control period");
+        }
+        if !(1..=50).contains(&config.solver_iterations) {
+            return bad("solver_iterations must be in 1..=50");
         }
         let gains = [
             config.motor_stiffness,
@@ -205,7 +216,7 @@ impl Arm {
         }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = (config.control_period / config.substeps as f64) as f32;
+        world.integration_parameters.dt = (config.control_period / config.substeps() as f64) as f32;
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
         let robot = model.robot.clone();
         let handles = robot.insert_using_multibody_joints(
@@ -480,8 +491,9 @@ impl Arm {
         let (links, dofs) = (self.links.clone(), self.dofs.clone());
         let limits = self.model.limits.clone();
         let (k, d) = (self.config.motor_stiffness as f32, self.config.motor_damping as f32);
-        let h = self.config.control_period / self.config.substeps as f64;
-        for _ in 0..self.config.substeps {
+        let n = self.config.substeps();
+        let h = self.config.control_period / n as f64;
+        for _ in 0..n {
             for (r, v) in self.q_ref.iter_mut().zip(q_dot) {
                 *r += v * h;
             }
