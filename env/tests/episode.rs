@@ -512,3 +512,22 @@ fn a_fish_eye_camera_pixel_noise_and_calibration_errors_are_spec_options() {
     assert_ne!(exact.s_star, off.s_star);
     assert_eq!(rate(&spec), 10);
 }
+
+#[test]
+fn a_users_urdf_runs_through_an_env_spec() {
+    // The built-in arm's URDF passed as a user's text, with its home given explicitly, gives the
+    // built-in env's episode bit for bit (the spec hash differs: the text is part of the spec).
+    let builtin = make_spec("ThreePoints-Arm-v1").unwrap();
+    let mut user = builtin.clone();
+    if let PlantSpec::Arm(arm) = &mut user.plant {
+        arm.urdf = servoarena_env::plant::arm::UrdfSource::Text(servoarena_env::plant::arm::UR5E_URDF.into());
+        arm.home = Some(servoarena_env::plant::arm::UR5E_HOME.to_vec());
+    }
+    assert_ne!(user.hash(), builtin.hash());
+    let run = |spec: EnvSpec| {
+        let mut e = Env::new(spec).unwrap();
+        let mut law = LawController::default_for(e.spec().feature.clone());
+        run_episode(&mut e, &mut law, 3).unwrap().trace
+    };
+    assert_eq!(run(user), run(builtin));
+}
