@@ -284,9 +284,18 @@ fn refused_input_changes_nothing() {
     for _ in 0..5 {
         assert_eq!(a.step(&v).unwrap().info, b.step(&v).unwrap().info);
     }
-    // Out-of-bounds actions are clipped and flagged.
+    // Out-of-bounds actions are clipped and flagged, or refused where the spec says so.
     let s = a.step(&[5.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
     assert!(s.info.action_clipped);
+    let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
+    spec.out_of_bounds = servoarena_env::task::OutOfBounds::Reject;
+    let mut r = Env::new(spec).unwrap();
+    r.reset(Some(5), &none()).unwrap();
+    assert!(matches!(
+        r.step(&[5.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        Err(EnvError::BadAction(_))
+    ));
+    assert!(!r.step(&[0.5, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap().info.action_clipped);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 mod alloc_count;
 mod cli;
+mod http;
 
 #[global_allocator]
 static ALLOC: alloc_count::Counting = alloc_count::Counting;
@@ -31,6 +32,23 @@ enum Command {
         /// Print only the summary line.
         #[arg(long)]
         summary_only: bool,
+    },
+    /// Serves the HTTP API until SIGINT or SIGTERM.
+    Serve {
+        /// Address to bind (also the SERVOARENA_BIND environment variable).
+        #[arg(long, env = "SERVOARENA_BIND", default_value = "127.0.0.1:8000")]
+        bind: std::net::SocketAddr,
+        /// Seconds without a request before a session expires.
+        #[arg(long, default_value_t = 300.0)]
+        session_ttl: f64,
+        /// Seconds a session may live at most.
+        #[arg(long, default_value_t = 86_400.0)]
+        max_session_age: f64,
+        #[arg(long, default_value_t = 1024)]
+        max_sessions: usize,
+        /// Largest request body (bytes).
+        #[arg(long, default_value_t = 64 * 1024)]
+        body_limit: usize,
     },
     /// Lists the registered env ids and their spec hashes.
     Envs {
@@ -74,11 +92,38 @@ enum Command {
     },
 }
 
+fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn,servoarena=info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .json()
+        .init();
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?
+        .block_on(http::serve(config))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Features { config } => cli::inspect::features(&config),
         Command::Simulate { config, summary_only } => cli::inspect::simulate(&config, summary_only),
+        Command::Serve {
+            bind,
+            session_ttl,
+            max_session_age,
+            max_sessions,
+            body_limit,
+        } => serve(http::ServeConfig {
+            bind,
+            idle_ttl: std::time::Duration::from_secs_f64(session_ttl.max(0.001)),
+            max_age: std::time::Duration::from_secs_f64(max_session_age.max(0.001)),
+            max_sessions,
+            body_limit,
+        }),
         Command::Envs { full } => cli::episode::envs(full),
         Command::Run {
             env,

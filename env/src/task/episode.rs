@@ -10,7 +10,7 @@
 //! still succeed.
 
 use super::reward::reward;
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, PlantSpec, SpecError};
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, OutOfBounds, PlantSpec, SpecError};
 use crate::camera::{Camera, View};
 use crate::features::{Estimates, Feature};
 use crate::geometry::{Pose, PoseVector, rotation_from_theta_u};
@@ -424,6 +424,20 @@ impl Env {
         }
     }
 
+    /// `needs_reset` (never reset), `running`, or `done` (ended; reset to go on).
+    pub fn status(&self) -> &'static str {
+        match &self.episode {
+            None => "needs_reset",
+            Some(e) if e.done => "done",
+            Some(_) => "running",
+        }
+    }
+
+    /// The number of components of s.
+    pub fn feature_dim(&self) -> usize {
+        self.feature.dim()
+    }
+
     /// Bounds of `Observation::vector()`: unbounded feature components (their ranges depend on
     /// the feature set and the camera), then the joint limits.
     pub fn observation_bounds(&self) -> (Vec<f64>, Vec<f64>) {
@@ -450,6 +464,14 @@ impl Env {
         }
         if let Some(i) = action.iter().position(|a| !a.is_finite()) {
             return Err(EnvError::BadAction(format!("component {i} is not a finite number")));
+        }
+        if self.spec.out_of_bounds == OutOfBounds::Reject
+            && let Some(i) = action.iter().zip(&bounds).position(|(a, b)| a.abs() > *b)
+        {
+            return Err(EnvError::BadAction(format!(
+                "component {i} is {} outside its bound +-{}",
+                action[i], bounds[i]
+            )));
         }
         let clipped: Vec<f64> = action.iter().zip(&bounds).map(|(a, b)| a.clamp(-b, *b)).collect();
         let action_clipped = clipped != action;

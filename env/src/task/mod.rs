@@ -19,4 +19,4 @@ pub use registry::{env_ids, make_spec};
 pub use reward::reward;
 pub use run::{EpisodeRun, EpisodeSummary, TraceStep, run_episode};
 pub use simulate::{Commands, FirstCommands, Iteration, Outcome, Run, ServoLoop, Summary, first_commands, simulate};
-pub use spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, InitialPoses, PlantSpec, RewardSpec, SpecError};
+pub use spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, InitialPoses, OutOfBounds, PlantSpec, RewardSpec, SpecError};

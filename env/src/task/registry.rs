@@ -7,7 +7,7 @@
 //! success, 20 s before truncation (500 steps of 0.04 s; the dynamic arm is servoed at 50 Hz,
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, RewardSpec, SpecError};
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, RewardSpec, SpecError};
 use crate::camera::Camera;
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::geometry::PoseVector;
@@ -100,6 +100,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         depths: DepthInfo::True,
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
+        out_of_bounds: OutOfBounds::Clip,
         threshold: 1e-4,
         max_steps: (20.0 / plant_dt).round() as usize,
         max_cond_j: 1e4,

@@ -72,6 +72,15 @@ pub enum DepthInfo {
     Desired,
 }
 
+/// The policy for actions outside their bounds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutOfBounds {
+    #[default]
+    Clip,
+    Reject,
+}
+
 /// The reward, versioned with the spec (see `reward.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -110,6 +119,9 @@ pub struct EnvSpec {
     /// Bounds of a camera-twist action per axis: (m/s, rad/s).
     #[serde(default = "twist_bounds")]
     pub twist_bounds: [f64; 2],
+    /// What an action outside its bounds gets: clipped (and flagged in info), or refused.
+    #[serde(default)]
+    pub out_of_bounds: OutOfBounds,
     /// Success when ||e||^2 falls below this.
     pub threshold: f64,
     /// Steps before the episode is truncated.

@@ -1,0 +1,122 @@
+//! Every failure is JSON `{code, message, field?, expected?, got?}` with its HTTP status: never
+//! HTML, never a 500 for bad input.
+
+use axum::Json;
+use axum::extract::rejection::JsonRejection;
+use axum::extract::{FromRequest, Request};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use utoipa::ToSchema;
+
+/// The body of every error response.
+#[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
+pub struct ApiError {
+    #[serde(skip)]
+    pub status: StatusCode,
+    /// A stable machine-readable code, e.g. `unknown_env`, `bad_action`, `session_expired`.
+    pub code: &'static str,
+    pub message: String,
+    /// The request field at fault.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub expected: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub got: Option<String>,
+    /// Seconds to wait before retrying (429).
+    #[serde(skip)]
+    pub retry_after: Option<u64>,
+}
+
+impl ApiError {
+    pub fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
+        Self {
+            status,
+            code,
+            message: message.into(),
+            field: None,
+            expected: None,
+            got: None,
+            retry_after: None,
+        }
+    }
+
+    pub fn field(mut self, field: &str) -> Self {
+        self.field = Some(field.to_string());
+        self
+    }
+
+    pub fn expected(mut self, expected: impl Into<String>, got: impl Into<String>) -> Self {
+        self.expected = Some(expected.into());
+        self.got = Some(got.into());
+        self
+    }
+
+    pub fn not_found(code: &'static str, message: impl Into<String>) -> Self {
+        Self::new(StatusCode::NOT_FOUND, code, message)
+    }
+
+    pub fn unprocessable(code: &'static str, message: impl Into<String>) -> Self {
+        Self::new(StatusCode::UNPROCESSABLE_ENTITY, code, message)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let mut r = (self.status, Json(&self)).into_response();
+        if let Some(s) = self.retry_after {
+            r.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(s));
+        }
+        r
+    }
+}
+
+/// Maps env errors to statuses: call order 409, bad input 422, the rest of the spec 422.
+impl From<servoarena_env::task::EnvError> for ApiError {
+    fn from(e: servoarena_env::task::EnvError) -> Self {
+        use servoarena_env::task::EnvError as E;
+        let m = e.to_string();
+        match e {
+            E::NotReset => Self::new(StatusCode::CONFLICT, "not_reset", m),
+            E::EpisodeOver => Self::new(StatusCode::CONFLICT, "episode_over", m),
+            E::BadAction(_) => Self::unprocessable("bad_action", m).field("action"),
+            E::BadOptions(_) => Self::unprocessable("bad_options", m).field("options"),
+            E::NoInitialPose(_) => Self::unprocessable("no_initial_pose", m),
+            E::Spec(_) => Self::unprocessable("bad_spec", m).field("config"),
+        }
+    }
+}
+
+/// `axum::Json` whose rejections are `ApiError`s: malformed JSON 400, a body that does not fit
+/// the schema 422, a missing or wrong content type 415, a body over the limit 413.
+pub struct JsonBody<T>(pub T);
+
+impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
+        match Json::<T>::from_request(req, state).await {
+            Ok(Json(v)) => Ok(Self(v)),
+            Err(rejection) => Err(rejection_error(rejection)),
+        }
+    }
+}
+
+fn rejection_error(r: JsonRejection) -> ApiError {
+    let text = r.body_text();
+    match r {
+        JsonRejection::JsonDataError(_) => ApiError::unprocessable("invalid_body", text),
+        JsonRejection::JsonSyntaxError(_) => ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", text),
+        JsonRejection::MissingJsonContentType(_) => ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            "send the body as application/json",
+        ),
+        JsonRejection::BytesRejection(b) if b.status() == StatusCode::PAYLOAD_TOO_LARGE => {
+            ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "body_too_large", text)
+        }
+        _ => ApiError::new(StatusCode::BAD_REQUEST, "bad_body", text),
+    }
+}

@@ -1,0 +1,153 @@
+//! `servoarena serve`: the gym-style HTTP API (axum, tokio) over the same `env` code the CLI and
+//! the Python package use. Routes in `routes`, sessions in `sessions`, bodies in `wire`, errors in
+//! `error`.
+
+mod error;
+mod routes;
+mod sessions;
+mod wire;
+
+use axum::extract::{DefaultBodyLimit, Request};
+use axum::http::{HeaderValue, StatusCode};
+use axum::middleware::Next;
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::get;
+use error::ApiError;
+use servoarena_env::task::{Env, env_ids, make_spec};
+use sessions::{Limits, Store};
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+use tracing::Instrument;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use wire::EnvDescription;
+
+/// Everything the handlers share.
+pub struct AppState {
+    sessions: Store,
+    /// Every registered env, described once at start-up.
+    envs: Vec<EnvDescription>,
+}
+
+/// How `serve` runs.
+#[derive(Clone, Debug)]
+pub struct ServeConfig {
+    pub bind: SocketAddr,
+    pub idle_ttl: Duration,
+    pub max_age: Duration,
+    pub max_sessions: usize,
+    /// Request bodies above this many bytes get 413.
+    pub body_limit: usize,
+}
+
+#[derive(OpenApi)]
+#[openapi(info(
+    title = "servoarena",
+    description = "Visual-servoing episodes over HTTP with gymnasium's reset/step semantics. Errors are JSON {code, message, field?, expected?, got?}."
+))]
+struct ApiDoc;
+
+/// The router with its OpenAPI document.
+pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenApi), Box<dyn std::error::Error>> {
+    let mut envs = Vec::new();
+    for id in env_ids() {
+        envs.push(EnvDescription::of(&Env::new(make_spec(&id)?)?));
+    }
+    let state = Arc::new(AppState {
+        sessions: Store::new(Limits {
+            idle_ttl: config.idle_ttl,
+            max_age: config.max_age,
+            max_sessions: config.max_sessions,
+        }),
+        envs,
+    });
+    let (router, mut api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(routes::info))
+        .routes(routes!(routes::envs))
+        .routes(routes!(routes::env))
+        .routes(routes!(routes::create_session))
+        .routes(routes!(routes::session, routes::delete_session))
+        .routes(routes!(routes::reset))
+        .routes(routes!(routes::step))
+        .routes(routes!(routes::echo))
+        .routes(routes!(routes::healthz))
+        .with_state(state.clone())
+        .split_for_parts();
+    api.info.version = env!("CARGO_PKG_VERSION").into();
+    let doc = api.clone();
+    let router = router
+        .route("/v1/openapi.json", get(move || async move { axum::Json(doc) }))
+        .route("/docs", get(docs))
+        .fallback(|| async { ApiError::not_found("no_route", "no such endpoint; see /v1/openapi.json") })
+        .method_not_allowed_fallback(|| async {
+            ApiError::new(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "method_not_allowed",
+                "method not allowed on this endpoint",
+            )
+        })
+        .layer(DefaultBodyLimit::max(config.body_limit))
+        .layer(axum::middleware::from_fn(request_id));
+    let reaper = state;
+    tokio::spawn(async move {
+        loop {
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            reaper.sessions.reap();
+        }
+    });
+    Ok((router, api))
+}
+
+static NEXT_REQUEST: AtomicU64 = AtomicU64::new(1);
+
+/// Gives every request an id (the `x-request-id` response header) and a log span.
+async fn request_id(req: Request, next: Next) -> Response {
+    let id = NEXT_REQUEST.fetch_add(1, Ordering::Relaxed);
+    let span = tracing::info_span!("request", id, method = %req.method(), path = %req.uri().path());
+    async move {
+        let mut res = next.run(req).await;
+        tracing::info!(status = res.status().as_u16(), "done");
+        res.headers_mut().insert("x-request-id", HeaderValue::from(id));
+        res
+    }
+    .instrument(span)
+    .await
+}
+
+/// A page listing the API, built from the OpenAPI document in the browser (no external assets).
+async fn docs() -> impl IntoResponse {
+    Html(include_str!("docs.html"))
+}
+
+/// Serves until SIGINT or SIGTERM, then drains in-flight requests.
+pub async fn serve(config: ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
+    let (router, _) = app(&config)?;
+    let listener = tokio::net::TcpListener::bind(config.bind).await?;
+    let addr = listener.local_addr()?;
+    println!("servoarena listening on http://{addr}");
+    tracing::info!(%addr, "listening");
+    axum::serve(listener, router).with_graceful_shutdown(shutdown()).await?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn shutdown() {
+    let ctrl_c = async {
+        tokio::signal::ctrl_c().await.ok();
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}

@@ -1,0 +1,215 @@
+//! The handlers of /v1. Physics runs on tokio's blocking threads, never on its async workers.
+
+use super::AppState;
+use super::error::{ApiError, JsonBody};
+use super::sessions::{Session, format_id, parse_id};
+use super::wire::*;
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use servoarena_env::task::{Env, EnvSpec, make_spec};
+use std::sync::Arc;
+
+type Shared = State<Arc<AppState>>;
+
+/// Runs `f` on a blocking thread; a panic there is a 500 with a JSON body, not a lost server.
+async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T, ApiError> + Send + 'static) -> Result<T, ApiError> {
+    tokio::task::spawn_blocking(f).await.unwrap_or_else(|e| {
+        Err(ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!("the simulation failed: {e}"),
+        ))
+    })
+}
+
+/// Server, protocol and Rapier versions, and every env id with its spec hash.
+#[utoipa::path(get, path = "/v1/info", responses((status = 200, body = ServerInfo)))]
+pub async fn info(State(s): Shared) -> Json<ServerInfo> {
+    Json(ServerInfo {
+        server: "servoarena".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        protocol: "1".into(),
+        rapier: "0.36".into(),
+        rapier_features: vec!["dim3".into(), "f32".into()],
+        envs: s
+            .envs
+            .iter()
+            .map(|e| EnvSummary {
+                id: e.id.clone(),
+                spec_hash: e.spec_hash.clone(),
+            })
+            .collect(),
+    })
+}
+
+/// Every registered env, described.
+#[utoipa::path(get, path = "/v1/envs", responses((status = 200, body = Vec<EnvDescription>)))]
+pub async fn envs(State(s): Shared) -> Json<Vec<EnvDescription>> {
+    Json(s.envs.clone())
+}
+
+/// One env: spaces (per-element bounds, infinities as strings), units, reward, termination.
+#[utoipa::path(get, path = "/v1/envs/{env_id}", params(("env_id" = String, Path)),
+    responses((status = 200, body = EnvDescription), (status = 404, body = ApiError)))]
+pub async fn env(State(s): Shared, Path(env_id): Path<String>) -> Result<Json<EnvDescription>, ApiError> {
+    s.envs
+        .iter()
+        .find(|e| e.id == env_id)
+        .cloned()
+        .map(Json)
+        .ok_or_else(|| unknown_env(&env_id))
+}
+
+fn unknown_env(id: &str) -> ApiError {
+    ApiError::not_found("unknown_env", format!("unknown env id {id:?}; GET /v1/envs lists them")).field("env_id")
+}
+
+/// The spec of `env_id` with the top-level fields of `config` replaced.
+fn spec_with(env_id: &str, config: Option<serde_json::Map<String, serde_json::Value>>) -> Result<EnvSpec, ApiError> {
+    let spec = make_spec(env_id).map_err(|_| unknown_env(env_id))?;
+    let Some(config) = config else { return Ok(spec) };
+    let mut value = serde_json::to_value(&spec).expect("a spec serialises");
+    for (k, v) in config {
+        if k == "id" {
+            return Err(ApiError::unprocessable("bad_config", "config cannot change the env id").field("config.id"));
+        }
+        value[&k] = v;
+    }
+    let spec: EnvSpec = serde_json::from_value(value)
+        .map_err(|e| ApiError::unprocessable("bad_config", format!("invalid config: {e}")).field("config"))?;
+    spec.validate()
+        .map_err(|e| ApiError::unprocessable("bad_config", e.to_string()).field("config"))?;
+    Ok(spec)
+}
+
+/// Opens a session on an env: its own world, stepped only by this session's requests.
+#[utoipa::path(post, path = "/v1/sessions", request_body = CreateSession,
+    responses((status = 201, body = SessionCreated), (status = 404, body = ApiError), (status = 422, body = ApiError),
+        (status = 429, body = ApiError)))]
+pub async fn create_session(
+    State(s): Shared,
+    JsonBody(req): JsonBody<CreateSession>,
+) -> Result<(StatusCode, Json<SessionCreated>), ApiError> {
+    let spec = spec_with(&req.env_id, req.config)?;
+    let env_id = req.env_id.clone();
+    let env = blocking(move || Env::new(spec).map_err(ApiError::from)).await?;
+    let created = SessionCreated {
+        session_id: String::new(),
+        env_id: env_id.clone(),
+        spec_hash: format!("{:016x}", env.spec_hash()),
+        observation_space: Space::observation(&env),
+        action_space: Space::action(&env),
+        idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
+    };
+    let id = s.sessions.insert(Session { env, env_id, steps: 0 })?;
+    Ok((
+        StatusCode::CREATED,
+        Json(SessionCreated {
+            session_id: format_id(id),
+            ..created
+        }),
+    ))
+}
+
+/// Status, step count and expiry of a session.
+#[utoipa::path(get, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
+    responses((status = 200, body = SessionStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
+pub async fn session(State(s): Shared, Path(session_id): Path<String>) -> Result<Json<SessionStatus>, ApiError> {
+    let id = parse_id(&session_id)?;
+    let session = s.sessions.get(id)?;
+    let expires_at = s.sessions.expires_at(id).unwrap_or(0.0);
+    blocking(move || {
+        let g = session.lock().unwrap_or_else(|p| p.into_inner());
+        Ok(Json(SessionStatus {
+            session_id: format_id(id),
+            env_id: g.env_id.clone(),
+            status: g.env.status().into(),
+            steps: g.steps,
+            expires_at,
+        }))
+    })
+    .await
+}
+
+/// Ends a session. Deleting it again is not an error.
+#[utoipa::path(delete, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
+    responses((status = 204), (status = 404, body = ApiError)))]
+pub async fn delete_session(State(s): Shared, Path(session_id): Path<String>) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&session_id)?)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// gymnasium's reset(seed, options) -> (obs, info).
+#[utoipa::path(post, path = "/v1/sessions/{session_id}/reset", params(("session_id" = String, Path)),
+    request_body = ResetRequest,
+    responses((status = 200, body = ResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
+        (status = 422, body = ApiError)))]
+pub async fn reset(
+    State(s): Shared,
+    Path(session_id): Path<String>,
+    JsonBody(req): JsonBody<ResetRequest>,
+) -> Result<Json<ResetResponse>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    blocking(move || {
+        let mut g = session.lock().unwrap_or_else(|p| p.into_inner());
+        let (obs, info) = g.env.reset(req.seed, &req.options.unwrap_or_default())?;
+        Ok(Json(ResetResponse {
+            obs: obs.vector(),
+            info: serde_json::to_value(&info).unwrap_or_default(),
+        }))
+    })
+    .await
+}
+
+/// gymnasium's step(action) -> (obs, reward, terminated, truncated, info).
+#[utoipa::path(post, path = "/v1/sessions/{session_id}/step", params(("session_id" = String, Path)),
+    request_body = StepRequest,
+    responses((status = 200, body = StepResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError), (status = 422, body = ApiError)))]
+pub async fn step(
+    State(s): Shared,
+    Path(session_id): Path<String>,
+    JsonBody(req): JsonBody<StepRequest>,
+) -> Result<Json<StepResponse>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    let action: Vec<f64> = req.action.into_iter().map(f64::from).collect();
+    blocking(move || {
+        let mut g = session.lock().unwrap_or_else(|p| p.into_inner());
+        let n = g.env.action_bounds().len();
+        if action.len() != n {
+            return Err(
+                ApiError::unprocessable("bad_action", format!("the action needs {n} numbers"))
+                    .field("action")
+                    .expected(format!("{n} numbers"), format!("{}", action.len())),
+            );
+        }
+        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+            return Err(ApiError::unprocessable("bad_action", "actions must be finite numbers")
+                .field(&format!("action[{i}]"))
+                .expected("a finite number", format!("{}", action[i])));
+        }
+        let step = g.env.step(&action)?;
+        g.steps += 1;
+        Ok(Json(StepResponse {
+            obs: step.obs.vector(),
+            reward: step.reward,
+            terminated: step.terminated,
+            truncated: step.truncated,
+            info: serde_json::to_value(&step.info).unwrap_or_default(),
+        }))
+    })
+    .await
+}
+
+/// Sends its body back: the floor of a round trip, for `servoarena bench-http`.
+#[utoipa::path(post, path = "/v1/echo", request_body = StepRequest, responses((status = 200, body = StepRequest)))]
+pub async fn echo(JsonBody(req): JsonBody<StepRequest>) -> Json<StepRequest> {
+    Json(req)
+}
+
+/// Liveness.
+#[utoipa::path(get, path = "/healthz", responses((status = 200, body = String)))]
+pub async fn healthz() -> &'static str {
+    "ok"
+}

@@ -1,0 +1,226 @@
+//! The session store: each session's env is owned by one `Mutex`, locked only on blocking
+//! threads; the map itself is locked only to look a session up. Idle sessions expire after a TTL
+//! (renewed by every request), every session after an absolute age; the count is capped.
+
+use super::error::ApiError;
+use axum::http::StatusCode;
+use servoarena_env::task::Env;
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime};
+
+/// A session id: 128 random bits, as 32 hex digits on the wire.
+pub type SessionId = u128;
+
+pub fn parse_id(text: &str) -> Result<SessionId, ApiError> {
+    let unknown = || ApiError::not_found("unknown_session", format!("no session {text:?}"));
+    if text.len() != 32 {
+        return Err(unknown());
+    }
+    u128::from_str_radix(text, 16).map_err(|_| unknown())
+}
+
+pub fn format_id(id: SessionId) -> String {
+    format!("{id:032x}")
+}
+
+/// The limits the store enforces.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub idle_ttl: Duration,
+    pub max_age: Duration,
+    pub max_sessions: usize,
+}
+
+/// One client's env.
+pub struct Session {
+    pub env: Env,
+    pub env_id: String,
+    pub steps: u64,
+}
+
+struct Slot {
+    session: Arc<Mutex<Session>>,
+    created: Instant,
+    last_used: Instant,
+}
+
+/// Why a session is gone (410).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gone {
+    Idle,
+    MaxAge,
+    Deleted,
+}
+
+impl Gone {
+    fn message(self) -> &'static str {
+        match self {
+            Gone::Idle => "the session expired: no request within its idle TTL",
+            Gone::MaxAge => "the session expired: it reached the maximum session age",
+            Gone::Deleted => "the session was deleted",
+        }
+    }
+}
+
+/// Remember this many ended sessions, so that they answer 410 rather than 404.
+const REMEMBERED: usize = 100_000;
+
+pub struct Store {
+    slots: Mutex<HashMap<SessionId, Slot>>,
+    gone: Mutex<(HashMap<SessionId, Gone>, VecDeque<SessionId>)>,
+    pub limits: Limits,
+}
+
+impl Store {
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            slots: Mutex::new(HashMap::new()),
+            gone: Mutex::new((HashMap::new(), VecDeque::new())),
+            limits,
+        }
+    }
+
+    fn lock_slots(&self) -> std::sync::MutexGuard<'_, HashMap<SessionId, Slot>> {
+        self.slots.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn bury(&self, id: SessionId, why: Gone) {
+        let mut g = self.gone.lock().unwrap_or_else(|p| p.into_inner());
+        if g.0.insert(id, why).is_none() {
+            g.1.push_back(id);
+            if g.1.len() > REMEMBERED
+                && let Some(old) = g.1.pop_front()
+            {
+                g.0.remove(&old);
+            }
+        }
+    }
+
+    fn gone(&self, id: SessionId) -> Option<Gone> {
+        self.gone.lock().unwrap_or_else(|p| p.into_inner()).0.get(&id).copied()
+    }
+
+    /// Adds a session; 429 with Retry-After when the store is full.
+    pub fn insert(&self, session: Session) -> Result<SessionId, ApiError> {
+        self.reap();
+        let mut slots = self.lock_slots();
+        if slots.len() >= self.limits.max_sessions {
+            let mut e = ApiError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_sessions",
+                format!(
+                    "the server holds its maximum of {} sessions; delete one or retry later",
+                    self.limits.max_sessions
+                ),
+            );
+            e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
+            return Err(e);
+        }
+        let id = loop {
+            let id: SessionId = rand::random();
+            if !slots.contains_key(&id) && self.gone(id).is_none() {
+                break id;
+            }
+        };
+        let now = Instant::now();
+        slots.insert(
+            id,
+            Slot {
+                session: Arc::new(Mutex::new(session)),
+                created: now,
+                last_used: now,
+            },
+        );
+        Ok(id)
+    }
+
+    fn expired(&self, slot: &Slot, now: Instant) -> Option<Gone> {
+        if now.duration_since(slot.created) > self.limits.max_age {
+            Some(Gone::MaxAge)
+        } else if now.duration_since(slot.last_used) > self.limits.idle_ttl {
+            Some(Gone::Idle)
+        } else {
+            None
+        }
+    }
+
+    /// The session, its idle TTL renewed; 404 if it never existed, 410 if it is gone.
+    pub fn get(&self, id: SessionId) -> Result<Arc<Mutex<Session>>, ApiError> {
+        let now = Instant::now();
+        let mut slots = self.lock_slots();
+        if let Some(slot) = slots.get_mut(&id) {
+            match self.expired(slot, now) {
+                None => {
+                    slot.last_used = now;
+                    return Ok(slot.session.clone());
+                }
+                Some(why) => {
+                    slots.remove(&id);
+                    drop(slots);
+                    self.bury(id, why);
+                    return Err(gone_error(why));
+                }
+            }
+        }
+        drop(slots);
+        Err(match self.gone(id) {
+            Some(why) => gone_error(why),
+            None => ApiError::not_found("unknown_session", format!("no session {}", format_id(id))),
+        })
+    }
+
+    /// Unix time (s) at which the session expires if no request comes.
+    pub fn expires_at(&self, id: SessionId) -> Option<f64> {
+        let slots = self.lock_slots();
+        let slot = slots.get(&id)?;
+        let idle = slot.last_used + self.limits.idle_ttl;
+        let age = slot.created + self.limits.max_age;
+        let at = idle.min(age);
+        let left = at.saturating_duration_since(Instant::now());
+        let unix = SystemTime::now()
+            .duration_since(SystemTime::UNIX_EPOCH)
+            .unwrap_or_default();
+        Some((unix + left).as_secs_f64())
+    }
+
+    /// Deletes a session; deleting a deleted or expired one is not an error.
+    pub fn remove(&self, id: SessionId) -> Result<(), ApiError> {
+        let removed = self.lock_slots().remove(&id).is_some();
+        if removed {
+            self.bury(id, Gone::Deleted);
+            return Ok(());
+        }
+        match self.gone(id) {
+            Some(_) => Ok(()),
+            None => Err(ApiError::not_found(
+                "unknown_session",
+                format!("no session {}", format_id(id)),
+            )),
+        }
+    }
+
+    /// Drops every expired session.
+    pub fn reap(&self) {
+        let now = Instant::now();
+        let mut dead = Vec::new();
+        self.lock_slots().retain(|id, slot| match self.expired(slot, now) {
+            Some(why) => {
+                dead.push((*id, why));
+                false
+            }
+            None => true,
+        });
+        for (id, why) in dead {
+            self.bury(id, why);
+        }
+    }
+}
+
+fn gone_error(why: Gone) -> ApiError {
+    let code = match why {
+        Gone::Idle | Gone::MaxAge => "session_expired",
+        Gone::Deleted => "session_deleted",
+    };
+    ApiError::new(StatusCode::GONE, code, why.message())
+}
