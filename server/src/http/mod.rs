@@ -2,6 +2,9 @@
 //! the Python package use. Routes in `routes`, sessions in `sessions`, bodies in `wire`, errors in
 //! `error`.
 
+// An `ApiError` is ~140 bytes; it is built once per refused request, so boxing it buys nothing.
+#![allow(clippy::result_large_err)]
+
 mod error;
 mod routes;
 mod sessions;
