@@ -1,0 +1,109 @@
+//! A real `servoarena serve` on a loopback port, and a small blocking JSON client.
+
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+pub struct Server {
+    child: Child,
+    pub base: String,
+}
+
+impl Server {
+    /// Starts the binary on a free port with extra `serve` flags.
+    pub fn start(flags: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_servoarena"))
+            .args(["serve", "--bind", "127.0.0.1:0"])
+            .args(flags)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the binary starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let base = line
+            .trim()
+            .rsplit(' ')
+            .next()
+            .expect("it prints its address")
+            .to_string();
+        assert!(base.starts_with("http://127.0.0.1:"), "{line}");
+        Self { child, base }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        self.child.kill().ok();
+        self.child.wait().ok();
+    }
+}
+
+pub struct Client {
+    agent: ureq::Agent,
+    base: String,
+}
+
+impl Client {
+    pub fn new(server: &Server) -> Self {
+        let config = ureq::Agent::config_builder().http_status_as_error(false).build();
+        Self {
+            agent: config.into(),
+            base: server.base.clone(),
+        }
+    }
+
+    fn read(mut r: ureq::http::Response<ureq::Body>) -> (u16, Value) {
+        let status = r.status().as_u16();
+        let text = r.body_mut().read_to_string().unwrap();
+        let body = if text.is_empty() {
+            Value::Null
+        } else {
+            serde_json::from_str(&text).unwrap_or(Value::String(text))
+        };
+        (status, body)
+    }
+
+    pub fn get(&self, path: &str) -> (u16, Value) {
+        Self::read(self.agent.get(format!("{}{path}", self.base)).call().unwrap())
+    }
+
+    pub fn delete(&self, path: &str) -> (u16, Value) {
+        Self::read(self.agent.delete(format!("{}{path}", self.base)).call().unwrap())
+    }
+
+    pub fn post(&self, path: &str, body: &Value) -> (u16, Value) {
+        Self::read(self.agent.post(format!("{}{path}", self.base)).send_json(body).unwrap())
+    }
+
+    /// A body sent as is, with a content type (or none).
+    pub fn post_raw(&self, path: &str, content_type: Option<&str>, body: &[u8]) -> (u16, Value) {
+        let mut r = self.agent.post(format!("{}{path}", self.base));
+        if let Some(c) = content_type {
+            r = r.header("content-type", c);
+        }
+        Self::read(r.send(body).unwrap())
+    }
+
+    /// Opens a session; its id.
+    pub fn session(&self, env_id: &str) -> String {
+        let (status, body) = self.post("/v1/sessions", &serde_json::json!({ "env_id": env_id }));
+        assert_eq!(status, 201, "{body}");
+        body["session_id"].as_str().unwrap().to_string()
+    }
+}
+
+/// The observation of a response, as the float32 values it carries.
+pub fn obs(body: &Value) -> Vec<f32> {
+    body["obs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect()
+}

@@ -1,0 +1,332 @@
+//! The HTTP API end to end: the real binary on a loopback port, a real HTTP client, and the
+//! in-process env as the reference every trajectory must equal bit for bit.
+
+mod common;
+
+use common::{Client, Server, obs};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use servoarena_env::task::{Controller, Env, LawController, ResetOptions, Task, env_ids, make_spec};
+
+fn hex(h: u64) -> String {
+    format!("{h:016x}")
+}
+
+#[test]
+fn every_env_over_http_equals_the_in_process_run() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    for id in env_ids() {
+        let sid = c.session(&id);
+        let mut env = Env::new(make_spec(&id).unwrap()).unwrap();
+        let (mut local, info) = env.reset(Some(42), &ResetOptions::default()).unwrap();
+        let (status, remote) = c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 42 }));
+        assert_eq!(status, 200, "{id}: {remote}");
+        assert_eq!(obs(&remote), local.vector(), "{id}: reset");
+        assert_eq!(remote["info"]["state_hash"], hex(info.state_hash));
+        let mut law = LawController::default_for(env.spec().feature.clone());
+        let bounds = env.action_bounds();
+        law.reset(&Task::of(&env, &bounds).unwrap()).unwrap();
+        let mut steps = 0;
+        loop {
+            let action = law.act(&local).unwrap();
+            let s = env.step(&action).unwrap();
+            let (status, r) = c.post(&format!("/v1/sessions/{sid}/step"), &json!({ "action": action }));
+            assert_eq!(status, 200, "{id}: {r}");
+            assert_eq!(obs(&r), s.obs.vector(), "{id}: step {steps}");
+            assert_eq!(r["reward"].as_f64().unwrap().to_bits(), s.reward.to_bits());
+            assert_eq!(r["info"]["state_hash"], hex(s.info.state_hash), "{id}: step {steps}");
+            assert_eq!(
+                (r["terminated"].as_bool(), r["truncated"].as_bool()),
+                (Some(s.terminated), Some(s.truncated))
+            );
+            steps += 1;
+            local = s.obs;
+            if s.terminated || s.truncated {
+                assert_eq!(r["info"]["is_success"], true, "{id}: the built-in law succeeds");
+                assert_eq!(r["info"]["reason"]["code"], "success");
+                break;
+            }
+        }
+        assert_eq!(c.delete(&format!("/v1/sessions/{sid}")).0, 204);
+        assert!(steps > 10, "{id}");
+    }
+}
+
+#[test]
+fn info_envs_and_openapi_describe_the_api() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let (status, info) = c.get("/v1/info");
+    assert_eq!(status, 200);
+    assert_eq!(info["protocol"], "1");
+    assert_eq!(info["envs"].as_array().unwrap().len(), 15);
+    let (status, envs) = c.get("/v1/envs");
+    assert_eq!(status, 200);
+    assert_eq!(envs.as_array().unwrap().len(), 15);
+    let (status, d) = c.get("/v1/envs/Sphere-Arm-v1");
+    assert_eq!(status, 200);
+    // Lossless bounds: per element, infinities as strings, joint limits as numbers.
+    let low = d["observation_space"]["low"].as_array().unwrap();
+    assert_eq!(d["observation_space"]["shape"], json!([12]));
+    assert_eq!(low[0], "-inf");
+    assert!((low[6].as_f64().unwrap() + std::f64::consts::PI).abs() < 1e-9);
+    assert_eq!(
+        d["action_space"]["high"][3].as_f64().unwrap(),
+        std::f64::consts::FRAC_PI_2
+    );
+    assert_eq!(d["observation_elements"].as_array().unwrap().len(), 12);
+    assert_eq!(d["action_elements"][0]["unit"], "m/s");
+    assert_eq!(d["time_limit"]["seconds"], 20.0);
+    assert_eq!(d["termination"].as_array().unwrap().len(), 5);
+    let (status, api) = c.get("/v1/openapi.json");
+    assert_eq!(status, 200);
+    assert!(api["openapi"].as_str().unwrap().starts_with("3.1"));
+    for path in ["/v1/sessions", "/v1/sessions/{session_id}/step", "/v1/envs/{env_id}"] {
+        assert!(api["paths"][path].is_object(), "{path} documented");
+    }
+    assert_eq!(c.get("/healthz").0, 200);
+    let (status, _) = c.get("/docs");
+    assert_eq!(status, 200);
+}
+
+/// Status and error code of a response, after checking that the body is a JSON error.
+fn error(r: (u16, Value)) -> (u16, String) {
+    let (status, body) = r;
+    assert!(body["message"].is_string(), "{status}: {body}");
+    (status, body["code"].as_str().unwrap().to_string())
+}
+
+#[test]
+fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let sid = c.session("ThreePoints-Arm-v1");
+    let step = format!("/v1/sessions/{sid}/step");
+    let reset = format!("/v1/sessions/{sid}/reset");
+    // Before reset: 409.
+    assert_eq!(
+        error(c.post(&step, &json!({ "action": [0, 0, 0, 0, 0, 0] }))),
+        (409, "not_reset".into())
+    );
+    let mut env = Env::new(make_spec("ThreePoints-Arm-v1").unwrap()).unwrap();
+    env.reset(Some(7), &ResetOptions::default()).unwrap();
+    assert_eq!(c.post(&reset, &json!({ "seed": 7 })).0, 200);
+    let cases: Vec<(u16, &str, Option<&str>, Vec<u8>)> = vec![
+        (
+            422,
+            "bad_action",
+            Some("application/json"),
+            br#"{"action": [0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            422,
+            "bad_action",
+            Some("application/json"),
+            br#"{"action": [0, 0, "nan", 0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            422,
+            "bad_action",
+            Some("application/json"),
+            br#"{"action": [0, "-inf", 0, 0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            422,
+            "invalid_body",
+            Some("application/json"),
+            br#"{"action": "fast"}"#.to_vec(),
+        ),
+        (
+            422,
+            "invalid_body",
+            Some("application/json"),
+            br#"{"actions": [0, 0, 0, 0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            400,
+            "malformed_json",
+            Some("application/json"),
+            br#"{"action": [0, 0,"#.to_vec(),
+        ),
+        (
+            400,
+            "malformed_json",
+            Some("application/json"),
+            br#"{"action": [NaN, 0, 0, 0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            415,
+            "unsupported_media_type",
+            Some("text/plain"),
+            br#"{"action": [0, 0, 0, 0, 0, 0]}"#.to_vec(),
+        ),
+        (
+            415,
+            "unsupported_media_type",
+            None,
+            br#"{"action": [0, 0, 0, 0, 0, 0]}"#.to_vec(),
+        ),
+        (413, "body_too_large", Some("application/json"), vec![b' '; 70 * 1024]),
+    ];
+    for (status, code, ct, body) in &cases {
+        assert_eq!(
+            error(c.post_raw(&step, *ct, body)),
+            (*status, code.to_string()),
+            "{}",
+            String::from_utf8_lossy(&body[..body.len().min(60)])
+        );
+    }
+    let bad_resets = [
+        json!({ "seed": -1 }),
+        json!({ "options": { "q": [0, 0] } }),
+        json!({ "options": { "initial": { "t": [0, 0, 1], "tu": [0, 0, 0] } } }),
+        json!({ "options": { "warp": 1 } }),
+    ];
+    for b in &bad_resets {
+        assert_eq!(error(c.post(&reset, b)).0, 422, "{b}");
+    }
+    // Unknown env, session, route; a wrong method.
+    assert_eq!(
+        error(c.post("/v1/sessions", &json!({ "env_id": "Cube-Arm-v1" }))),
+        (404, "unknown_env".into())
+    );
+    assert_eq!(error(c.get("/v1/envs/Cube-Arm-v1")), (404, "unknown_env".into()));
+    assert_eq!(
+        error(c.post(
+            "/v1/sessions",
+            &json!({ "env_id": "Sphere-Arm-v1", "config": { "max_steps": 0 } })
+        )),
+        (422, "bad_config".into())
+    );
+    assert_eq!(
+        error(c.post(
+            &format!("/v1/sessions/{}/step", "0".repeat(32)),
+            &json!({ "action": [0, 0, 0, 0, 0, 0] })
+        ))
+        .0,
+        404
+    );
+    assert_eq!(
+        error(c.post("/v1/sessions/not-an-id/step", &json!({ "action": [0, 0, 0, 0, 0, 0] }))).0,
+        404
+    );
+    assert_eq!(error(c.get("/v1/nothing")).0, 404);
+    assert_eq!(error(c.delete("/v1/info")).0, 405);
+    // None of it touched the episode: the next step is the one the in-process env takes.
+    let v = [0.01, 0.0, -0.02, 0.0, 0.03, 0.0];
+    let s = env.step(&v).unwrap();
+    let (status, r) = c.post(&step, &json!({ "action": v }));
+    assert_eq!(status, 200);
+    assert_eq!(obs(&r), s.obs.vector());
+    assert_eq!(r["info"]["state_hash"], hex(s.info.state_hash));
+    assert_eq!(r["info"]["step"], 1);
+    // Out of bounds is clipped and echoed, per the spec's policy.
+    let (_, r) = c.post(&step, &json!({ "action": [9, 0, 0, 0, 0, 0] }));
+    assert_eq!(r["info"]["action_clipped"], true);
+}
+
+#[test]
+fn episode_end_ttl_cap_and_delete() {
+    let server = Server::start(&["--session-ttl", "0.6", "--max-sessions", "2"]);
+    let c = Client::new(&server);
+    // 409 after termination, until reset.
+    let a = c.session("Sphere-FreeCamera-v1");
+    let (status, _) = c.post(
+        &format!("/v1/sessions/{a}/reset"),
+        &json!({ "seed": 0, "options": { "initial": { "t": [0, 0, 0], "tu": [0, 0, 0] } } }),
+    );
+    assert_eq!(status, 200);
+    let (_, r) = c.post(
+        &format!("/v1/sessions/{a}/step"),
+        &json!({ "action": [0, 0, 0, 0, 0, 0] }),
+    );
+    assert_eq!(
+        (r["terminated"].as_bool(), r["info"]["reason"]["code"].as_str()),
+        (Some(true), Some("success"))
+    );
+    assert_eq!(
+        error(c.post(
+            &format!("/v1/sessions/{a}/step"),
+            &json!({ "action": [0, 0, 0, 0, 0, 0] })
+        )),
+        (409, "episode_over".into())
+    );
+    assert_eq!(c.get(&format!("/v1/sessions/{a}")).1["status"], "done");
+    // The cap: a third session gets 429 with Retry-After.
+    let b = c.session("Sphere-FreeCamera-v1");
+    let (status, body) = c.post("/v1/sessions", &json!({ "env_id": "Sphere-FreeCamera-v1" }));
+    assert_eq!((status, body["code"].as_str()), (429, Some("too_many_sessions")));
+    // DELETE twice is fine; the deleted session answers 410, which frees a place.
+    assert_eq!(c.delete(&format!("/v1/sessions/{b}")).0, 204);
+    assert_eq!(c.delete(&format!("/v1/sessions/{b}")).0, 204);
+    assert_eq!(
+        error(c.get(&format!("/v1/sessions/{b}"))),
+        (410, "session_deleted".into())
+    );
+    let d = c.session("Sphere-FreeCamera-v1");
+    // Idle past the TTL: 410 with the reason, and the place is free again.
+    let status = c.get(&format!("/v1/sessions/{d}"));
+    assert_eq!(status.0, 200);
+    assert!(status.1["expires_at"].as_f64().unwrap() > 1.7e9);
+    std::thread::sleep(std::time::Duration::from_millis(1300));
+    assert_eq!(
+        error(c.get(&format!("/v1/sessions/{a}"))),
+        (410, "session_expired".into())
+    );
+    assert_eq!(
+        error(c.post(
+            &format!("/v1/sessions/{d}/step"),
+            &json!({ "action": [0, 0, 0, 0, 0, 0] })
+        )),
+        (410, "session_expired".into())
+    );
+    c.session("Sphere-FreeCamera-v1");
+    c.session("Sphere-FreeCamera-v1");
+}
+
+#[test]
+fn thirty_two_concurrent_clients_replay_exactly() {
+    let server = Server::start(&[]);
+    let ids = [
+        "ThreePoints-FreeCamera-v1",
+        "Sphere-Arm-v1",
+        "SpecialSphere-ArmDynamic-v1",
+        "FourPoints-Arm-v1",
+    ];
+    std::thread::scope(|scope| {
+        for k in 0..32u64 {
+            let server = &server;
+            scope.spawn(move || {
+                let id = ids[k as usize % ids.len()];
+                let c = Client::new(server);
+                let sid = c.session(id);
+                let mut env = Env::new(make_spec(id).unwrap()).unwrap();
+                let bounds = env.action_bounds();
+                let mut rng = ChaCha8Rng::seed_from_u64(k);
+                let mut seed = k * 1000;
+                env.reset(Some(seed), &ResetOptions::default()).unwrap();
+                assert_eq!(
+                    c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": seed })).0,
+                    200
+                );
+                for n in 0..1000 {
+                    let a: Vec<f64> = bounds.iter().map(|b| rng.random_range(-0.05..0.05) * b).collect();
+                    let s = env.step(&a).unwrap();
+                    let (status, r) = c.post(&format!("/v1/sessions/{sid}/step"), &json!({ "action": a }));
+                    assert_eq!(status, 200, "client {k} step {n}: {r}");
+                    assert_eq!(r["info"]["state_hash"], hex(s.info.state_hash), "client {k} step {n}");
+                    if s.terminated || s.truncated {
+                        seed += 1;
+                        env.reset(Some(seed), &ResetOptions::default()).unwrap();
+                        assert_eq!(
+                            c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": seed })).0,
+                            200
+                        );
+                    }
+                }
+            });
+        }
+    });
+}
