@@ -49,6 +49,9 @@ enum Command {
         /// Largest request body (bytes).
         #[arg(long, default_value_t = 64 * 1024)]
         body_limit: usize,
+        /// Largest request body on /v1/batches (bytes).
+        #[arg(long, default_value_t = 4 * 1024 * 1024)]
+        batch_body_limit: usize,
     },
     /// Lists the registered env ids and their spec hashes.
     Envs {
@@ -117,12 +120,14 @@ fn main() -> ExitCode {
             max_session_age,
             max_sessions,
             body_limit,
+            batch_body_limit,
         } => serve(http::ServeConfig {
             bind,
             idle_ttl: std::time::Duration::from_secs_f64(session_ttl.max(0.001)),
             max_age: std::time::Duration::from_secs_f64(max_session_age.max(0.001)),
             max_sessions,
             body_limit,
+            batch_body_limit,
         }),
         Command::Envs { full } => cli::episode::envs(full),
         Command::Run {

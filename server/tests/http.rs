@@ -330,3 +330,119 @@ fn thirty_two_concurrent_clients_replay_exactly() {
         }
     });
 }
+
+#[test]
+fn a_batch_steps_n_envs_like_n_sessions_with_each_autoreset_mode() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let n = 16;
+    for mode in ["next_step", "same_step", "disabled"] {
+        let (status, b) = c.post(
+            "/v1/batches",
+            &json!({ "env_id": "Sphere-FreeCamera-v1", "n": n, "autoreset_mode": mode }),
+        );
+        assert_eq!(status, 201, "{b}");
+        let bid = b["batch_id"].as_str().unwrap();
+        let (status, r) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 100 }));
+        assert_eq!(status, 200, "{r}");
+        // The reference: n in-process envs seeded 100 + i.
+        let mut envs: Vec<Env> = (0..n)
+            .map(|_| Env::new(make_spec("Sphere-FreeCamera-v1").unwrap()).unwrap())
+            .collect();
+        for (i, e) in envs.iter_mut().enumerate() {
+            let (o, _) = e.reset(Some(100 + i as u64), &ResetOptions::default()).unwrap();
+            assert_eq!(r["obs"][i].as_array().unwrap().len(), o.vector().len());
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut ended = vec![false; n];
+        let mut ends = 0;
+        for t in 0..120 {
+            // Large enough actions that members lose the target and end at different steps.
+            let actions: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..6).map(|_| rng.random_range(-0.3..0.3)).collect())
+                .collect();
+            if mode == "disabled" && ended.iter().any(|e| *e) {
+                let mask: Vec<bool> = ended.clone();
+                assert_eq!(
+                    error(c.post(&format!("/v1/batches/{bid}/step"), &json!({ "actions": actions }))).0,
+                    409
+                );
+                let (status, _) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "mask": mask }));
+                assert_eq!(status, 200);
+                for i in 0..n {
+                    if ended[i] {
+                        envs[i].reset(None, &ResetOptions::default()).unwrap();
+                        ended[i] = false;
+                    }
+                }
+            }
+            let (status, r) = c.post(&format!("/v1/batches/{bid}/step"), &json!({ "actions": actions }));
+            assert_eq!(status, 200, "{mode} t {t}: {r}");
+            for i in 0..n {
+                let (obs, term, trunc, hash) = if mode == "next_step" && ended[i] {
+                    let (o, info) = envs[i].reset(None, &ResetOptions::default()).unwrap();
+                    (o.vector(), false, false, info.state_hash)
+                } else {
+                    let s = envs[i].step(&actions[i]).unwrap();
+                    if mode == "same_step" && (s.terminated || s.truncated) {
+                        assert_eq!(r["infos"][i]["final_info"]["state_hash"], hex(s.info.state_hash));
+                        let (o, info) = envs[i].reset(None, &ResetOptions::default()).unwrap();
+                        (o.vector(), s.terminated, s.truncated, info.state_hash)
+                    } else {
+                        (s.obs.vector(), s.terminated, s.truncated, s.info.state_hash)
+                    }
+                };
+                let got: Vec<f32> = r["obs"][i]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap() as f32)
+                    .collect();
+                assert_eq!(got, obs, "{mode} t {t} member {i}");
+                assert_eq!(r["infos"][i]["state_hash"], hex(hash), "{mode} t {t} member {i}");
+                assert_eq!(
+                    (r["terminated"][i].as_bool(), r["truncated"][i].as_bool()),
+                    (Some(term), Some(trunc))
+                );
+                ended[i] = term || trunc;
+                ends += ended[i] as usize;
+            }
+        }
+        assert!(
+            ends >= 3,
+            "{mode}: episodes ended {ends} times, so the mode was exercised"
+        );
+        // Bad input to a batch changes nothing either.
+        assert_eq!(
+            error(c.post(
+                &format!("/v1/batches/{bid}/step"),
+                &json!({ "actions": [[0, 0, 0, 0, 0, 0]] })
+            ))
+            .0,
+            422
+        );
+        assert_eq!(c.delete(&format!("/v1/batches/{bid}")).0, 204);
+    }
+    assert_eq!(
+        error(c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 0 }))).0,
+        422
+    );
+    assert_eq!(
+        error(c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 5000 }))).0,
+        422
+    );
+    // A 64-member batch of actions is over the single-session body limit but within the batch one.
+    let (_, b) = c.post(
+        "/v1/batches",
+        &json!({ "env_id": "ThreePoints-FreeCamera-v1", "n": 64 }),
+    );
+    let bid = b["batch_id"].as_str().unwrap();
+    c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 0 }));
+    let long = vec![vec![0.0012345678901234567f64; 6]; 64];
+    let body = serde_json::to_vec(&json!({ "actions": long, "pad": " ".repeat(70 * 1024) })).unwrap();
+    assert_eq!(
+        error(c.post_raw(&format!("/v1/batches/{bid}/step"), Some("application/json"), &body)).0,
+        422,
+        "unknown field, not 413"
+    );
+}

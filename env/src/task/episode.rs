@@ -433,6 +433,11 @@ impl Env {
         }
     }
 
+    /// The current episode's last observation.
+    pub fn last_observation(&self) -> Option<&Observation> {
+        self.episode.as_ref().map(|e| &e.last)
+    }
+
     /// The number of components of s.
     pub fn feature_dim(&self) -> usize {
         self.feature.dim()

@@ -5,6 +5,7 @@
 // An `ApiError` is ~140 bytes; it is built once per refused request, so boxing it buys nothing.
 #![allow(clippy::result_large_err)]
 
+mod batches;
 mod error;
 mod routes;
 mod sessions;
@@ -44,6 +45,8 @@ pub struct ServeConfig {
     pub max_sessions: usize,
     /// Request bodies above this many bytes get 413.
     pub body_limit: usize,
+    /// The same for /v1/batches (n actions per request).
+    pub batch_body_limit: usize,
 }
 
 #[derive(OpenApi)]
@@ -76,6 +79,14 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         .routes(routes!(routes::reset))
         .routes(routes!(routes::step))
         .routes(routes!(routes::echo))
+        .merge(
+            OpenApiRouter::new()
+                .routes(routes!(batches::create_batch))
+                .routes(routes!(batches::delete_batch))
+                .routes(routes!(batches::reset_batch))
+                .routes(routes!(batches::step_batch))
+                .layer(DefaultBodyLimit::max(config.batch_body_limit)),
+        )
         .routes(routes!(routes::healthz))
         .with_state(state.clone())
         .split_for_parts();

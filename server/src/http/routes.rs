@@ -8,12 +8,14 @@ use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use servoarena_env::task::{Env, EnvSpec, make_spec};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 type Shared = State<Arc<AppState>>;
 
 /// Runs `f` on a blocking thread; a panic there is a 500 with a JSON body, not a lost server.
-async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T, ApiError> + Send + 'static) -> Result<T, ApiError> {
+pub(super) async fn blocking<T: Send + 'static>(
+    f: impl FnOnce() -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
     tokio::task::spawn_blocking(f).await.unwrap_or_else(|e| {
         Err(ApiError::new(
             StatusCode::INTERNAL_SERVER_ERROR,
@@ -21,6 +23,18 @@ async fn blocking<T: Send + 'static>(f: impl FnOnce() -> Result<T, ApiError> + S
             format!("the simulation failed: {e}"),
         ))
     })
+}
+
+/// The session behind a single-env route (a batch id is refused: its routes are /v1/batches).
+fn single(session: &Mutex<Session>) -> Result<MutexGuard<'_, Session>, ApiError> {
+    let g = session.lock().unwrap_or_else(|p| p.into_inner());
+    if g.batch.is_some() {
+        return Err(ApiError::not_found(
+            "unknown_session",
+            "this id is a batch: use /v1/batches/{batch_id}",
+        ));
+    }
+    Ok(g)
 }
 
 /// Server, protocol and Rapier versions, and every env id with its spec hash.
@@ -66,7 +80,10 @@ fn unknown_env(id: &str) -> ApiError {
 }
 
 /// The spec of `env_id` with the top-level fields of `config` replaced.
-fn spec_with(env_id: &str, config: Option<serde_json::Map<String, serde_json::Value>>) -> Result<EnvSpec, ApiError> {
+pub(super) fn spec_with(
+    env_id: &str,
+    config: Option<serde_json::Map<String, serde_json::Value>>,
+) -> Result<EnvSpec, ApiError> {
     let spec = make_spec(env_id).map_err(|_| unknown_env(env_id))?;
     let Some(config) = config else { return Ok(spec) };
     let mut value = serde_json::to_value(&spec).expect("a spec serialises");
@@ -102,7 +119,7 @@ pub async fn create_session(
         action_space: Space::action(&env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
-    let id = s.sessions.insert(Session { env, env_id, steps: 0 })?;
+    let id = s.sessions.insert(Session::single(env, env_id))?;
     Ok((
         StatusCode::CREATED,
         Json(SessionCreated {
@@ -124,7 +141,7 @@ pub async fn session(State(s): Shared, Path(session_id): Path<String>) -> Result
         Ok(Json(SessionStatus {
             session_id: format_id(id),
             env_id: g.env_id.clone(),
-            status: g.env.status().into(),
+            status: g.envs[0].status().into(),
             steps: g.steps,
             expires_at,
         }))
@@ -152,8 +169,8 @@ pub async fn reset(
 ) -> Result<Json<ResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
-        let mut g = session.lock().unwrap_or_else(|p| p.into_inner());
-        let (obs, info) = g.env.reset(req.seed, &req.options.unwrap_or_default())?;
+        let mut g = single(&session)?;
+        let (obs, info) = g.envs[0].reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
             info: serde_json::to_value(&info).unwrap_or_default(),
@@ -175,8 +192,8 @@ pub async fn step(
     let session = s.sessions.get(parse_id(&session_id)?)?;
     let action: Vec<f64> = req.action.into_iter().map(f64::from).collect();
     blocking(move || {
-        let mut g = session.lock().unwrap_or_else(|p| p.into_inner());
-        let n = g.env.action_bounds().len();
+        let mut g = single(&session)?;
+        let n = g.envs[0].action_bounds().len();
         if action.len() != n {
             return Err(
                 ApiError::unprocessable("bad_action", format!("the action needs {n} numbers"))
@@ -189,7 +206,7 @@ pub async fn step(
                 .field(&format!("action[{i}]"))
                 .expected("a finite number", format!("{}", action[i])));
         }
-        let step = g.env.step(&action)?;
+        let step = g.envs[0].step(&action)?;
         g.steps += 1;
         Ok(Json(StepResponse {
             obs: step.obs.vector(),

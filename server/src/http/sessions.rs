@@ -32,11 +32,43 @@ pub struct Limits {
     pub max_sessions: usize,
 }
 
-/// One client's env.
+/// One client's env, or a batch of envs stepped together.
 pub struct Session {
-    pub env: Env,
+    pub envs: Vec<Env>,
     pub env_id: String,
+    /// Step requests over the session's life.
     pub steps: u64,
+    /// Set for a batch.
+    pub batch: Option<Batch>,
+}
+
+/// What to do with a batch member whose episode ended (gymnasium's vector-env modes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Autoreset {
+    /// The next step resets it (its action is ignored; reward 0, not done).
+    NextStep,
+    /// It is reset within the step that ended it; the final obs and info go in its info.
+    SameStep,
+    /// It waits for a reset with a mask that selects it.
+    Disabled,
+}
+
+pub struct Batch {
+    pub autoreset: Autoreset,
+    /// Members whose episode ended at the last step (for `next_step`).
+    pub ended: Vec<bool>,
+}
+
+impl Session {
+    pub fn single(env: Env, env_id: String) -> Self {
+        Self {
+            envs: vec![env],
+            env_id,
+            steps: 0,
+            batch: None,
+        }
+    }
 }
 
 struct Slot {
