@@ -87,6 +87,12 @@ enum Command {
         #[arg(long)]
         env: Option<String>,
     },
+    /// Round trips per second over HTTP (Rust and Python clients, echo floor), a 64-env batch, and
+    /// the memory of 1,000 idle sessions.
+    BenchHttp {
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+    },
     /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
     Bench {
         /// Timed repetitions per measurement.
@@ -138,6 +144,7 @@ fn main() -> ExitCode {
             summary_only,
         } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
         Command::Bench { iterations } => cli::bench::run(iterations),
+        Command::BenchHttp { steps } => cli::bench_http::run(steps),
         Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),
     };
     match result {

@@ -2,5 +2,6 @@
 
 pub mod bench;
 pub mod bench_envs;
+pub mod bench_http;
 pub mod episode;
 pub mod inspect;

@@ -11,7 +11,7 @@ use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use servoarena_env::task::{Env, ResetOptions};
+use servoarena_env::task::{Env, Info, ResetOptions};
 use std::sync::Arc;
 use utoipa::ToSchema;
 
@@ -66,8 +66,21 @@ pub struct BatchReset {
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct BatchResetResponse {
     pub obs: Vec<Vec<f32>>,
+    /// Per member; empty for a member outside the mask.
     #[schema(value_type = Vec<Object>)]
-    pub infos: Vec<Value>,
+    pub infos: Vec<Option<Info>>,
+}
+
+/// A member's info; with `same_step`, a member reset in this step also carries the final obs and
+/// info of the episode that ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct MemberInfo {
+    #[serde(flatten)]
+    pub info: Info,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_obs: Option<Vec<f32>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_info: Option<Info>,
 }
 
 #[derive(Clone, Debug, Deserialize, ToSchema)]
@@ -85,7 +98,7 @@ pub struct BatchStepResponse {
     pub truncated: Vec<bool>,
     /// Per member; with `same_step`, a member reset in this step carries `final_obs` and `final_info`.
     #[schema(value_type = Vec<Object>)]
-    pub infos: Vec<Value>,
+    pub infos: Vec<MemberInfo>,
 }
 
 type Shared = State<Arc<AppState>>;
@@ -217,14 +230,14 @@ pub async fn reset_batch(
             match f {
                 Some((o, info)) => {
                     obs.push(o.vector());
-                    infos.push(serde_json::to_value(&info).unwrap_or_default());
+                    infos.push(Some(info));
                     if let Some(b) = batch.as_mut() {
                         b.ended[i] = false;
                     }
                 }
                 None => {
                     obs.push(envs[i].last_observation().map(|o| o.vector()).unwrap_or_default());
-                    infos.push(Value::Object(Default::default()));
+                    infos.push(None);
                 }
             }
         }
@@ -239,7 +252,7 @@ struct Out {
     reward: f64,
     terminated: bool,
     truncated: bool,
-    info: Value,
+    info: MemberInfo,
 }
 
 /// Steps member `env` with `action` under the autoreset mode; `ended` says whether its episode
@@ -252,18 +265,27 @@ fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> R
             reward: 0.0,
             terminated: false,
             truncated: false,
-            info: serde_json::to_value(&info).unwrap_or_default(),
+            info: MemberInfo {
+                info,
+                final_obs: None,
+                final_info: None,
+            },
         });
     }
     let s = env.step(action)?;
-    let mut info = serde_json::to_value(&s.info).unwrap_or_default();
     let mut obs = s.obs.vector();
+    let mut info = MemberInfo {
+        info: s.info,
+        final_obs: None,
+        final_info: None,
+    };
     if mode == Autoreset::SameStep && (s.terminated || s.truncated) {
         let (o, reset_info) = env.reset(None, &ResetOptions::default())?;
-        let mut merged = serde_json::to_value(&reset_info).unwrap_or_default();
-        merged["final_obs"] = serde_json::to_value(&obs).unwrap_or_default();
-        merged["final_info"] = info;
-        info = merged;
+        info = MemberInfo {
+            info: reset_info,
+            final_obs: Some(obs),
+            final_info: Some(info.info),
+        };
         obs = o.vector();
     }
     Ok(Out {

@@ -136,6 +136,19 @@ async fn docs() -> impl IntoResponse {
     Html(include_str!("docs.html"))
 }
 
+/// Serves on a background thread (its own runtime) and returns the bound address: for
+/// `bench-http`, which is client and server in one process.
+pub fn serve_on(config: ServeConfig) -> Result<SocketAddr, Box<dyn std::error::Error>> {
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let (router, _) = runtime.block_on(async { app(&config) })?;
+    let listener = runtime.block_on(tokio::net::TcpListener::bind(config.bind))?;
+    let addr = listener.local_addr()?;
+    std::thread::spawn(move || {
+        runtime.block_on(async move { axum::serve(listener, router).await.ok() });
+    });
+    Ok(addr)
+}
+
 /// Serves until SIGINT or SIGTERM, then drains in-flight requests.
 pub async fn serve(config: ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
     let (router, _) = app(&config)?;

@@ -173,7 +173,7 @@ pub async fn reset(
         let (obs, info) = g.envs[0].reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
-            info: serde_json::to_value(&info).unwrap_or_default(),
+            info,
         }))
     })
     .await
@@ -213,7 +213,7 @@ pub async fn step(
             reward: step.reward,
             terminated: step.terminated,
             truncated: step.truncated,
-            info: serde_json::to_value(&step.info).unwrap_or_default(),
+            info: step.info,
         }))
     })
     .await

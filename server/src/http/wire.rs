@@ -1,7 +1,7 @@
 //! What travels over HTTP: request and response bodies, lossless floats and spaces.
 
 use serde::{Deserialize, Serialize};
-use servoarena_env::task::{Env, EnvSpec};
+use servoarena_env::task::{Env, EnvSpec, Info};
 use utoipa::ToSchema;
 
 /// The strings that stand for the floats JSON cannot carry.
@@ -279,7 +279,7 @@ pub struct ResetRequest {
 pub struct ResetResponse {
     pub obs: Vec<f32>,
     #[schema(value_type = Object)]
-    pub info: serde_json::Value,
+    pub info: Info,
 }
 
 /// POST /v1/sessions/{id}/step.
@@ -298,7 +298,7 @@ pub struct StepResponse {
     /// step, e2, reason {code, detail}, is_success, action_clipped, arm (q, q_dot, joint_limits,
     /// saturation, manipulability, cond_j, collision), state_hash, spec_hash.
     #[schema(value_type = Object)]
-    pub info: serde_json::Value,
+    pub info: Info,
 }
 
 /// GET /v1/sessions/{id}.

@@ -1,0 +1,42 @@
+"""Sequential round trips over one http.client connection: echo (the floor) and session steps.
+
+Run by `servoarena bench-http` against the server it starts: python3 - URL STEPS. Prints one
+JSON line per figure. Standard library only.
+"""
+import http.client
+import json
+import sys
+import time
+import urllib.parse
+
+
+def main():
+    url, steps = sys.argv[1], int(sys.argv[2])
+    u = urllib.parse.urlparse(url)
+    conn = http.client.HTTPConnection(u.hostname, u.port)
+    headers = {"content-type": "application/json"}
+
+    def call(method, path, body=None):
+        conn.request(method, path, body=None if body is None else json.dumps(body), headers=headers)
+        r = conn.getresponse()
+        data = r.read()
+        if r.status >= 300:
+            raise SystemExit(f"{method} {path}: {r.status} {data[:200]!r}")
+        return json.loads(data) if data else None
+
+    sid = call("POST", "/v1/sessions", {"env_id": "ThreePoints-FreeCamera-v1"})["session_id"]
+    call("POST", f"/v1/sessions/{sid}/reset", {"seed": 0})
+    action = {"action": [0.001, 0.0, 0.0, 0.0, 0.0, 0.0]}
+    for path, name in [("/v1/echo", "echo"), (f"/v1/sessions/{sid}/step", "step")]:
+        t = time.perf_counter()
+        for _ in range(steps):
+            r = call("POST", path, action)
+            if name == "step" and (r["terminated"] or r["truncated"]):
+                call("POST", f"/v1/sessions/{sid}/reset", {})
+        rate = steps / (time.perf_counter() - t)
+        print(json.dumps({"client": "python http.client", "endpoint": name, "round_trips_per_s": rate}))
+    call("DELETE", f"/v1/sessions/{sid}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,132 @@
+//! `servoarena bench-http`: round trips per second over one connection against a server this
+//! command starts on a loopback port — the echo endpoint (the floor: HTTP and JSON only) and
+//! FreeCamera steps, from a Rust client and from Python's http.client; a batch of 64 FreeCamera
+//! envs; and the resident memory with 1,000 idle sessions. Printed, never asserted.
+
+use crate::http::{ServeConfig, serve_on};
+use serde_json::{Value, json};
+use std::time::{Duration, Instant};
+
+fn rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+struct Client {
+    agent: ureq::Agent,
+    base: String,
+}
+
+impl Client {
+    fn post(&self, path: &str, body: &Value) -> Result<Value, Box<dyn std::error::Error>> {
+        let mut r = self.agent.post(format!("{}{path}", self.base)).send_json(body)?;
+        Ok(r.body_mut().read_json()?)
+    }
+}
+
+fn rate(n: usize, t: Instant) -> f64 {
+    n as f64 / t.elapsed().as_secs_f64()
+}
+
+pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let config = ServeConfig {
+        bind: "127.0.0.1:0".parse()?,
+        idle_ttl: Duration::from_secs(3600),
+        max_age: Duration::from_secs(86_400),
+        max_sessions: 2000,
+        body_limit: 64 * 1024,
+        batch_body_limit: 4 << 20,
+    };
+    let addr = serve_on(config)?;
+    let c = Client {
+        agent: ureq::Agent::config_builder().build().into(),
+        base: format!("http://{addr}"),
+    };
+    let print = |v: Value| println!("{v}");
+    // Rust client: echo, then steps.
+    let sid = c.post("/v1/sessions", &json!({ "env_id": "ThreePoints-FreeCamera-v1" }))?["session_id"]
+        .as_str()
+        .ok_or("no session id")?
+        .to_string();
+    c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 0 }))?;
+    let action = json!({ "action": [0.001, 0.0, 0.0, 0.0, 0.0, 0.0] });
+    let t = Instant::now();
+    for _ in 0..steps {
+        c.post("/v1/echo", &action)?;
+    }
+    let echo = rate(steps, t);
+    let t = Instant::now();
+    for _ in 0..steps {
+        let r = c.post(&format!("/v1/sessions/{sid}/step"), &action)?;
+        if r["terminated"] == true || r["truncated"] == true {
+            c.post(&format!("/v1/sessions/{sid}/reset"), &json!({}))?;
+        }
+    }
+    let step = rate(steps, t);
+    print(json!({ "client": "rust ureq", "endpoint": "echo", "round_trips_per_s": echo }));
+    print(
+        json!({ "client": "rust ureq", "endpoint": "step", "round_trips_per_s": step,
+        "overhead_over_echo": echo / step - 1.0 }),
+    );
+    // Python's http.client, when there is a python3.
+    match std::process::Command::new("python3")
+        .args(["-", &c.base, &steps.to_string()])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+    {
+        Ok(mut child) => {
+            use std::io::Write;
+            child
+                .stdin
+                .take()
+                .ok_or("stdin")?
+                .write_all(include_bytes!("../../../scripts/bench_http_client.py"))?;
+            let out = child.wait_with_output()?;
+            let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+                .lines()
+                .filter_map(|l| serde_json::from_str(l).ok())
+                .collect();
+            if let [e, s] = &lines[..] {
+                let (e, s) = (
+                    e["round_trips_per_s"].as_f64().unwrap_or(0.0),
+                    s["round_trips_per_s"].as_f64().unwrap_or(1.0),
+                );
+                print(json!({ "client": "python http.client", "endpoint": "echo", "round_trips_per_s": e }));
+                print(
+                    json!({ "client": "python http.client", "endpoint": "step", "round_trips_per_s": s,
+                    "overhead_over_echo": e / s - 1.0 }),
+                );
+            } else {
+                eprintln!("the Python client failed: {}", String::from_utf8_lossy(&out.stdout));
+            }
+        }
+        Err(e) => eprintln!("no python3 ({e}): Python figures skipped"),
+    }
+    // A batch of 64 over one connection.
+    let n = 64;
+    let b = c.post("/v1/batches", &json!({ "env_id": "ThreePoints-FreeCamera-v1", "n": n }))?;
+    let bid = b["batch_id"].as_str().ok_or("no batch id")?.to_string();
+    c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 0 }))?;
+    let actions = json!({ "actions": vec![[0.001, 0.0, 0.0, 0.0, 0.0, 0.0]; n] });
+    let calls = (steps / 10).max(10);
+    let t = Instant::now();
+    for _ in 0..calls {
+        c.post(&format!("/v1/batches/{bid}/step"), &actions)?;
+    }
+    print(json!({ "client": "rust ureq", "endpoint": "batch step, n = 64", "env_steps_per_s": rate(calls * n, t) }));
+    // Memory: 1,000 idle arm sessions, each reset once.
+    let before = rss_kib().unwrap_or(0);
+    for _ in 0..1000 {
+        let s = c.post("/v1/sessions", &json!({ "env_id": "ThreePoints-Arm-v1" }))?;
+        let id = s["session_id"].as_str().ok_or("no session id")?;
+        c.post(&format!("/v1/sessions/{id}/reset"), &json!({ "seed": 0 }))?;
+    }
+    let after = rss_kib().unwrap_or(0);
+    print(
+        json!({ "sessions": 1000, "env": "ThreePoints-Arm-v1", "rss_mib": after as f64 / 1024.0,
+        "rss_added_mib": after.saturating_sub(before) as f64 / 1024.0 }),
+    );
+    Ok(())
+}
