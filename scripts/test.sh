@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test of the project, from a fresh clone: formatting, lints, the Rust tests in release mode
-# (unit, paper cases, arm, episodes, end-to-end CLI), and smoke runs of the benchmarks.
+# (unit, paper cases, arm, episodes, end-to-end CLI and HTTP against the real binary), smoke runs
+# of the benchmarks, and schemathesis against the running server (it sets up its own virtualenv).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
@@ -8,3 +9,5 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 cargo test --release --workspace
 ./target/release/servoarena bench --iterations 2000 > /dev/null
 ./target/release/servoarena bench-envs --steps 2000 > /dev/null
+./target/release/servoarena bench-http --steps 200 > /dev/null
+./scripts/schemathesis.sh

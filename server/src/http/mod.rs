@@ -91,7 +91,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         .with_state(state.clone())
         .split_for_parts();
     api.info.version = env!("CARGO_PKG_VERSION").into();
-    let doc = api.clone();
+    let doc = document_body_errors(serde_json::to_value(&api)?);
     let router = router
         .route("/v1/openapi.json", get(move || async move { axum::Json(doc) }))
         .route("/docs", get(docs))
@@ -113,6 +113,30 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         }
     });
     Ok((router, api))
+}
+
+/// Adds, to every operation that takes a body, the refusals any body can get: 400 (malformed
+/// JSON), 413 (too large), 415 (not JSON) and 422 (not the schema), all `ApiError`.
+fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
+    let error = serde_json::json!({
+        "description": "refused: see code and message",
+        "content": { "application/json": { "schema": { "$ref": "#/components/schemas/ApiError" } } }
+    });
+    if let Some(paths) = doc["paths"].as_object_mut() {
+        for item in paths.values_mut() {
+            for op in item.as_object_mut().into_iter().flat_map(|m| m.values_mut()) {
+                if op.get("requestBody").is_none() {
+                    continue;
+                }
+                if let Some(responses) = op["responses"].as_object_mut() {
+                    for status in ["400", "413", "415", "422"] {
+                        responses.entry(status).or_insert_with(|| error.clone());
+                    }
+                }
+            }
+        }
+    }
+    doc
 }
 
 static NEXT_REQUEST: AtomicU64 = AtomicU64::new(1);
