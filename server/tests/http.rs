@@ -446,3 +446,19 @@ fn a_batch_steps_n_envs_like_n_sessions_with_each_autoreset_mode() {
         "unknown field, not 413"
     );
 }
+
+#[test]
+fn requests_carry_ids_and_sigterm_stops_the_server_cleanly() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let a: u64 = c.header("/healthz", "x-request-id").unwrap().parse().unwrap();
+    let b: u64 = c.header("/v1/info", "x-request-id").unwrap().parse().unwrap();
+    assert!(b > a);
+    let sid = c.session("Sphere-FreeCamera-v1");
+    assert_eq!(
+        c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 0 })).0,
+        200
+    );
+    let status = server.terminate();
+    assert!(status.success(), "exit status {status}");
+}

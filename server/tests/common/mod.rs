@@ -37,6 +37,27 @@ impl Server {
     }
 }
 
+impl Server {
+    /// Sends SIGTERM and waits for the exit status.
+    pub fn terminate(mut self) -> std::process::ExitStatus {
+        Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(
+                start.elapsed().as_secs() < 10,
+                "the server stops within 10 s of SIGTERM"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
         self.child.kill().ok();
@@ -67,6 +88,12 @@ impl Client {
             serde_json::from_str(&text).unwrap_or(Value::String(text))
         };
         (status, body)
+    }
+
+    /// A response header of a GET.
+    pub fn header(&self, path: &str, name: &str) -> Option<String> {
+        let r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        r.headers().get(name).map(|v| v.to_str().unwrap().to_string())
     }
 
     pub fn get(&self, path: &str) -> (u16, Value) {
