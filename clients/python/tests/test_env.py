@@ -1,0 +1,91 @@
+"""The in-process gymnasium env: gymnasium's checker on every env id, exact spaces and types,
+and bit-identical trajectories with the Rust binary's."""
+
+import json
+import os
+import subprocess
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import servoarena
+
+IDS = servoarena.env_ids()
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+BINARY = os.environ.get("SERVOARENA_BIN", os.path.join(ROOT, "target", "release", "servoarena"))
+
+
+def test_every_env_id_is_registered():
+    assert len(IDS) == 15
+    for env_id in IDS:
+        assert f"servoarena/{env_id}" in gymnasium.registry
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_passes_apart_from_the_infinite_feature_bounds(env_id):
+    """gymnasium's checker on every env id. Its one warning, that the feature components of the
+    observation are declared unbounded (-inf, inf), is the only one allowed: finite per-feature
+    bounds are the next step of the Python issue."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gymnasium.make(f"servoarena/{env_id}")
+        check_env(env.unwrapped, skip_render_check=True)
+        env.close()
+    others = [str(w.message) for w in caught if "infinity" not in str(w.message)]
+    assert others == []
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-Arm-v1", "Sphere-FreeCamera-v1"])
+def test_types_and_fresh_buffers(env_id):
+    env = servoarena.make(env_id)
+    obs, info = env.reset(seed=3)
+    assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape
+    assert env.observation_space.contains(obs)
+    obs2, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
+    assert obs2 is not obs and not np.shares_memory(obs, obs2)
+    assert isinstance(info["state_hash"], str)
+    env.close()
+    env.close()
+
+
+def test_actions_are_normalised_by_default_and_physical_on_request():
+    env = servoarena.make("Sphere-FreeCamera-v1")
+    assert env.action_space.low.min() == -1.0 and env.action_space.high.max() == 1.0
+    np.testing.assert_allclose(env.physical_action(np.ones(6)), [1, 1, 1, np.pi / 2, np.pi / 2, np.pi / 2])
+    raw = servoarena.make("Sphere-FreeCamera-v1", normalize_actions=False)
+    assert raw.action_space.dtype == np.float64
+    np.testing.assert_allclose(raw.action_space.high, [1, 1, 1, np.pi / 2, np.pi / 2, np.pi / 2])
+
+
+def test_config_and_errors():
+    env = servoarena.make("Sphere-Arm-v1", pixel_noise=0.5)
+    assert env.spec_json["pixel_noise"] == 0.5
+    with pytest.raises(ValueError):
+        servoarena.make("Cube-Arm-v1")
+    with pytest.raises(ValueError):
+        servoarena.make("Sphere-Arm-v1", max_steps=0)
+    with pytest.raises(RuntimeError):
+        env.step(np.zeros(6))
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(np.zeros(5))
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-Arm-v1", "SpecialSphere-ArmDynamic-v1", "FourPoints-FreeCamera-v1"])
+def test_trajectory_equals_the_rust_binary(env_id):
+    """The binary's built-in law, replayed through Python: the same observations and hashes."""
+    out = subprocess.run([BINARY, "run", "--env", env_id, "--seed", "5"], check=True, capture_output=True, text=True)
+    lines = [json.loads(l) for l in out.stdout.splitlines()]
+    trace, summary = lines[:-1], lines[-1]["summary"]
+    env = servoarena.make(env_id, normalize_actions=False)
+    env.reset(seed=5)
+    for step in trace:
+        obs, reward, terminated, truncated, info = env.step(np.array(step["action"]))
+        assert info["state_hash"] == step["state_hash"]
+        assert reward == step["reward"]
+        assert obs[: len(step["s"])].tolist() == [np.float32(x) for x in step["s"]]
+    assert (terminated or truncated) and info["is_success"] == summary["is_success"]

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The Python package's tests: a virtualenv (target/py-venv) with maturin, numpy, gymnasium and
+# pytest, `pip install ./clients/python` built with maturin (no build isolation, so a machine
+# that has fetched these once builds offline), then pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${PY_VENV:-target/py-venv}"
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+"$VENV/bin/python" -c 'import maturin, numpy, gymnasium, pytest' 2>/dev/null \
+    || "$VENV/bin/pip" install -q "maturin>=1.9.4,<2" numpy "gymnasium>=1.0,<2" pytest
+PATH="$PWD/$VENV/bin:$PATH" "$VENV/bin/pip" install -q --no-build-isolation ./clients/python
+SERVOARENA_BIN="$PWD/target/release/servoarena" "$VENV/bin/python" -m pytest -q clients/python/tests
