@@ -13,6 +13,9 @@ fn err(e: EnvError) -> PyErr {
     }
 }
 
+/// What `step` gives Python: (obs, reward, terminated, truncated, info_json).
+type StepResult<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, String);
+
 /// One env; `config_json` replaces top-level fields of the registered spec.
 #[pyclass(module = "servoarena._native")]
 struct NativeEnv {
@@ -89,7 +92,7 @@ impl NativeEnv {
         &mut self,
         py: Python<'py>,
         action: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, String)> {
+    ) -> PyResult<StepResult<'py>> {
         let a = action.as_slice()?.to_vec();
         let env = &mut self.env;
         let s = py.detach(|| env.step(&a)).map_err(err)?;
