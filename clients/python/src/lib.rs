@@ -88,11 +88,7 @@ impl NativeEnv {
     }
 
     /// (obs, reward, terminated, truncated, info_json) for an action in physical units.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<StepResult<'py>> {
+    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f64>) -> PyResult<StepResult<'py>> {
         let a = action.as_slice()?.to_vec();
         let env = &mut self.env;
         let s = py.detach(|| env.step(&a)).map_err(err)?;
