@@ -222,9 +222,28 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
     assert_eq!(obs(&r), s.obs.vector());
     assert_eq!(r["info"]["state_hash"], hex(s.info.state_hash));
     assert_eq!(r["info"]["step"], 1);
-    // Out of bounds is clipped and echoed, per the spec's policy.
+    // Out of bounds is clipped and echoed, per the spec's policy; or refused under `reject`.
     let (_, r) = c.post(&step, &json!({ "action": [9, 0, 0, 0, 0, 0] }));
     assert_eq!(r["info"]["action_clipped"], true);
+    let (status, created) = c.post(
+        "/v1/sessions",
+        &json!({ "env_id": "ThreePoints-Arm-v1", "config": { "out_of_bounds": "reject" } }),
+    );
+    assert_eq!(status, 201);
+    assert_ne!(
+        created["spec_hash"],
+        json!(hex(make_spec("ThreePoints-Arm-v1").unwrap().hash()))
+    );
+    let strict = created["session_id"].as_str().unwrap();
+    assert_eq!(
+        c.post(&format!("/v1/sessions/{strict}/reset"), &json!({ "seed": 7 })).0,
+        200
+    );
+    let refused = c.post(
+        &format!("/v1/sessions/{strict}/step"),
+        &json!({ "action": [9, 0, 0, 0, 0, 0] }),
+    );
+    assert_eq!(error(refused), (422, "bad_action".into()));
 }
 
 #[test]
