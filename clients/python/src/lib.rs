@@ -4,7 +4,7 @@
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use servoarena_env::task::{Env, EnvError, EnvSpec, ResetOptions, env_ids as ids, make_spec};
+use servoarena_env::task::{Env, EnvError, ResetOptions, env_ids as ids, make_spec};
 
 fn err(e: EnvError) -> PyErr {
     match e {
@@ -31,16 +31,9 @@ impl NativeEnv {
         let spec = match config_json {
             None => spec,
             Some(text) => {
-                let mut value = serde_json::to_value(&spec).map_err(|e| PyValueError::new_err(e.to_string()))?;
-                let patch: serde_json::Map<String, serde_json::Value> =
-                    serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-                for (k, v) in patch {
-                    value[&k] = v;
-                }
-                let spec: EnvSpec =
-                    serde_json::from_value(value).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-                spec.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
-                spec
+                let patch = serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+                spec.with_overrides(patch)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?
             }
         };
         Ok(Self {

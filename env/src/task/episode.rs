@@ -76,14 +76,10 @@ pub struct Info {
     pub action_clipped: bool,
     pub arm: Option<ArmReport>,
     /// FNV-1a of the plant state and the observation (16 hex digits on the wire).
-    #[serde(serialize_with = "hex")]
+    #[serde(serialize_with = "super::spec::hex")]
     pub state_hash: u64,
-    #[serde(serialize_with = "hex")]
+    #[serde(serialize_with = "super::spec::hex")]
     pub spec_hash: u64,
-}
-
-fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(&format!("{h:016x}"))
 }
 
 /// One step's result.

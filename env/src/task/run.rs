@@ -13,19 +13,15 @@ pub struct TraceStep {
     pub e2: f64,
     pub s: Vec<f64>,
     pub q: Vec<f64>,
-    #[serde(serialize_with = "hex")]
+    #[serde(serialize_with = "super::spec::hex")]
     pub state_hash: u64,
-}
-
-fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(&format!("{h:016x}"))
 }
 
 /// How an episode went.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeSummary {
     pub env: String,
-    #[serde(serialize_with = "hex")]
+    #[serde(serialize_with = "super::spec::hex")]
     pub spec_hash: u64,
     pub controller: String,
     pub seed: u64,
@@ -37,7 +33,7 @@ pub struct EpisodeSummary {
     pub final_e2: f64,
     /// Set when the controller failed to produce an action (the episode stops there).
     pub controller_error: Option<String>,
-    #[serde(serialize_with = "hex")]
+    #[serde(serialize_with = "super::spec::hex")]
     pub state_hash: u64,
 }
 

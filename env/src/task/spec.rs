@@ -188,6 +188,21 @@ impl EnvSpec {
         Ok(())
     }
 
+    /// This spec with top-level fields replaced (`{"pixel_noise": 0.5}`): the HTTP sessions' and
+    /// the Python envs' `config`. The id cannot change; the result is validated.
+    pub fn with_overrides(self, patch: serde_json::Map<String, serde_json::Value>) -> Result<Self, SpecError> {
+        if patch.contains_key("id") {
+            return Err(SpecError::Invalid("config cannot change the env id".into()));
+        }
+        let mut value = serde_json::to_value(&self)?;
+        for (k, v) in patch {
+            value[&k] = v;
+        }
+        let spec: Self = serde_json::from_value(value)?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
     /// The control period (s).
     pub fn dt(&self) -> f64 {
         match &self.plant {
@@ -208,6 +223,11 @@ impl EnvSpec {
         }
         h.0
     }
+}
+
+/// Serialises a 64-bit hash as 16 hex digits.
+pub(crate) fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{h:016x}"))
 }
 
 /// FNV-1a, 64 bit: small, stable across platforms and Rust versions (unlike `DefaultHasher`).

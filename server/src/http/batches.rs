@@ -318,20 +318,7 @@ pub async fn step_batch(
         let k = g.envs[0].action_bounds().len();
         let mut actions = Vec::with_capacity(n);
         for (i, a) in req.actions.iter().enumerate() {
-            let a: Vec<f64> = a.iter().map(|x| f64::from(*x)).collect();
-            if a.len() != k {
-                return Err(
-                    ApiError::unprocessable("bad_action", format!("action {i} needs {k} numbers"))
-                        .field(&format!("actions[{i}]"))
-                        .expected(k.to_string(), a.len().to_string()),
-                );
-            }
-            if let Some(j) = a.iter().position(|x| !x.is_finite()) {
-                return Err(ApiError::unprocessable("bad_action", "actions must be finite numbers")
-                    .field(&format!("actions[{i}][{j}]"))
-                    .expected("a finite number", a[j].to_string()));
-            }
-            actions.push(a);
+            actions.push(super::wire::action(a, k, &format!("actions[{i}]"))?);
         }
         let Session { envs, batch, steps, .. } = &mut *g;
         let batch = batch.as_mut().expect("checked");

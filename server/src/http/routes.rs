@@ -85,19 +85,12 @@ pub(super) fn spec_with(
     config: Option<serde_json::Map<String, serde_json::Value>>,
 ) -> Result<EnvSpec, ApiError> {
     let spec = make_spec(env_id).map_err(|_| unknown_env(env_id))?;
-    let Some(config) = config else { return Ok(spec) };
-    let mut value = serde_json::to_value(&spec).expect("a spec serialises");
-    for (k, v) in config {
-        if k == "id" {
-            return Err(ApiError::unprocessable("bad_config", "config cannot change the env id").field("config.id"));
-        }
-        value[&k] = v;
+    match config {
+        None => Ok(spec),
+        Some(patch) => spec
+            .with_overrides(patch)
+            .map_err(|e| ApiError::unprocessable("bad_config", e.to_string()).field("config")),
     }
-    let spec: EnvSpec = serde_json::from_value(value)
-        .map_err(|e| ApiError::unprocessable("bad_config", format!("invalid config: {e}")).field("config"))?;
-    spec.validate()
-        .map_err(|e| ApiError::unprocessable("bad_config", e.to_string()).field("config"))?;
-    Ok(spec)
 }
 
 /// Opens a session on an env: its own world, stepped only by this session's requests.
@@ -190,22 +183,9 @@ pub async fn step(
     JsonBody(req): JsonBody<StepRequest>,
 ) -> Result<Json<StepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
-    let action: Vec<f64> = req.action.into_iter().map(f64::from).collect();
     blocking(move || {
         let mut g = single(&session)?;
-        let n = g.envs[0].action_bounds().len();
-        if action.len() != n {
-            return Err(
-                ApiError::unprocessable("bad_action", format!("the action needs {n} numbers"))
-                    .field("action")
-                    .expected(format!("{n} numbers"), format!("{}", action.len())),
-            );
-        }
-        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
-            return Err(ApiError::unprocessable("bad_action", "actions must be finite numbers")
-                .field(&format!("action[{i}]"))
-                .expected("a finite number", format!("{}", action[i])));
-        }
+        let action = super::wire::action(&req.action, g.envs[0].action_bounds().len(), "action")?;
         let step = g.envs[0].step(&action)?;
         g.steps += 1;
         Ok(Json(StepResponse {

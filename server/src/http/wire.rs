@@ -48,6 +48,25 @@ impl From<LosslessFloat> for f64 {
     }
 }
 
+/// An action off the wire: `n` finite numbers, or a 422 naming `field` and what was wrong.
+pub fn action(values: &[LosslessFloat], n: usize, field: &str) -> Result<Vec<f64>, crate::http::error::ApiError> {
+    use crate::http::error::ApiError;
+    let a: Vec<f64> = values.iter().map(|x| f64::from(*x)).collect();
+    if a.len() != n {
+        return Err(
+            ApiError::unprocessable("bad_action", format!("an action needs {n} numbers"))
+                .field(field)
+                .expected(format!("{n} numbers"), a.len().to_string()),
+        );
+    }
+    if let Some(i) = a.iter().position(|x| !x.is_finite()) {
+        return Err(ApiError::unprocessable("bad_action", "actions must be finite numbers")
+            .field(&format!("{field}[{i}]"))
+            .expected("a finite number", a[i].to_string()));
+    }
+    Ok(a)
+}
+
 /// A gymnasium space, with per-element bounds.
 #[derive(Clone, Debug, PartialEq, Serialize, ToSchema)]
 #[serde(tag = "type")]
