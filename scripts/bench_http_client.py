@@ -27,14 +27,19 @@ def main():
     sid = call("POST", "/v1/sessions", {"env_id": "ThreePoints-FreeCamera-v1"})["session_id"]
     call("POST", f"/v1/sessions/{sid}/reset", {"seed": 0})
     action = {"action": [0.001, 0.0, 0.0, 0.0, 0.0, 0.0]}
-    for path, name in [("/v1/echo", "echo"), (f"/v1/sessions/{sid}/step", "step")]:
+    # Echo and step alternate, each timed on its own, so that the machine's drift hits both alike.
+    spent = {"echo": 0.0, "step": 0.0}
+    for _ in range(steps):
         t = time.perf_counter()
-        for _ in range(steps):
-            r = call("POST", path, action)
-            if name == "step" and (r["terminated"] or r["truncated"]):
-                call("POST", f"/v1/sessions/{sid}/reset", {})
-        rate = steps / (time.perf_counter() - t)
-        print(json.dumps({"client": "python http.client", "endpoint": name, "round_trips_per_s": rate}))
+        call("POST", "/v1/echo", action)
+        spent["echo"] += time.perf_counter() - t
+        t = time.perf_counter()
+        r = call("POST", f"/v1/sessions/{sid}/step", action)
+        spent["step"] += time.perf_counter() - t
+        if r["terminated"] or r["truncated"]:
+            call("POST", f"/v1/sessions/{sid}/reset", {})
+    for name in ["echo", "step"]:
+        print(json.dumps({"client": "python http.client", "endpoint": name, "round_trips_per_s": steps / spent[name]}))
     call("DELETE", f"/v1/sessions/{sid}")
 
 

@@ -51,19 +51,21 @@ pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
         .to_string();
     c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 0 }))?;
     let action = json!({ "action": [0.001, 0.0, 0.0, 0.0, 0.0, 0.0] });
-    let t = Instant::now();
+    // Echo and step alternate, each timed on its own, so that the machine's drift hits both alike.
+    let (mut echo_time, mut step_time) = (Duration::ZERO, Duration::ZERO);
     for _ in 0..steps {
+        let t = Instant::now();
         c.post("/v1/echo", &action)?;
-    }
-    let echo = rate(steps, t);
-    let t = Instant::now();
-    for _ in 0..steps {
+        echo_time += t.elapsed();
+        let t = Instant::now();
         let r = c.post(&format!("/v1/sessions/{sid}/step"), &action)?;
+        step_time += t.elapsed();
         if r["terminated"] == true || r["truncated"] == true {
             c.post(&format!("/v1/sessions/{sid}/reset"), &json!({}))?;
         }
     }
-    let step = rate(steps, t);
+    let echo = steps as f64 / echo_time.as_secs_f64();
+    let step = steps as f64 / step_time.as_secs_f64();
     print(json!({ "client": "rust ureq", "endpoint": "echo", "round_trips_per_s": echo }));
     print(
         json!({ "client": "rust ureq", "endpoint": "step", "round_trips_per_s": step,

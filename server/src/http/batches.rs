@@ -366,55 +366,19 @@ pub async fn step_batch(
     .await
 }
 
-/// The members in chunks, one thread per core (one thread for small batches).
+/// The members on rayon's pool (one thread per core, started once), at least 8 members per task:
+/// a thread of its own per request would cost more than a batch of free-camera steps.
 fn parallel_step(
     envs: &mut [Env],
     actions: &[Vec<f64>],
     mode: Autoreset,
     ended: &[bool],
 ) -> Result<Vec<Out>, ApiError> {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = cores.min(envs.len() / 8).max(1);
-    let chunk = envs.len().div_ceil(threads);
-    if threads == 1 {
-        return envs
-            .iter_mut()
-            .zip(actions)
-            .zip(ended)
-            .map(|((e, a), d)| step_member(e, a, mode, *d))
-            .collect();
-    }
-    let results: Vec<Result<Vec<Out>, ApiError>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = envs
-            .chunks_mut(chunk)
-            .zip(actions.chunks(chunk))
-            .zip(ended.chunks(chunk))
-            .map(|((es, acts), ds)| {
-                scope.spawn(move || {
-                    es.iter_mut()
-                        .zip(acts)
-                        .zip(ds)
-                        .map(|((e, a), d)| step_member(e, a, mode, *d))
-                        .collect()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    Err(ApiError::new(
-                        StatusCode::INTERNAL_SERVER_ERROR,
-                        "internal",
-                        "a batch worker failed",
-                    ))
-                })
-            })
-            .collect()
-    });
-    let mut out = Vec::with_capacity(envs.len());
-    for r in results {
-        out.extend(r?);
-    }
-    Ok(out)
+    use rayon::prelude::*;
+    envs.par_iter_mut()
+        .zip(actions.par_iter())
+        .zip(ended.par_iter())
+        .with_min_len(8)
+        .map(|((e, a), d)| step_member(e, a, mode, *d))
+        .collect()
 }

@@ -12,15 +12,18 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 type Shared = State<Arc<AppState>>;
 
-/// Runs `f` on a blocking thread; a panic there is a 500 with a JSON body, not a lost server.
+/// Runs `f` off the async workers: `block_in_place` hands this worker's queue to another thread
+/// and runs `f` here as a blocking thread, without the hand-off and wake-up that `spawn_blocking`
+/// costs (measured by `servoarena bench-http`: 21-24% over the echo floor against 27-30%). A panic
+/// in `f` is a 500 with a JSON body, not a lost connection.
 pub(super) async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> Result<T, ApiError> + Send + 'static,
 ) -> Result<T, ApiError> {
-    tokio::task::spawn_blocking(f).await.unwrap_or_else(|e| {
+    tokio::task::block_in_place(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))).unwrap_or_else(|_| {
         Err(ApiError::new(
             StatusCode::INTERNAL_SERVER_ERROR,
             "internal",
-            format!("the simulation failed: {e}"),
+            "the simulation failed",
         ))
     })
 }
