@@ -89,3 +89,19 @@ def test_trajectory_equals_the_rust_binary(env_id):
         assert reward == step["reward"]
         assert obs[: len(step["s"])].tolist() == [np.float32(x) for x in step["s"]]
     assert (terminated or truncated) and info["is_success"] == summary["is_success"]
+
+
+def test_info_has_the_keys_and_shapes_of_the_http_api():
+    env = servoarena.make("Sphere-Arm-v1")
+    _, info = env.reset(seed=1)
+    keys = {"step", "e2", "reason", "is_success", "action_clipped", "arm", "state_hash", "spec_hash"}
+    assert set(info) == keys and info["reason"] is None and info["arm"] is None
+    assert info["spec_hash"] == env.spec_hash
+    while True:
+        _, _, terminated, truncated, info = env.step(np.array([0, 0, 0, 0, 1, 0], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert info["reason"]["code"] == "target_lost" and isinstance(info["reason"]["detail"], str)
+    assert info["is_success"] is False
+    assert set(info["arm"]) == {"q", "q_dot", "q_dot_command", "joint_limits", "saturation", "manipulability", "cond_j", "collision"}
+    assert len(info["arm"]["q"]) == 6 and info["arm"]["collision"] is None

@@ -62,6 +62,27 @@ pub enum Reason {
     TimeLimit,
 }
 
+impl Reason {
+    /// The code on the wire (`success`, `target_lost`, ...).
+    pub fn code(&self) -> &'static str {
+        match self {
+            Reason::Success => "success",
+            Reason::TargetLost(_) => "target_lost",
+            Reason::Collision(_) => "collision",
+            Reason::Singular => "singular",
+            Reason::TimeLimit => "time_limit",
+        }
+    }
+
+    /// What was lost or hit.
+    pub fn detail(&self) -> Option<&str> {
+        match self {
+            Reason::TargetLost(d) | Reason::Collision(d) => Some(d),
+            _ => None,
+        }
+    }
+}
+
 /// gymnasium's `info`: nothing volatile (no timings), so that equal seeds give equal infos.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Info {

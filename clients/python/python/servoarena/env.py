@@ -46,12 +46,10 @@ class ServoArenaEnv(gymnasium.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        obs, info = self._native.reset(seed, json.dumps(options) if options else None)
-        return obs, json.loads(info)
+        return self._native.reset(seed, json.dumps(options) if options else None)
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self._native.step(self.physical_action(action))
-        return obs, float(reward), bool(terminated), bool(truncated), json.loads(info)
+        return self._native.step(self.physical_action(action))
 
 
 def make(env_id, **config):
