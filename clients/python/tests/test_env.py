@@ -4,6 +4,7 @@ and bit-identical trajectories with the Rust binary's."""
 import json
 import os
 import subprocess
+import sys
 import warnings
 
 import gymnasium
@@ -105,3 +106,10 @@ def test_info_has_the_keys_and_shapes_of_the_http_api():
     assert info["is_success"] is False
     assert set(info["arm"]) == {"q", "q_dot", "q_dot_command", "joint_limits", "saturation", "manipulability", "cond_j", "collision"}
     assert len(info["arm"]["q"]) == 6 and info["arm"]["collision"] is None
+
+
+def test_the_random_agent_example_runs_as_written():
+    script = os.path.join(ROOT, "examples", "random_agent.py")
+    out = subprocess.run([sys.executable, script, "Sphere-FreeCamera-v1", "2"], check=True, capture_output=True, text=True)
+    lines = out.stdout.strip().splitlines()
+    assert len(lines) == 2 and all(l.startswith("episode ") and "ended by" in l for l in lines)
