@@ -267,7 +267,8 @@ fn torque_limits_bind_a_weak_arm_sags() {
         "the shoulder falls: {}",
         arm.q()[1]
     );
-    assert!(fastest > 0.0);
+    // Falling, it still keeps to its velocity rating: at most pi rad/s over each 0.04 s period.
+    assert!(fastest <= std::f64::consts::PI * 0.04 + 1e-6, "fastest fall per period {fastest}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use super::AppState;
 use super::error::{ApiError, JsonBody};
 use super::routes::{blocking, spec_with};
-use super::sessions::{Autoreset, Batch, Session, format_id, parse_id};
+use super::sessions::{Autoreset, Batch, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
 use axum::extract::{Path, State};
@@ -154,17 +154,6 @@ pub async fn create_batch(
     ))
 }
 
-fn batch_of(session: &std::sync::Mutex<Session>) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
-    let g = session.lock().unwrap_or_else(|p| p.into_inner());
-    if g.batch.is_none() {
-        return Err(ApiError::not_found(
-            "unknown_batch",
-            "this id is a single session: use /v1/sessions/{session_id}",
-        ));
-    }
-    Ok(g)
-}
-
 /// Ends a batch (idempotent).
 #[utoipa::path(delete, path = "/v1/batches/{batch_id}", params(("batch_id" = String, Path)),
     responses((status = 204), (status = 404, body = ApiError)))]
@@ -184,7 +173,7 @@ pub async fn reset_batch(
 ) -> Result<Json<BatchResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
-        let mut g = batch_of(&session)?;
+        let mut g = lock_kind(&session, true)?;
         let n = g.envs.len();
         let seeds: Vec<Option<u64>> = match (&req.seeds, req.seed) {
             (Some(_), Some(_)) => {
@@ -308,7 +297,7 @@ pub async fn step_batch(
 ) -> Result<Json<BatchStepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
-        let mut g = batch_of(&session)?;
+        let mut g = lock_kind(&session, true)?;
         let n = g.envs.len();
         if req.actions.len() != n {
             return Err(ApiError::unprocessable("bad_action", "one action per member")

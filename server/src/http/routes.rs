@@ -2,13 +2,13 @@
 
 use super::AppState;
 use super::error::{ApiError, JsonBody};
-use super::sessions::{Session, format_id, parse_id};
+use super::sessions::{Session, format_id, lock_kind, parse_id};
 use super::wire::*;
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use servoarena_env::task::{Env, EnvSpec, make_spec};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::Arc;
 
 type Shared = State<Arc<AppState>>;
 
@@ -26,18 +26,6 @@ pub(super) async fn blocking<T: Send + 'static>(
             "the simulation failed",
         ))
     })
-}
-
-/// The session behind a single-env route (a batch id is refused: its routes are /v1/batches).
-fn single(session: &Mutex<Session>) -> Result<MutexGuard<'_, Session>, ApiError> {
-    let g = session.lock().unwrap_or_else(|p| p.into_inner());
-    if g.batch.is_some() {
-        return Err(ApiError::not_found(
-            "unknown_session",
-            "this id is a batch: use /v1/batches/{batch_id}",
-        ));
-    }
-    Ok(g)
 }
 
 /// Server, protocol and Rapier versions, and every env id with its spec hash.
@@ -165,7 +153,7 @@ pub async fn reset(
 ) -> Result<Json<ResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
-        let mut g = single(&session)?;
+        let mut g = lock_kind(&session, false)?;
         let (obs, info) = g.envs[0].reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
@@ -187,7 +175,7 @@ pub async fn step(
 ) -> Result<Json<StepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
-        let mut g = single(&session)?;
+        let mut g = lock_kind(&session, false)?;
         let action = super::wire::action(&req.action, g.envs[0].action_bounds().len(), "action")?;
         let step = g.envs[0].step(&action)?;
         g.steps += 1;

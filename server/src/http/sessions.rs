@@ -71,6 +71,23 @@ impl Session {
     }
 }
 
+/// The session locked, if it is of the kind the route serves (a batch or a single env); a poisoned
+/// lock is taken over (the env state is whole after any refused call).
+pub fn lock_kind(session: &Mutex<Session>, batch: bool) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
+    let g = session.lock().unwrap_or_else(|p| p.into_inner());
+    match (g.batch.is_some(), batch) {
+        (true, false) => Err(ApiError::not_found(
+            "unknown_session",
+            "this id is a batch: use /v1/batches/{batch_id}",
+        )),
+        (false, true) => Err(ApiError::not_found(
+            "unknown_batch",
+            "this id is a single session: use /v1/sessions/{session_id}",
+        )),
+        _ => Ok(g),
+    }
+}
+
 struct Slot {
     session: Arc<Mutex<Session>>,
     created: Instant,
