@@ -268,7 +268,10 @@ fn torque_limits_bind_a_weak_arm_sags() {
         arm.q()[1]
     );
     // Falling, it still keeps to its velocity rating: at most pi rad/s over each 0.04 s period.
-    assert!(fastest <= std::f64::consts::PI * 0.04 + 1e-6, "fastest fall per period {fastest}");
+    assert!(
+        fastest <= std::f64::consts::PI * 0.04 + 1e-6,
+        "fastest fall per period {fastest}"
+    );
 }
 
 #[test]
