@@ -540,3 +540,104 @@ fn a_users_urdf_runs_through_an_env_spec() {
     };
     assert_eq!(run(user), run(builtin));
 }
+
+/// Every component of `obs` within the declared bounds, as a float32 Box would check it.
+fn assert_in_bounds(e: &Env, obs: &servoarena_env::task::Observation, what: &str) {
+    let (lo, hi) = e.observation_bounds();
+    let v = obs.vector();
+    assert_eq!(v.len(), lo.len(), "{what}");
+    for (i, x) in v.iter().enumerate() {
+        assert!(lo[i].is_finite() && hi[i].is_finite(), "{what}: row {i} unbounded");
+        assert!(
+            (lo[i] as f32) <= *x && *x <= (hi[i] as f32),
+            "{what}: row {i} = {x} outside [{}, {}]",
+            lo[i],
+            hi[i]
+        );
+    }
+}
+
+#[test]
+fn observations_stay_within_the_declared_bounds() {
+    use servoarena_env::features::FeatureSet;
+    let features: Vec<FeatureSet> = serde_json::from_str(
+        r#"[{"kind": "s_pp"}, {"kind": "s_t"}, {"kind": "xi"}, {"kind": "s_sp"}, {"kind": "s"},
+            {"kind": "s_p"}, {"kind": "s_n", "marks": "surface"}, {"kind": "s_n", "marks": "tangent"},
+            {"kind": "s_n_st"}, {"kind": "s_cc"}, {"kind": "pbvs"}]"#,
+    )
+    .unwrap();
+    let mut specs: Vec<(String, EnvSpec)> = env_ids()
+        .iter()
+        .map(|id| (id.clone(), make_spec(id).unwrap()))
+        .collect();
+    // Every feature set on every free-camera target, with the T-RO 2009 §VI-B calibration errors
+    // and 1 px of noise, and with a fish-eye.
+    for id in env_ids().iter().filter(|id| id.contains("FreeCamera")) {
+        for f in &features {
+            let mut spec = make_spec(id).unwrap();
+            spec.feature = f.clone();
+            spec.pixel_noise = 1.0;
+            spec.calibration_error = Some(servoarena_env::camera::Intrinsics {
+                px: 0.35,
+                py: -0.47,
+                u0: -0.25,
+                v0: 0.57,
+            });
+            specs.push((format!("{id} {f:?} calibration"), spec.clone()));
+            spec.calibration_error = None;
+            spec.camera.xi = 0.8;
+            spec.camera.phi = 1.8;
+            spec.camera.intrinsics.px = 300.0;
+            spec.camera.intrinsics.py = 300.0;
+            specs.push((format!("{id} {f:?} fish-eye"), spec));
+        }
+    }
+    let (mut checked, mut steps) = (0, 0);
+    for (what, spec) in specs {
+        let Ok(mut e) = Env::new(spec) else { continue };
+        let bounds = e.action_bounds();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for seed in 0..10 {
+            let Ok((obs, _)) = e.reset(Some(seed), &none()) else {
+                break;
+            };
+            assert_in_bounds(&e, &obs, &what);
+            checked += 1;
+            // A random walk with a drift, so that some episodes end far from the target; every
+            // other one slow, so that it lasts.
+            let k = if seed % 2 == 0 { 0.5 } else { 0.05 };
+            let drift: Vec<f64> = bounds.iter().map(|b| k * rng.random_range(-1.0..1.0) * b).collect();
+            for _ in 0..300 {
+                let a: Vec<f64> = bounds
+                    .iter()
+                    .zip(&drift)
+                    .map(|(b, d)| d + k * rng.random_range(-1.0..1.0) * b)
+                    .collect();
+                let s = e.step(&a).unwrap();
+                assert_in_bounds(&e, &s.obs, &what);
+                steps += 1;
+                if s.terminated || s.truncated {
+                    break;
+                }
+            }
+        }
+    }
+    assert!(
+        checked > 500 && steps > 20_000,
+        "{checked} episodes, {steps} steps checked"
+    );
+}
+
+#[test]
+fn the_episode_ends_beyond_max_range() {
+    let mut e = env("Sphere-FreeCamera-v1");
+    e.reset(Some(0), &none()).unwrap();
+    // Straight back along the optical axis: the ball stays centred and shrinks.
+    let s = until_end(&mut e, &[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]);
+    match &s.info.reason {
+        Some(Reason::TargetLost(d)) => assert!(d.contains("max_range"), "{d}"),
+        r => panic!("{r:?}"),
+    }
+    // 2 m at 4 cm a step from about 0.5 m.
+    assert!((35..=40).contains(&s.info.step), "{}", s.info.step);
+}

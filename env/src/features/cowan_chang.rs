@@ -3,7 +3,7 @@
 
 use super::sphere::centre_of_view;
 use super::sphere_pose::{surface_point, tangent_point};
-use super::{Estimates, Feature, FeatureError, Measured, TwoPointOrientation, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, TwoPointOrientation, angles, concat, require_points};
 use crate::camera::View;
 use crate::geometry::skew;
 use nalgebra::{DMatrix, DVector, Matrix3};
@@ -20,6 +20,11 @@ impl Feature for CowanChang {
 
     fn dim(&self) -> usize {
         7
+    }
+
+    /// r = R/|O| <= 1 outside the ball, o_s is a unit vector, zeta a theta-u vector.
+    fn bounds(&self, _: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        concat([(vec![0.0, -1.0, -1.0, -1.0], vec![1.0; 4]), angles()])
     }
 
     /// Rows of eq. (26) for (r, o_s): r_dot = (r^2/R) o_s^T v, o_s_dot = -(r/R)(I - o_s o_s^T) v + [o_s]x w.

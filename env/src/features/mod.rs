@@ -21,7 +21,7 @@ mod two_point_orientation;
 pub(crate) mod check;
 
 pub use cowan_chang::CowanChang;
-pub use perspective_points::PerspectivePoints;
+pub use perspective_points::{MIN_Z, PerspectivePoints};
 pub use pose::PoseFeature;
 pub use registry::FeatureSet;
 pub use sphere::SphereCentre;
@@ -64,6 +64,40 @@ pub enum FeatureError {
     Degenerate(&'static str),
 }
 
+/// What bounds a feature's values over an episode: the image (read with the believed camera)
+/// and how far the target may be. It gives an agent a finite observation space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ranges {
+    /// Extremes of the perspective coordinates x = X/Z, y = Y/Z of an imaged point:
+    /// [x_min, x_max, y_min, y_max].
+    pub image: [f64; 4],
+    /// An upper bound of |s| = |O|/R, the ball's centre over its radius.
+    pub ball: f64,
+    /// An upper bound of |c*t_c|, the camera's distance from the desired pose (m).
+    pub translation: f64,
+}
+
+/// `n` rows bounded by +-`b`.
+pub(crate) fn symmetric(n: usize, b: f64) -> (Vec<f64>, Vec<f64>) {
+    (vec![-b; n], vec![b; n])
+}
+
+/// Three rows of a theta-u vector: its angle is at most pi.
+pub(crate) fn angles() -> (Vec<f64>, Vec<f64>) {
+    symmetric(3, std::f64::consts::PI)
+}
+
+/// Bounds laid end to end.
+pub(crate) fn concat(parts: impl IntoIterator<Item = (Vec<f64>, Vec<f64>)>) -> (Vec<f64>, Vec<f64>) {
+    parts
+        .into_iter()
+        .fold((Vec::new(), Vec::new()), |(mut lo, mut hi), (l, h)| {
+            lo.extend(l);
+            hi.extend(h);
+            (lo, hi)
+        })
+}
+
 /// One visual feature set (ViSP's vpBasicFeature is the model).
 pub trait Feature: Send + Sync {
     /// The name used in configs and results (the papers' symbol: "s_sp", "s_pp", "s_n", ...).
@@ -72,6 +106,8 @@ pub trait Feature: Send + Sync {
     fn dim(&self) -> usize;
     /// s and L at `view`; relative-rotation components are taken w.r.t. `reference`.
     fn measure(&self, view: &View, reference: &View, estimates: &Estimates) -> Result<Measured, FeatureError>;
+    /// (low, high) of each row of s over every view within `ranges`: the observation space.
+    fn bounds(&self, ranges: &Ranges) -> (Vec<f64>, Vec<f64>);
     /// e = s - s*, overridden where a component is an angle that must wrap.
     fn error(&self, s: &DVector<f64>, s_star: &DVector<f64>) -> DVector<f64> {
         s - s_star

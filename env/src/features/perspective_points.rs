@@ -1,6 +1,6 @@
 //! s_pp: perspective coordinates of N points (T-RO 2011 eq. (21)).
 
-use super::{Estimates, Feature, FeatureError, Measured, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, require_points};
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector};
 
@@ -10,6 +10,10 @@ pub struct PerspectivePoints {
     pub n: usize,
 }
 
+/// The smallest z of a unit-sphere point given perspective coordinates (cos 89.9 degrees):
+/// farther off axis x = X/Z is unbounded.
+pub const MIN_Z: f64 = 1.745e-3;
+
 impl Feature for PerspectivePoints {
     fn name(&self) -> &'static str {
         "s_pp"
@@ -17,6 +21,12 @@ impl Feature for PerspectivePoints {
 
     fn dim(&self) -> usize {
         2 * self.n
+    }
+
+    /// x and y of each point stay in the image.
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        let [x0, x1, y0, y1] = r.image;
+        ([x0, y0].repeat(self.n), [x1, y1].repeat(self.n))
     }
 
     /// T-RO 2011 eq. (21): the rows of L_t (depth-dependent) and L_r of each point.
@@ -30,8 +40,10 @@ impl Feature for PerspectivePoints {
         for i in 0..self.n {
             // Perspective coordinates from the unit sphere, so any central camera can provide them.
             let ps = view.sphere_point(i);
-            if ps.z <= 1e-12 {
-                return Err(FeatureError::Degenerate("point behind the perspective plane"));
+            if ps.z < MIN_Z {
+                return Err(FeatureError::Degenerate(
+                    "point at 90 degrees or more off the optical axis",
+                ));
             }
             let (x, y) = (ps.x / ps.z, ps.y / ps.z);
             let iz = 1.0 / est.depths[i];

@@ -1,7 +1,7 @@
 //! The PBVS reference: s = (c*t_c, theta-u(c*R_c)) from the object pose (ViSP's vpFeatureTranslation
 //! cdMc and vpFeatureThetaU cdRc).
 
-use super::{Estimates, Feature, FeatureError, Measured, l_omega};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, angles, concat, l_omega, symmetric};
 use crate::camera::View;
 use crate::geometry::theta_u;
 use nalgebra::{DMatrix, DVector};
@@ -17,6 +17,11 @@ impl Feature for PoseFeature {
 
     fn dim(&self) -> usize {
         6
+    }
+
+    /// The translation is bounded by the range, theta-u is an angle.
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        concat([symmetric(3, r.translation), angles()])
     }
 
     /// L = [[c*R_c, 0], [0, L_w]] with L_w of T-RO 2009 eq. (28); s* = 0.

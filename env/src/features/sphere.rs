@@ -1,7 +1,7 @@
 //! s = O/R: the centre of a ball over its radius, from the ball's image on any central camera
 //! (T-RO 2009 §II-B and §III-B).
 
-use super::{Estimates, Feature, FeatureError, Measured};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, symmetric};
 use crate::camera::{EllipseMoments, View};
 use crate::geometry::skew;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -17,6 +17,11 @@ impl Feature for SphereCentre {
 
     fn dim(&self) -> usize {
         3
+    }
+
+    /// |s| = |O|/R is bounded by the target's range.
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        symmetric(3, r.ball)
     }
 
     /// s from the ellipse moments (eqs. (13)-(16)), L from eq. (8) with R^ for R.

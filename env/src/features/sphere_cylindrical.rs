@@ -2,7 +2,7 @@
 //! the image centre (T-RO 2009 §III-C).
 
 use super::sphere::centre_of_view;
-use super::{Estimates, Feature, FeatureError, Measured};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges};
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::{PI, TAU};
@@ -19,6 +19,11 @@ impl Feature for SphereCylindrical {
 
     fn dim(&self) -> usize {
         3
+    }
+
+    /// rho and |s_z| are at most |s|; theta is an angle.
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0, -PI, -r.ball], vec![r.ball, PI, r.ball])
     }
 
     /// s_p from s (eq. (17), theta by atan2 so that it covers all four quadrants), L from eq. (18).

@@ -5,7 +5,7 @@
 //! (eqs. (13)-(16)), then the marks lifted to the unit sphere and placed in 3-D up to the scale R.
 
 use super::sphere::{centre_of_view, interaction as centre_interaction};
-use super::{Estimates, Feature, FeatureError, Measured, l_omega, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, angles, concat, l_omega, require_points, symmetric};
 use crate::camera::View;
 use crate::geometry::theta_u;
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
@@ -48,6 +48,15 @@ impl Feature for SpherePose {
 
     fn dim(&self) -> usize {
         6
+    }
+
+    /// |s| is bounded by the range, |s_t| = |s* - c*Rc s| by twice that; theta-u is an angle.
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        let b = match self.translation {
+            SpherePoseTranslation::S => r.ball,
+            SpherePoseTranslation::St => 2.0 * r.ball,
+        };
+        concat([symmetric(3, b), angles()])
     }
 
     /// T-RO 2009 eq. (27) for (s, theta-u) and eq. (39) for (s_t, theta-u), R^ for R.

@@ -2,7 +2,7 @@
 //! to camera rotations (T-RO 2011 §II-A, eqs. (1)-(5)), and the singularity analysis of its L_v
 //! (Theorem 1, eqs. (48)-(53)).
 
-use super::{Estimates, Feature, FeatureError, Measured, range_of, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, range_of, require_points};
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector, Matrix3, RowVector3, Vector3};
 
@@ -56,6 +56,11 @@ impl Feature for SphericalDistances {
 
     fn dim(&self) -> usize {
         3
+    }
+
+    /// Chords of the unit sphere.
+    fn bounds(&self, _: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0; 3], vec![2.0; 3])
     }
 
     /// L_{s_t} = [L_v 0] (eq. (5)): the zero rotation block is the invariance to rotations.

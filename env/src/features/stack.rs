@@ -1,6 +1,6 @@
 //! Stacked features: s = (s_1, ..., s_n), L = [L_1; ...; L_n], as ViSP's vpServo stacks them.
 
-use super::{Estimates, Feature, FeatureError, Measured};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, concat};
 use crate::camera::View;
 use nalgebra::{DMatrix, DVector};
 
@@ -17,6 +17,10 @@ impl Feature for Stack {
 
     fn dim(&self) -> usize {
         self.parts.iter().map(|p| p.dim()).sum()
+    }
+
+    fn bounds(&self, r: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        concat(self.parts.iter().map(|p| p.bounds(r)))
     }
 
     fn measure(&self, view: &View, reference: &View, est: &Estimates) -> Result<Measured, FeatureError> {

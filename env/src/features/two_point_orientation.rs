@@ -1,7 +1,7 @@
 //! xi: the theta-u of a rotation built from the spherical images of two points
 //! (T-RO 2011 §II-B, eqs. (6)-(17)).
 
-use super::{Estimates, Feature, FeatureError, Measured, range_of, require_points};
+use super::{Estimates, Feature, FeatureError, Measured, Ranges, angles, range_of, require_points};
 use crate::camera::View;
 use crate::geometry::{sinc, skew, theta_u};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
@@ -99,6 +99,11 @@ impl Feature for TwoPointOrientation {
 
     fn dim(&self) -> usize {
         3
+    }
+
+    /// A theta-u vector.
+    fn bounds(&self, _: &Ranges) -> (Vec<f64>, Vec<f64>) {
+        angles()
     }
 
     /// L_xi = [-L_w L_{w,v}, L_w] (eq. (6), from eqs. (14)-(16)).

@@ -12,7 +12,7 @@
 use super::reward::reward;
 use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, OutOfBounds, PlantSpec, SpecError};
 use crate::camera::{Camera, View};
-use crate::features::{Estimates, Feature};
+use crate::features::{Estimates, Feature, MIN_Z, Ranges};
 use crate::geometry::{Pose, PoseVector, rotation_from_theta_u};
 use crate::plant::arm::{Obstacle, UR5E_HOME, UrdfSource};
 use crate::plant::{Arm, ArmCommand, ArmModel, ArmReport, FreeCamera};
@@ -194,6 +194,8 @@ pub struct Env {
     arm_model: Option<Arc<ArmModel>>,
     /// wTc*: the desired camera pose (the arm's home; the identity for a free camera).
     w_t_desired: Pose,
+    /// What bounds the feature's values (the observation space).
+    ranges: Ranges,
     rng: Option<ChaCha8Rng>,
     episode: Option<Episode>,
 }
@@ -222,6 +224,7 @@ impl Env {
             }
         };
         let spec_hash = spec.hash();
+        let ranges = ranges(&spec, &truth, &believed, &target);
         Ok(Self {
             spec: Arc::new(spec),
             spec_hash,
@@ -231,6 +234,7 @@ impl Env {
             believed,
             arm_model,
             w_t_desired,
+            ranges,
             rng: None,
             episode: None,
         })
@@ -306,6 +310,11 @@ impl Env {
 
     fn start(&self, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) -> Result<Episode, EnvError> {
         let c_t_o_desired = options.desired.unwrap_or(self.spec.desired).to_pose();
+        if c_t_o_desired.translation.vector.norm() > self.spec.max_range {
+            return Err(EnvError::BadOptions(
+                "the desired pose is farther from the target than max_range".into(),
+            ));
+        }
         let reference = View::capture(&self.truth, &self.believed, &c_t_o_desired, &self.target)
             .map_err(|e| EnvError::BadOptions(format!("the target is not visible at the desired pose: {e}")))?;
         let desired_depths = depths(&self.target, &c_t_o_desired);
@@ -396,6 +405,13 @@ impl Env {
     /// The image, the spec's feature and the depths at the current pose, and ||e||.
     fn observe(&self, ep: &Episode, rng: &mut ChaCha8Rng) -> Result<(Observation, f64), String> {
         let c_t_o = ep.plant.camera_pose().inverse() * ep.w_t_o;
+        let range = c_t_o.translation.vector.norm();
+        if range > self.spec.max_range {
+            return Err(format!(
+                "the target is {range:.3} m away, beyond max_range {} m",
+                self.spec.max_range
+            ));
+        }
         let sigma = ep.pixel_noise;
         let mut noise = || {
             if sigma > 0.0 {
@@ -460,13 +476,14 @@ impl Env {
         self.feature.dim()
     }
 
-    /// Bounds of `Observation::vector()`: unbounded feature components (their ranges depend on
-    /// the feature set and the camera), then the joint limits.
+    /// Bounds of `Observation::vector()`: the feature's bounds for s and for s*, then the joint
+    /// limits. They hold while the target is in view and within `max_range`, which every
+    /// observation of an episode is.
     pub fn observation_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let k = self.feature.dim();
+        let (lo, hi) = self.feature.bounds(&self.ranges);
         let limits = self.arm_model.as_ref().map_or(&[][..], |m| &m.limits[..]);
-        let low = std::iter::repeat_n(f64::NEG_INFINITY, 2 * k).chain(limits.iter().map(|l| l.lower));
-        let high = std::iter::repeat_n(f64::INFINITY, 2 * k).chain(limits.iter().map(|l| l.upper));
+        let low = lo.iter().chain(&lo).copied().chain(limits.iter().map(|l| l.lower));
+        let high = hi.iter().chain(&hi).copied().chain(limits.iter().map(|l| l.upper));
         (low.collect(), high.collect())
     }
 
@@ -698,4 +715,30 @@ fn state_hash(ep: &Episode) -> u64 {
         h.write(&x.to_bits().to_le_bytes());
     }
     h.0
+}
+
+/// The ranges the observation bounds are built from. The image extremes are read at the image
+/// border with the believed camera, widened by 32 px plus ten standard deviations of the
+/// spec's pixel noise; a point seen at more than 89.9 degrees off axis has no perspective
+/// coordinates. |O|/R is at most max_range/R + 1, doubled for calibration errors.
+fn ranges(spec: &EnvSpec, truth: &Camera, believed: &Camera, target: &Target) -> Ranges {
+    let margin = 32.0 + 10.0 * spec.pixel_noise;
+    let (w, h) = (truth.width + 2.0 * margin, truth.height + 2.0 * margin);
+    let n = 256;
+    let mut image = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    for k in 0..=n {
+        let t = k as f64 / n as f64;
+        for (u, v) in [(t * w, 0.0), (t * w, h), (0.0, t * h), (w, t * h)] {
+            let p = believed.lift(&believed.to_metre(&Vector2::new(u - margin, v - margin)));
+            let z = p.z.max(MIN_Z);
+            let (x, y) = (p.x / z, p.y / z);
+            image = [image[0].min(x), image[1].max(x), image[2].min(y), image[3].max(y)];
+        }
+    }
+    let radius = target.ball.map_or(1.0, |b| b.radius);
+    Ranges {
+        image,
+        ball: 2.0 * (spec.max_range / radius + 1.0),
+        translation: 2.0 * spec.max_range,
+    }
 }

@@ -104,6 +104,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         threshold: 1e-4,
         max_steps: (20.0 / plant_dt).round() as usize,
         max_cond_j: 1e4,
+        max_range: 2.0,
         reward: RewardSpec::NegativeErrorV1,
     })
 }

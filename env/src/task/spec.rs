@@ -129,6 +129,10 @@ pub struct EnvSpec {
     /// The episode ends as `singular` when cond(J) of the arm exceeds this.
     #[serde(default = "max_cond")]
     pub max_cond_j: f64,
+    /// The episode ends as `target_lost` when the target is farther than this from the camera
+    /// (m). It bounds the depth-like components of the observation space.
+    #[serde(default = "max_range")]
+    pub max_range: f64,
     pub reward: RewardSpec,
 }
 
@@ -137,6 +141,9 @@ fn twist_bounds() -> [f64; 2] {
 }
 fn max_cond() -> f64 {
     1e4
+}
+fn max_range() -> f64 {
+    2.0
 }
 
 /// Why a spec cannot be built.
@@ -167,6 +174,12 @@ impl EnvSpec {
         }
         if self.max_steps == 0 || self.max_steps > 1_000_000 {
             return bad("max_steps must be in 1..=1000000");
+        }
+        if !(self.max_range > 0.0 && self.max_range.is_finite()) {
+            return bad("max_range must be positive");
+        }
+        if self.desired.t.iter().map(|t| t * t).sum::<f64>().sqrt() > self.max_range {
+            return bad("the desired pose is farther from the target than max_range");
         }
         if !self.twist_bounds.iter().all(|b| *b > 0.0 && b.is_finite()) {
             return bad("twist_bounds must be positive");
