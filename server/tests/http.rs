@@ -67,10 +67,10 @@ fn info_envs_and_openapi_describe_the_api() {
     assert_eq!(envs.as_array().unwrap().len(), 15);
     let (status, d) = c.get("/v1/envs/Sphere-Arm-v1");
     assert_eq!(status, 200);
-    // Lossless bounds: per element, infinities as strings, joint limits as numbers.
+    // Per-element finite bounds: s = O/R within 2 (max_range / R + 1) = 82, then the joint limits.
     let low = d["observation_space"]["low"].as_array().unwrap();
     assert_eq!(d["observation_space"]["shape"], json!([12]));
-    assert_eq!(low[0], "-inf");
+    assert_eq!(low[0].as_f64(), Some(-82.0));
     assert!((low[6].as_f64().unwrap() + std::f64::consts::PI).abs() < 1e-9);
     assert_eq!(
         d["action_space"]["high"][3].as_f64().unwrap(),

@@ -487,13 +487,10 @@ impl Env {
         (low.collect(), high.collect())
     }
 
-    /// Advances the episode by one control period.
-    pub fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+    /// Whether `step` would take `action`: its length, finite numbers, and its bounds under the
+    /// `reject` policy.
+    pub fn check_action(&self, action: &[f64]) -> Result<(), EnvError> {
         let bounds = self.action_bounds();
-        let ep = self.episode.as_ref().ok_or(EnvError::NotReset)?;
-        if ep.done {
-            return Err(EnvError::EpisodeOver);
-        }
         if action.len() != bounds.len() {
             return Err(EnvError::BadAction(format!(
                 "{} numbers expected, got {}",
@@ -512,6 +509,17 @@ impl Env {
                 action[i], bounds[i]
             )));
         }
+        Ok(())
+    }
+
+    /// Advances the episode by one control period.
+    pub fn step(&mut self, action: &[f64]) -> Result<Step, EnvError> {
+        let ep = self.episode.as_ref().ok_or(EnvError::NotReset)?;
+        if ep.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        self.check_action(action)?;
+        let bounds = self.action_bounds();
         let clipped: Vec<f64> = action.iter().zip(&bounds).map(|(a, b)| a.clamp(-b, *b)).collect();
         let action_clipped = clipped != action;
         let mut rng = self.rng.take().expect("an episode has an RNG");

@@ -4,14 +4,14 @@
 use super::AppState;
 use super::error::{ApiError, JsonBody};
 use super::routes::{blocking, spec_with};
-use super::sessions::{Autoreset, Batch, Session, format_id, lock_kind, parse_id};
+use super::sessions::{Envs, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use servoarena_env::task::{Env, Info, ResetOptions};
+use servoarena_env::task::{Autoreset, Info, ResetOptions, VectorEnv, VectorError};
 use std::sync::Arc;
 use utoipa::ToSchema;
 
@@ -119,31 +119,23 @@ pub async fn create_batch(
         );
     }
     let spec = spec_with(&req.env_id, req.config)?;
-    let n = req.n;
-    let envs = blocking(move || {
-        (0..n)
-            .map(|_| Env::new(spec.clone()).map_err(ApiError::from))
-            .collect::<Result<Vec<_>, _>>()
-    })
-    .await?;
+    let (n, mode) = (req.n, req.autoreset_mode);
+    let batch = blocking(move || VectorEnv::new(spec, n, mode).map_err(ApiError::from)).await?;
+    let first = &batch.envs()[0];
     let created = BatchCreated {
         batch_id: String::new(),
         env_id: req.env_id.clone(),
         n,
-        spec_hash: format!("{:016x}", envs[0].spec_hash()),
-        autoreset_mode: req.autoreset_mode,
-        observation_space: Space::observation(&envs[0]),
-        action_space: Space::action(&envs[0]),
+        spec_hash: format!("{:016x}", first.spec_hash()),
+        autoreset_mode: mode,
+        observation_space: Space::observation(first),
+        action_space: Space::action(first),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
     let id = s.sessions.insert(Session {
-        envs,
+        envs: Envs::Batch(batch),
         env_id: req.env_id,
         steps: 0,
-        batch: Some(Batch {
-            autoreset: req.autoreset_mode,
-            ended: vec![false; n],
-        }),
     })?;
     Ok((
         StatusCode::CREATED,
@@ -152,6 +144,36 @@ pub async fn create_batch(
             ..created
         }),
     ))
+}
+
+/// Refusals of the vector env, as the batch routes report them.
+fn vector_error(e: VectorError) -> ApiError {
+    let m = e.to_string();
+    match e {
+        VectorError::Length { what, expected, got } => {
+            let code = if what.starts_with("action") {
+                "bad_action"
+            } else {
+                "bad_reset"
+            };
+            ApiError::unprocessable(code, m)
+                .field(what)
+                .expected(expected.to_string(), got.to_string())
+        }
+        VectorError::SeedsAndSeed => ApiError::unprocessable("bad_reset", m).field("seeds"),
+        VectorError::NeverReset(_) => ApiError::unprocessable("bad_reset", m).field("mask"),
+        VectorError::NotReset => ApiError::new(StatusCode::CONFLICT, "not_reset", m),
+        VectorError::EpisodeOver(_) => ApiError::new(StatusCode::CONFLICT, "episode_over", m),
+        VectorError::Member(i, e) => {
+            let action = matches!(e, servoarena_env::task::EnvError::BadAction(_));
+            let err = ApiError::from(e);
+            if action {
+                err.field(&format!("actions[{i}]"))
+            } else {
+                err
+            }
+        }
+    }
 }
 
 /// Ends a batch (idempotent).
@@ -174,116 +196,16 @@ pub async fn reset_batch(
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, true)?;
-        let n = g.envs.len();
-        let seeds: Vec<Option<u64>> = match (&req.seeds, req.seed) {
-            (Some(_), Some(_)) => {
-                return Err(ApiError::unprocessable("bad_reset", "give seeds or seed, not both").field("seeds"));
-            }
-            (Some(v), None) if v.len() != n => {
-                return Err(ApiError::unprocessable("bad_reset", "one seed per member")
-                    .field("seeds")
-                    .expected(n.to_string(), v.len().to_string()));
-            }
-            (Some(v), None) => v.iter().map(|s| Some(*s)).collect(),
-            (None, Some(s)) => (0..n as u64).map(|i| Some(s.wrapping_add(i))).collect(),
-            (None, None) => vec![None; n],
-        };
-        let mask = req.mask.clone().unwrap_or_else(|| vec![true; n]);
-        if mask.len() != n {
-            return Err(ApiError::unprocessable("bad_reset", "one mask entry per member")
-                .field("mask")
-                .expected(n.to_string(), mask.len().to_string()));
-        }
-        if let Some(i) = (0..n).find(|i| !mask[*i] && g.envs[*i].last_observation().is_none()) {
-            return Err(ApiError::unprocessable(
-                "bad_reset",
-                format!("member {i} has never been reset; it must be in the mask"),
-            )
-            .field("mask"));
-        }
-        let options = req.options.clone().unwrap_or_default();
-        let mut obs = Vec::with_capacity(n);
-        let mut infos = Vec::with_capacity(n);
-        // Every member gets the same options and a refused reset changes nothing, so a refusal
-        // comes from the first selected member, before any member moved.
-        let mut fresh = Vec::with_capacity(n);
-        for i in 0..n {
-            fresh.push(if mask[i] {
-                Some(g.envs[i].reset(seeds[i], &options)?)
-            } else {
-                None
-            });
-        }
-        let Session { envs, batch, .. } = &mut *g;
-        for (i, f) in fresh.into_iter().enumerate() {
-            match f {
-                Some((o, info)) => {
-                    obs.push(o.vector());
-                    infos.push(Some(info));
-                    if let Some(b) = batch.as_mut() {
-                        b.ended[i] = false;
-                    }
-                }
-                None => {
-                    obs.push(envs[i].last_observation().map(|o| o.vector()).unwrap_or_default());
-                    infos.push(None);
-                }
-            }
-        }
+        let batch = g.batch();
+        let seeds = batch.seeds(req.seeds.as_deref(), req.seed).map_err(vector_error)?;
+        let options = req.options.unwrap_or_default();
+        let out = batch
+            .reset(&seeds, &options, req.mask.as_deref())
+            .map_err(vector_error)?;
+        let (obs, infos) = out.into_iter().unzip();
         Ok(Json(BatchResetResponse { obs, infos }))
     })
     .await
-}
-
-/// One member's result.
-struct Out {
-    obs: Vec<f32>,
-    reward: f64,
-    terminated: bool,
-    truncated: bool,
-    info: MemberInfo,
-}
-
-/// Steps member `env` with `action` under the autoreset mode; `ended` says whether its episode
-/// ended at the previous step.
-fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> Result<Out, ApiError> {
-    if mode == Autoreset::NextStep && ended {
-        let (o, info) = env.reset(None, &ResetOptions::default())?;
-        return Ok(Out {
-            obs: o.vector(),
-            reward: 0.0,
-            terminated: false,
-            truncated: false,
-            info: MemberInfo {
-                info,
-                final_obs: None,
-                final_info: None,
-            },
-        });
-    }
-    let s = env.step(action)?;
-    let mut obs = s.obs.vector();
-    let mut info = MemberInfo {
-        info: s.info,
-        final_obs: None,
-        final_info: None,
-    };
-    if mode == Autoreset::SameStep && (s.terminated || s.truncated) {
-        let (o, reset_info) = env.reset(None, &ResetOptions::default())?;
-        info = MemberInfo {
-            info: reset_info,
-            final_obs: Some(obs),
-            final_info: Some(info.info),
-        };
-        obs = o.vector();
-    }
-    Ok(Out {
-        obs,
-        reward: s.reward,
-        terminated: s.terminated,
-        truncated: s.truncated,
-        info,
-    })
 }
 
 /// Steps every member: gymnasium's vector step. Checked in full before any member moves.
@@ -298,43 +220,21 @@ pub async fn step_batch(
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, true)?;
-        let n = g.envs.len();
+        let n = g.batch().len();
         if req.actions.len() != n {
-            return Err(ApiError::unprocessable("bad_action", "one action per member")
-                .field("actions")
-                .expected(n.to_string(), req.actions.len().to_string()));
+            return Err(vector_error(VectorError::Length {
+                what: "actions",
+                expected: n,
+                got: req.actions.len(),
+            }));
         }
-        let k = g.envs[0].action_bounds().len();
+        let k = g.batch().envs()[0].action_bounds().len();
         let mut actions = Vec::with_capacity(n);
         for (i, a) in req.actions.iter().enumerate() {
             actions.push(super::wire::action(a, k, &format!("actions[{i}]"))?);
         }
-        let Session { envs, batch, steps, .. } = &mut *g;
-        let batch = batch.as_mut().expect("checked");
-        let mode = batch.autoreset;
-        for (i, env) in envs.iter().enumerate() {
-            let waiting = mode == Autoreset::NextStep && batch.ended[i];
-            match env.status() {
-                "running" => {}
-                _ if waiting => {}
-                "needs_reset" => {
-                    return Err(ApiError::new(
-                        StatusCode::CONFLICT,
-                        "not_reset",
-                        "reset the batch before stepping it",
-                    ));
-                }
-                _ => {
-                    return Err(ApiError::new(
-                        StatusCode::CONFLICT,
-                        "episode_over",
-                        format!("member {i}'s episode is over; reset it (mask) before stepping"),
-                    ));
-                }
-            }
-        }
-        let outs = parallel_step(envs, &actions, mode, &batch.ended)?;
-        *steps += 1;
+        let members = g.batch().step(&actions).map_err(vector_error)?;
+        g.steps += 1;
         let mut r = BatchStepResponse {
             obs: Vec::with_capacity(n),
             rewards: Vec::with_capacity(n),
@@ -342,32 +242,18 @@ pub async fn step_batch(
             truncated: Vec::with_capacity(n),
             infos: Vec::with_capacity(n),
         };
-        for (i, o) in outs.into_iter().enumerate() {
-            batch.ended[i] = o.terminated || o.truncated;
-            r.obs.push(o.obs);
-            r.rewards.push(o.reward);
-            r.terminated.push(o.terminated);
-            r.truncated.push(o.truncated);
-            r.infos.push(o.info);
+        for m in members {
+            r.obs.push(m.obs);
+            r.rewards.push(m.reward);
+            r.terminated.push(m.terminated);
+            r.truncated.push(m.truncated);
+            r.infos.push(MemberInfo {
+                info: m.info,
+                final_obs: m.final_obs,
+                final_info: m.final_info,
+            });
         }
         Ok(Json(r))
     })
     .await
-}
-
-/// The members on rayon's pool (one thread per core, started once), at least 8 members per task:
-/// a thread of its own per request would cost more than a batch of free-camera steps.
-fn parallel_step(
-    envs: &mut [Env],
-    actions: &[Vec<f64>],
-    mode: Autoreset,
-    ended: &[bool],
-) -> Result<Vec<Out>, ApiError> {
-    use rayon::prelude::*;
-    envs.par_iter_mut()
-        .zip(actions.par_iter())
-        .zip(ended.par_iter())
-        .with_min_len(8)
-        .map(|((e, a), d)| step_member(e, a, mode, *d))
-        .collect()
 }

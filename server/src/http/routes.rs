@@ -125,7 +125,7 @@ pub async fn session(State(s): Shared, Path(session_id): Path<String>) -> Result
         Ok(Json(SessionStatus {
             session_id: format_id(id),
             env_id: g.env_id.clone(),
-            status: g.envs[0].status().into(),
+            status: g.status().into(),
             steps: g.steps,
             expires_at,
         }))
@@ -154,7 +154,7 @@ pub async fn reset(
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, false)?;
-        let (obs, info) = g.envs[0].reset(req.seed, &req.options.unwrap_or_default())?;
+        let (obs, info) = g.env().reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
             info,
@@ -176,8 +176,9 @@ pub async fn step(
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, false)?;
-        let action = super::wire::action(&req.action, g.envs[0].action_bounds().len(), "action")?;
-        let step = g.envs[0].step(&action)?;
+        let env = g.env();
+        let action = super::wire::action(&req.action, env.action_bounds().len(), "action")?;
+        let step = env.step(&action)?;
         g.steps += 1;
         Ok(Json(StepResponse {
             obs: step.obs.vector(),

@@ -4,7 +4,7 @@
 
 use super::error::ApiError;
 use axum::http::StatusCode;
-use servoarena_env::task::Env;
+use servoarena_env::task::{Env, VectorEnv};
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
@@ -34,39 +34,47 @@ pub struct Limits {
 
 /// One client's env, or a batch of envs stepped together.
 pub struct Session {
-    pub envs: Vec<Env>,
+    pub envs: Envs,
     pub env_id: String,
     /// Step requests over the session's life.
     pub steps: u64,
-    /// Set for a batch.
-    pub batch: Option<Batch>,
 }
 
-/// What to do with a batch member whose episode ended (gymnasium's vector-env modes).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Autoreset {
-    /// The next step resets it (its action is ignored; reward 0, not done).
-    NextStep,
-    /// It is reset within the step that ended it; the final obs and info go in its info.
-    SameStep,
-    /// It waits for a reset with a mask that selects it.
-    Disabled,
-}
-
-pub struct Batch {
-    pub autoreset: Autoreset,
-    /// Members whose episode ended at the last step (for `next_step`).
-    pub ended: Vec<bool>,
+pub enum Envs {
+    Single(Env),
+    Batch(VectorEnv),
 }
 
 impl Session {
     pub fn single(env: Env, env_id: String) -> Self {
         Self {
-            envs: vec![env],
+            envs: Envs::Single(env),
             env_id,
             steps: 0,
-            batch: None,
+        }
+    }
+
+    /// The env of a single session (`lock_kind(.., false)` checked the kind).
+    pub fn env(&mut self) -> &mut Env {
+        match &mut self.envs {
+            Envs::Single(e) => e,
+            Envs::Batch(_) => unreachable!("lock_kind checked that this is a single session"),
+        }
+    }
+
+    /// The envs of a batch (`lock_kind(.., true)` checked the kind).
+    pub fn batch(&mut self) -> &mut VectorEnv {
+        match &mut self.envs {
+            Envs::Batch(b) => b,
+            Envs::Single(_) => unreachable!("lock_kind checked that this is a batch"),
+        }
+    }
+
+    /// needs_reset, running or done (of the first member, for a batch).
+    pub fn status(&self) -> &'static str {
+        match &self.envs {
+            Envs::Single(e) => e.status(),
+            Envs::Batch(b) => b.envs()[0].status(),
         }
     }
 }
@@ -75,7 +83,7 @@ impl Session {
 /// lock is taken over (the env state is whole after any refused call).
 pub fn lock_kind(session: &Mutex<Session>, batch: bool) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
     let g = session.lock().unwrap_or_else(|p| p.into_inner());
-    match (g.batch.is_some(), batch) {
+    match (matches!(g.envs, Envs::Batch(_)), batch) {
         (true, false) => Err(ApiError::not_found(
             "unknown_session",
             "this id is a batch: use /v1/batches/{batch_id}",

@@ -1,0 +1,234 @@
+//! n envs of one spec stepped together, with gymnasium's vector-env autoreset modes: the one
+//! implementation behind the server's /v1/batches and Python's in-process vector env.
+
+use super::episode::{Env, EnvError, Info, ResetOptions};
+use super::spec::{EnvSpec, PlantSpec};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Autoreset {
+    /// The next step resets it (its action is ignored; reward 0, not done).
+    #[default]
+    NextStep,
+    /// It is reset within the step that ended it; the final obs and info go in its info.
+    SameStep,
+    /// It waits for a reset with a mask that selects it.
+    Disabled,
+}
+
+/// Why a vector call was refused; nothing moved.
+#[derive(Debug, thiserror::Error)]
+pub enum VectorError {
+    #[error("{what}: {expected} expected, got {got}")]
+    Length {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("give seeds or seed, not both")]
+    SeedsAndSeed,
+    #[error("member {0} has never been reset; it must be in the mask")]
+    NeverReset(usize),
+    #[error("reset the vector env before stepping it")]
+    NotReset,
+    #[error("member {0}'s episode is over; reset it (mask) before stepping")]
+    EpisodeOver(usize),
+    #[error("member {0}: {1}")]
+    Member(usize, EnvError),
+}
+
+/// One member after a step.
+#[derive(Clone, Debug)]
+pub struct MemberStep {
+    pub obs: Vec<f32>,
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub info: Info,
+    /// `same_step`: the last observation and info of the episode that just ended.
+    pub final_obs: Option<Vec<f32>>,
+    pub final_info: Option<Info>,
+}
+
+pub struct VectorEnv {
+    envs: Vec<Env>,
+    mode: Autoreset,
+    /// Members whose episode ended at the last step.
+    ended: Vec<bool>,
+    /// Members per rayon task: a free-camera step is too short to be worth a task of its own.
+    min_len: usize,
+}
+
+impl VectorEnv {
+    pub fn new(spec: EnvSpec, n: usize, mode: Autoreset) -> Result<Self, EnvError> {
+        let min_len = match spec.plant {
+            PlantSpec::FreeCamera { .. } => 8,
+            PlantSpec::Arm(_) => 1,
+        };
+        let envs = (0..n).map(|_| Env::new(spec.clone())).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            envs,
+            mode,
+            ended: vec![false; n],
+            min_len,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn mode(&self) -> Autoreset {
+        self.mode
+    }
+
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    /// The seeds of a reset: one per member, or `seed + i` for member i, or none.
+    pub fn seeds(&self, seeds: Option<&[u64]>, seed: Option<u64>) -> Result<Vec<Option<u64>>, VectorError> {
+        let n = self.len();
+        match (seeds, seed) {
+            (Some(_), Some(_)) => Err(VectorError::SeedsAndSeed),
+            (Some(v), None) if v.len() != n => Err(VectorError::Length {
+                what: "seeds",
+                expected: n,
+                got: v.len(),
+            }),
+            (Some(v), None) => Ok(v.iter().map(|s| Some(*s)).collect()),
+            (None, Some(s)) => Ok((0..n as u64).map(|i| Some(s.wrapping_add(i))).collect()),
+            (None, None) => Ok(vec![None; n]),
+        }
+    }
+
+    /// gymnasium's vector reset: every member, or those the mask selects. Gives each member's
+    /// observation and, where it was reset, its info. A refusal comes from the first selected
+    /// member, before any member moved (they all get the same options).
+    pub fn reset(
+        &mut self,
+        seeds: &[Option<u64>],
+        options: &ResetOptions,
+        mask: Option<&[bool]>,
+    ) -> Result<Vec<(Vec<f32>, Option<Info>)>, VectorError> {
+        let n = self.len();
+        let all = vec![true; n];
+        let mask = mask.unwrap_or(&all);
+        if seeds.len() != n || mask.len() != n {
+            let (what, got) = if seeds.len() != n {
+                ("seeds", seeds.len())
+            } else {
+                ("mask", mask.len())
+            };
+            return Err(VectorError::Length { what, expected: n, got });
+        }
+        if let Some(i) = (0..n).find(|i| !mask[*i] && self.envs[*i].last_observation().is_none()) {
+            return Err(VectorError::NeverReset(i));
+        }
+        let mut fresh = Vec::with_capacity(n);
+        for i in 0..n {
+            fresh.push(if mask[i] {
+                Some(
+                    self.envs[i]
+                        .reset(seeds[i], options)
+                        .map_err(|e| VectorError::Member(i, e))?,
+                )
+            } else {
+                None
+            });
+        }
+        Ok(fresh
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| match f {
+                Some((o, info)) => {
+                    self.ended[i] = false;
+                    (o.vector(), Some(info))
+                }
+                None => (
+                    self.envs[i].last_observation().map(|o| o.vector()).unwrap_or_default(),
+                    None,
+                ),
+            })
+            .collect())
+    }
+
+    /// gymnasium's vector step, the members in parallel. Checked in full before any member moves.
+    pub fn step(&mut self, actions: &[Vec<f64>]) -> Result<Vec<MemberStep>, VectorError> {
+        let n = self.len();
+        if actions.len() != n {
+            return Err(VectorError::Length {
+                what: "actions",
+                expected: n,
+                got: actions.len(),
+            });
+        }
+        for (i, env) in self.envs.iter().enumerate() {
+            let waiting = self.mode == Autoreset::NextStep && self.ended[i];
+            match env.status() {
+                "running" => env.check_action(&actions[i]).map_err(|e| VectorError::Member(i, e))?,
+                // Its action is ignored: the step resets it.
+                _ if waiting => {}
+                "needs_reset" => return Err(VectorError::NotReset),
+                _ => return Err(VectorError::EpisodeOver(i)),
+            }
+        }
+        let mode = self.mode;
+        let outs: Vec<Result<MemberStep, EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(actions.par_iter())
+            .zip(self.ended.par_iter())
+            .with_min_len(self.min_len)
+            .map(|((e, a), ended)| step_member(e, a, mode, *ended))
+            .collect();
+        let mut steps = Vec::with_capacity(n);
+        for (i, o) in outs.into_iter().enumerate() {
+            // Only an autoreset that finds no initial pose can fail here.
+            let o = o.map_err(|e| VectorError::Member(i, e))?;
+            self.ended[i] = o.terminated || o.truncated;
+            steps.push(o);
+        }
+        Ok(steps)
+    }
+}
+
+/// Steps one member under the autoreset mode; `ended`: its episode ended at the previous step.
+fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> Result<MemberStep, EnvError> {
+    if mode == Autoreset::NextStep && ended {
+        let (o, info) = env.reset(None, &ResetOptions::default())?;
+        return Ok(MemberStep {
+            obs: o.vector(),
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+            info,
+            final_obs: None,
+            final_info: None,
+        });
+    }
+    let s = env.step(action)?;
+    let mut m = MemberStep {
+        obs: s.obs.vector(),
+        reward: s.reward,
+        terminated: s.terminated,
+        truncated: s.truncated,
+        info: s.info,
+        final_obs: None,
+        final_info: None,
+    };
+    if mode == Autoreset::SameStep && (s.terminated || s.truncated) {
+        let (o, reset_info) = env.reset(None, &ResetOptions::default())?;
+        m.final_obs = Some(std::mem::replace(&mut m.obs, o.vector()));
+        m.final_info = Some(std::mem::replace(&mut m.info, reset_info));
+    }
+    Ok(m)
+}
