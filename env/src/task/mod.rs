@@ -21,4 +21,4 @@ pub use reward::reward;
 pub use run::{EpisodeRun, EpisodeSummary, TraceStep, run_episode};
 pub use simulate::{Commands, FirstCommands, Iteration, Outcome, Run, ServoLoop, Summary, first_commands, simulate};
 pub use spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, InitialPoses, OutOfBounds, PlantSpec, RewardSpec, SpecError};
-pub use vector::{Autoreset, MemberStep, VectorEnv, VectorError};
+pub use vector::{Autoreset, MemberReset, MemberStep, VectorEnv, VectorError};

@@ -41,6 +41,9 @@ pub enum VectorError {
     Member(usize, EnvError),
 }
 
+/// One member after a reset: its observation, and its info where it was reset.
+pub type MemberReset = (Vec<f32>, Option<Info>);
+
 /// One member after a step.
 #[derive(Clone, Debug)]
 pub struct MemberStep {
@@ -118,7 +121,7 @@ impl VectorEnv {
         seeds: &[Option<u64>],
         options: &ResetOptions,
         mask: Option<&[bool]>,
-    ) -> Result<Vec<(Vec<f32>, Option<Info>)>, VectorError> {
+    ) -> Result<Vec<MemberReset>, VectorError> {
         let n = self.len();
         let all = vec![true; n];
         let mask = mask.unwrap_or(&all);
