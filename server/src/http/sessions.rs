@@ -41,14 +41,14 @@ pub struct Session {
 }
 
 pub enum Envs {
-    Single(Env),
+    Single(Box<Env>),
     Batch(VectorEnv),
 }
 
 impl Session {
     pub fn single(env: Env, env_id: String) -> Self {
         Self {
-            envs: Envs::Single(env),
+            envs: Envs::Single(Box::new(env)),
             env_id,
             steps: 0,
         }
