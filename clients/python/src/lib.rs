@@ -1,16 +1,50 @@
 //! The native half of the `servoarena` Python package: the Rust env behind a small pyo3 class.
 //! Physics runs with the GIL released; observations come back as fresh float32 arrays.
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use nalgebra::{Point3, Vector3};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use servoarena_env::task::{Env, EnvError, Info, ResetOptions, env_ids as ids, make_spec};
+use servoarena_env::geometry::Pose;
+use servoarena_env::task::{
+    Autoreset, Controller, Env, EnvError, EnvSpec, Info, ResetOptions, Task, VectorEnv, VectorError,
+    controller_by_name, env_ids as ids, make_spec,
+};
 
 fn err(e: EnvError) -> PyErr {
     match e {
         EnvError::NotReset | EnvError::EpisodeOver => PyRuntimeError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+fn vector_err(e: VectorError) -> PyErr {
+    match e {
+        VectorError::Member(_, EnvError::NotReset | EnvError::EpisodeOver)
+        | VectorError::NotReset
+        | VectorError::EpisodeOver(_) => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// The registered spec of `env_id` with `config_json`'s top-level fields replaced.
+fn spec_of(env_id: &str, config_json: Option<&str>) -> PyResult<EnvSpec> {
+    let spec = make_spec(env_id).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    match config_json {
+        None => Ok(spec),
+        Some(text) => {
+            let patch = serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+            spec.with_overrides(patch)
+                .map_err(|e| PyValueError::new_err(e.to_string()))
+        }
+    }
+}
+
+fn options_of(options_json: Option<&str>) -> PyResult<ResetOptions> {
+    match options_json {
+        None => Ok(ResetOptions::default()),
+        Some(t) => serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("options: {e}"))),
     }
 }
 
@@ -66,17 +100,8 @@ impl NativeEnv {
     #[new]
     #[pyo3(signature = (env_id, config_json=None))]
     fn new(env_id: &str, config_json: Option<&str>) -> PyResult<Self> {
-        let spec = make_spec(env_id).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let spec = match config_json {
-            None => spec,
-            Some(text) => {
-                let patch = serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-                spec.with_overrides(patch)
-                    .map_err(|e| PyValueError::new_err(e.to_string()))?
-            }
-        };
         Ok(Self {
-            env: Env::new(spec).map_err(err)?,
+            env: Env::new(spec_of(env_id, config_json)?).map_err(err)?,
         })
     }
 
@@ -87,6 +112,81 @@ impl NativeEnv {
 
     fn spec_hash(&self) -> String {
         format!("{:016x}", self.env.spec_hash())
+    }
+
+    /// The current episode's last observation vector (None before the first reset).
+    fn last_observation<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f32>>> {
+        self.env.last_observation().map(|o| PyArray1::from_vec(py, o.vector()))
+    }
+
+    /// What `render` draws, as JSON: the target's image in true pixels now and at the desired
+    /// pose (points, the ball's ellipse moments), and the scene (camera poses as 4 x 4 row-major
+    /// wTc, the target in the world, the arm's link origins, the table's height).
+    fn frame_json(&self) -> PyResult<String> {
+        let env = &self.env;
+        let (Some(w_t_c), Some(w_t_o)) = (env.camera_pose(), env.target_pose()) else {
+            return Err(PyRuntimeError::new_err("call reset before render"));
+        };
+        let cam = env.spec().camera;
+        let target = env.target();
+        let image = |w_t_c: &Pose| {
+            let c_t_o = w_t_c.inverse() * w_t_o;
+            let points: Vec<Option<[f64; 2]>> = target
+                .points
+                .iter()
+                .map(|p| {
+                    let pc = c_t_o * Point3::from(Vector3::from(*p));
+                    cam.project(&pc.coords).map(|m| {
+                        let px = cam.to_pixel(&m);
+                        [px.x, px.y]
+                    })
+                })
+                .collect();
+            let ball = target.ball.and_then(|b| {
+                let o = (c_t_o * Point3::from(Vector3::from(b.centre))).coords;
+                cam.sphere_moments(&o, b.radius).ok().map(|m| {
+                    let m = m.to_pixel(&cam);
+                    [m.gx, m.gy, m.n20, m.n11, m.n02]
+                })
+            });
+            serde_json::json!({ "points": points, "ball": ball })
+        };
+        let matrix = |p: &Pose| p.to_homogeneous().transpose().as_slice().to_vec();
+        let world_points: Vec<[f64; 3]> = target
+            .points
+            .iter()
+            .map(|p| {
+                let w = w_t_o * Point3::from(Vector3::from(*p));
+                [w.x, w.y, w.z]
+            })
+            .collect();
+        let ball = target.ball.map(|b| {
+            let c = w_t_o * Point3::from(Vector3::from(b.centre));
+            serde_json::json!({ "centre": [c.x, c.y, c.z], "radius": b.radius })
+        });
+        let table = match &env.spec().plant {
+            servoarena_env::task::PlantSpec::Arm(a) => a.table_top,
+            _ => None,
+        };
+        let desired = env.desired_camera_pose();
+        Ok(serde_json::json!({
+            "width": cam.width,
+            "height": cam.height,
+            "now": image(&w_t_c),
+            "desired": image(&desired),
+            "camera": matrix(&w_t_c),
+            "desired_camera": matrix(&desired),
+            "target_points": world_points,
+            "ball": ball,
+            "links": env.arm_links(),
+            "table_top": table,
+        })
+        .to_string())
+    }
+
+    /// The control period (s): one step.
+    fn dt(&self) -> f64 {
+        self.env.spec().dt()
     }
 
     /// (low, high) of the observation vector.
@@ -107,10 +207,7 @@ impl NativeEnv {
         seed: Option<u64>,
         options_json: Option<&str>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
-        let options: ResetOptions = match options_json {
-            None => ResetOptions::default(),
-            Some(t) => serde_json::from_str(t).map_err(|e| PyValueError::new_err(format!("options: {e}")))?,
-        };
+        let options = options_of(options_json)?;
         let env = &mut self.env;
         let (obs, info) = py.detach(|| env.reset(seed, &options)).map_err(err)?;
         Ok((PyArray1::from_vec(py, obs.vector()), info_dict(py, &info)?))
@@ -131,6 +228,137 @@ impl NativeEnv {
     }
 }
 
+/// n envs of one id stepped together (members in parallel, the GIL released), with one of
+/// gymnasium's autoreset modes: the same code as the server's batches.
+#[pyclass(module = "servoarena._native")]
+struct NativeVectorEnv {
+    envs: VectorEnv,
+}
+
+/// What a vector step gives Python: (obs n x m, rewards, terminated, truncated, infos).
+type VectorStepResult<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Vec<f64>,
+    Vec<bool>,
+    Vec<bool>,
+    Vec<Bound<'py, PyDict>>,
+);
+
+fn rows<'py>(py: Python<'py>, rows: Vec<Vec<f32>>, m: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let n = rows.len();
+    let flat: Vec<f32> = rows.into_iter().flatten().collect();
+    PyArray1::from_vec(py, flat).reshape([n, m])
+}
+
+#[pymethods]
+impl NativeVectorEnv {
+    #[new]
+    #[pyo3(signature = (env_id, n, autoreset_mode="next_step", config_json=None))]
+    fn new(env_id: &str, n: usize, autoreset_mode: &str, config_json: Option<&str>) -> PyResult<Self> {
+        if n == 0 {
+            return Err(PyValueError::new_err("n must be at least 1"));
+        }
+        let mode: Autoreset = serde_json::from_value(serde_json::Value::String(autoreset_mode.into()))
+            .map_err(|_| PyValueError::new_err("autoreset_mode must be next_step, same_step or disabled"))?;
+        let envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
+        Ok(Self { envs })
+    }
+
+    /// (obs n x m, infos: a dict per member, None where the mask left it).
+    #[pyo3(signature = (seeds=None, seed=None, options_json=None, mask=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<u64>>,
+        seed: Option<u64>,
+        options_json: Option<&str>,
+        mask: Option<Vec<bool>>,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Vec<Option<Bound<'py, PyDict>>>)> {
+        let options = options_of(options_json)?;
+        let envs = &mut self.envs;
+        let out = py
+            .detach(|| {
+                let seeds = envs.seeds(seeds.as_deref(), seed)?;
+                envs.reset(&seeds, &options, mask.as_deref())
+            })
+            .map_err(vector_err)?;
+        let m = self.envs.envs()[0].observation_bounds().0.len();
+        let mut infos = Vec::with_capacity(out.len());
+        let mut obs = Vec::with_capacity(out.len());
+        for (o, info) in out {
+            obs.push(o);
+            infos.push(info.map(|i| info_dict(py, &i)).transpose()?);
+        }
+        Ok((rows(py, obs, m)?, infos))
+    }
+
+    /// One step of every member; actions n x k in physical units.
+    fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray2<'py, f64>) -> PyResult<VectorStepResult<'py>> {
+        let a = actions.as_array();
+        let actions: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+        let envs = &mut self.envs;
+        let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
+        let m = self.envs.envs()[0].observation_bounds().0.len();
+        let n = members.len();
+        let (mut obs, mut rewards, mut terminated, mut truncated, mut infos) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for s in members {
+            let info = info_dict(py, &s.info)?;
+            if let (Some(o), Some(i)) = (s.final_obs, &s.final_info) {
+                info.set_item("final_obs", PyArray1::from_vec(py, o))?;
+                info.set_item("final_info", info_dict(py, i)?)?;
+            }
+            obs.push(s.obs);
+            rewards.push(s.reward);
+            terminated.push(s.terminated);
+            truncated.push(s.truncated);
+            infos.push(info);
+        }
+        Ok((rows(py, obs, m)?, rewards, terminated, truncated, infos))
+    }
+}
+
+/// A built-in controller (a servo law of the papers, or `zero`) acting on an in-process env.
+/// The law needs the image and the depths, which the observation vector does not carry, so it
+/// reads them from the env.
+#[pyclass(module = "servoarena._native", unsendable)]
+struct NativeBaseline {
+    controller: Box<dyn Controller>,
+}
+
+#[pymethods]
+impl NativeBaseline {
+    #[new]
+    fn new(name: &str, env: PyRef<'_, NativeEnv>) -> PyResult<Self> {
+        let controller = controller_by_name(name, &env.env.spec().feature).map_err(PyValueError::new_err)?;
+        Ok(Self { controller })
+    }
+
+    fn name(&self) -> String {
+        self.controller.name()
+    }
+
+    /// The action (physical units) for the env's current observation; `new_episode` tells the
+    /// controller a reset happened (it is taught the desired image then).
+    fn act(&mut self, env: PyRef<'_, NativeEnv>, new_episode: bool) -> PyResult<Vec<f64>> {
+        let env = &env.env;
+        let obs = env
+            .last_observation()
+            .ok_or_else(|| PyRuntimeError::new_err("call reset before asking the baseline for an action"))?;
+        if new_episode {
+            let bounds = env.action_bounds();
+            let task = Task::of(env, &bounds).ok_or_else(|| PyRuntimeError::new_err("no episode"))?;
+            self.controller.reset(&task).map_err(PyValueError::new_err)?;
+        }
+        self.controller.act(obs).map_err(PyValueError::new_err)
+    }
+}
+
 /// Every registered env id.
 #[pyfunction]
 fn env_ids() -> Vec<String> {
@@ -140,6 +368,8 @@ fn env_ids() -> Vec<String> {
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
+    m.add_class::<NativeVectorEnv>()?;
+    m.add_class::<NativeBaseline>()?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     Ok(())
 }

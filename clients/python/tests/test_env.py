@@ -15,8 +15,7 @@ from gymnasium.utils.env_checker import check_env
 import servoarena
 
 IDS = servoarena.env_ids()
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
-BINARY = os.environ.get("SERVOARENA_BIN", os.path.join(ROOT, "target", "release", "servoarena"))
+from conftest import BINARY, ROOT
 
 
 def test_every_env_id_is_registered():
@@ -26,17 +25,13 @@ def test_every_env_id_is_registered():
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_gymnasium_check_env_passes_apart_from_the_infinite_feature_bounds(env_id):
-    """gymnasium's checker on every env id. Its one warning, that the feature components of the
-    observation are declared unbounded (-inf, inf), is the only one allowed: finite per-feature
-    bounds are the next step of the Python issue."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        env = gymnasium.make(f"servoarena/{env_id}")
-        check_env(env.unwrapped, skip_render_check=True)
+def test_gymnasium_check_env_passes_with_warnings_as_errors(env_id):
+    """gymnasium's checker on every env id, in-process, render included: any warning fails."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gymnasium.make(f"servoarena/{env_id}", render_mode="rgb_array")
+        check_env(env.unwrapped)
         env.close()
-    others = [str(w.message) for w in caught if "infinity" not in str(w.message)]
-    assert others == []
 
 
 @pytest.mark.parametrize("env_id", ["ThreePoints-Arm-v1", "Sphere-FreeCamera-v1"])

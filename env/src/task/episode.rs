@@ -269,6 +269,14 @@ impl Env {
         self.episode.as_ref().map(|e| e.w_t_o)
     }
 
+    /// The arm's link origins in the world, root first (empty for a free camera).
+    pub fn arm_links(&self) -> Vec<[f64; 3]> {
+        match self.episode.as_ref().map(|e| &e.plant) {
+            Some(Plant::Arm(a)) => a.link_origins(),
+            _ => Vec::new(),
+        }
+    }
+
     /// wTc*.
     pub fn desired_camera_pose(&self) -> Pose {
         self.w_t_desired

@@ -45,6 +45,7 @@ pub async fn info(State(s): Shared) -> Json<ServerInfo> {
                 spec_hash: e.spec_hash.clone(),
             })
             .collect(),
+        sessions: s.sessions.len(),
     })
 }
 
@@ -99,6 +100,7 @@ pub async fn create_session(
         session_id: String::new(),
         env_id: env_id.clone(),
         spec_hash: format!("{:016x}", env.spec_hash()),
+        spec: serde_json::to_value(env.spec()).unwrap_or_default(),
         observation_space: Space::observation(&env),
         action_space: Space::action(&env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),

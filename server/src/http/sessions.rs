@@ -203,6 +203,11 @@ impl Store {
     }
 
     /// The session, its idle TTL renewed; 404 if it never existed, 410 if it is gone.
+    /// Open sessions and batches.
+    pub fn len(&self) -> usize {
+        self.lock_slots().len()
+    }
+
     pub fn get(&self, id: SessionId) -> Result<Arc<Mutex<Session>>, ApiError> {
         let now = Instant::now();
         let mut slots = self.lock_slots();

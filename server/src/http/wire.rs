@@ -112,6 +112,8 @@ pub struct ServerInfo {
     pub rapier: String,
     pub rapier_features: Vec<String>,
     pub envs: Vec<EnvSummary>,
+    /// Sessions and batches open now.
+    pub sessions: usize,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
@@ -276,6 +278,9 @@ pub struct SessionCreated {
     pub session_id: String,
     pub env_id: String,
     pub spec_hash: String,
+    /// The spec the session runs (the registered one with the config applied).
+    #[schema(value_type = Object)]
+    pub spec: serde_json::Value,
     pub observation_space: Space,
     pub action_space: Space,
     /// Seconds without a request before the session expires.

@@ -1,4 +1,4 @@
-"""The gymnasium.Env over the native (Rust) env."""
+"""The gymnasium.Env of servoarena, in-process (the Rust env through pyo3) or remote (HTTP)."""
 
 import json
 
@@ -9,35 +9,84 @@ from gymnasium import spaces
 from ._native import NativeEnv
 
 
-class ServoArenaEnv(gymnasium.Env):
-    """One servoarena env in-process.
+class _NativeBackend:
+    """The native env with the backends' calls: options as dicts, close a no-op."""
 
-    Observations are float32 vectors (s, s*, and the joint angles on the arm) with the bounds the
-    spec declares. Actions are camera twists (v, w) in the camera frame, or joint velocities; by
-    default (``normalize_actions=True``) the action space is [-1, 1]^k and each component is
-    scaled by its physical bound (1 m/s and 90 deg/s per axis for twists); with
-    ``normalize_actions=False`` the action space is in physical units. ``config`` replaces
-    top-level fields of the env's spec (e.g. ``pixel_noise=0.5``).
+    def __init__(self, env_id, config):
+        self.native = NativeEnv(env_id, json.dumps(config) if config else None)
+        # Bound straight to the native method: no Python frame between step and Rust.
+        self.step = self.native.step
+        self.spec = json.loads(self.native.spec_json())
+        self.spec_hash = self.native.spec_hash
+        self.observation_bounds = self.native.observation_bounds
+        self.action_bounds = self.native.action_bounds
+
+    def reset(self, seed, options):
+        return self.native.reset(seed, json.dumps(options) if options else None)
+
+    def close(self):
+        pass
+
+
+def observation_space(low, high):
+    """The float32 Box of (s, s*, q) with the spec's per-element bounds."""
+    return spaces.Box(low=np.array(low, dtype=np.float32), high=np.array(high, dtype=np.float32), dtype=np.float32)
+
+
+def action_space(bounds, normalize):
+    """[-1, 1]^k (float32) when normalised, else the physical bounds (float64)."""
+    if normalize:
+        return spaces.Box(-1.0, 1.0, shape=bounds.shape, dtype=np.float32)
+    return spaces.Box(low=-bounds, high=bounds, dtype=np.float64)
+
+
+class ServoArenaEnv(gymnasium.Env):
+    """One servoarena env, stepped in-process (``url=None``) or on a server over HTTP.
+
+    Observations are float32 vectors (s, s*, and the joint angles on the arm) with finite
+    per-element bounds from the spec. Actions are camera twists (v, w) in the camera frame, or
+    joint velocities; by default (``normalize_actions=True``) the action space is [-1, 1]^k and
+    each component is scaled by its physical bound (1 m/s and 90 deg/s per axis for twists);
+    with ``normalize_actions=False`` the action space is in physical units. ``config`` replaces
+    top-level fields of the env's spec (e.g. ``pixel_noise=0.5``). Both transports give
+    bit-identical observations and rewards for the same seed and actions.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, env_id, normalize_actions=True, render_mode=None, **config):
-        self._native = NativeEnv(env_id, json.dumps(config) if config else None)
-        self.env_id = env_id
-        self.spec_json = json.loads(self._native.spec_json())
-        self.spec_hash = self._native.spec_hash()
-        self.render_mode = render_mode
-        low, high = self._native.observation_bounds()
-        self.observation_space = spaces.Box(
-            low=np.array(low, dtype=np.float32), high=np.array(high, dtype=np.float32), dtype=np.float32
-        )
-        self._bounds = np.array(self._native.action_bounds(), dtype=np.float64)
-        self.normalize_actions = normalize_actions
-        if normalize_actions:
-            self.action_space = spaces.Box(-1.0, 1.0, shape=self._bounds.shape, dtype=np.float32)
+    def __init__(self, env_id, url=None, normalize_actions=True, render_mode=None, render_view="camera", **config):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_view not in ("camera", "scene"):
+            raise ValueError(f"render_view must be 'camera' or 'scene', got {render_view!r}")
+        if url is None:
+            self._backend = _NativeBackend(env_id, config)
         else:
-            self.action_space = spaces.Box(low=-self._bounds, high=self._bounds, dtype=np.float64)
+            from .http import HttpSession
+
+            self._backend = HttpSession(url, env_id, config)
+        self.env_id, self.url = env_id, url
+        self.spec_hash = self._backend.spec_hash()
+        # The env spec as JSON (the registered one with ``config`` applied).
+        self.spec_json = self._backend.spec
+        self.render_mode, self.render_view = render_mode, render_view
+        if url is None:
+            # A rendered episode plays at the env's control rate.
+            self.metadata = {**self.metadata, "render_fps": round(1.0 / self._backend.native.dt())}
+        low, high = self._backend.observation_bounds()
+        self.observation_space = observation_space(low, high)
+        self._bounds = np.array(self._backend.action_bounds(), dtype=np.float64)
+        self.normalize_actions = normalize_actions
+        self.action_space = action_space(self._bounds, normalize_actions)
+        self._episodes = 0
+        self._closed = False
+
+    @property
+    def native(self):
+        """The native env (in-process only)."""
+        if self.url is not None:
+            raise RuntimeError("a remote env has no native env: use servoarena.make for in-process features")
+        return self._backend.native
 
     def physical_action(self, action):
         """The action in physical units (m/s, rad/s) that ``step`` sends for ``action``."""
@@ -46,12 +95,33 @@ class ServoArenaEnv(gymnasium.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        return self._native.reset(seed, json.dumps(options) if options else None)
+        obs, info = self._backend.reset(seed, options)
+        self._episodes += 1
+        return obs, info
 
     def step(self, action):
-        return self._native.step(self.physical_action(action))
+        return self._backend.step(self.physical_action(action))
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
+            return None
+        from .render import render
+
+        return render(self.native, self.render_view)
+
+    def close(self):
+        """Ends the env (deletes the server's session); calling it again does nothing."""
+        if not self._closed:
+            self._closed = True
+            self._backend.close()
 
 
 def make(env_id, **config):
-    """A ``ServoArenaEnv`` for a registered env id (``servoarena.env_ids()`` lists them)."""
+    """A ``ServoArenaEnv`` stepped in-process, for a registered env id (``servoarena.env_ids()``)."""
     return ServoArenaEnv(env_id, **config)
+
+
+def remote(url, env_id, **config):
+    """A ``ServoArenaEnv`` stepped by the servoarena server at ``url`` (e.g. ``http://127.0.0.1:8000``)."""
+    return ServoArenaEnv(env_id, url=url, **config)

@@ -379,6 +379,17 @@ impl Arm {
         pose_from_rapier(self.multibody().link(self.ee).expect("ee link").local_to_world()) * self.model.ee_offset
     }
 
+    /// The origin of every link frame in the world, root first (for drawing the arm).
+    pub fn link_origins(&self) -> Vec<[f64; 3]> {
+        self.multibody()
+            .links()
+            .map(|l| {
+                let t = pose_from_rapier(l.local_to_world()).translation.vector;
+                [t.x, t.y, t.z]
+            })
+            .collect()
+    }
+
     /// wTc: the camera in the world frame.
     pub fn camera_pose(&self) -> Pose {
         self.end_effector_pose() * self.hand_eye

@@ -1,0 +1,187 @@
+"""The servoarena HTTP API from Python: one keep-alive connection, JSON in and out, and the two
+backends (a session, a batch) that give the envs the same calls as the native ones."""
+
+import http.client
+import json
+import urllib.parse
+
+import numpy as np
+
+
+class RemoteError(Exception):
+    """A structured error from the server: ``status``, ``code`` (e.g. ``bad_action``), ``message``."""
+
+    def __init__(self, status, body):
+        self.status = status
+        self.code = body.get("code", "unknown")
+        self.message = body.get("message", "")
+        self.body = body
+        super().__init__(f"{status} {self.code}: {self.message}")
+
+
+class RemoteValueError(RemoteError, ValueError):
+    """Refused input (400, 404, 413, 415, 422): nothing changed on the server."""
+
+
+class RemoteStateError(RemoteError, RuntimeError):
+    """The call does not fit the session's state (409 not reset / episode over, 410 gone, 429)."""
+
+
+class Client:
+    """JSON over one persistent HTTP/1.1 connection; reconnects once if the server closed it."""
+
+    def __init__(self, url, timeout=30.0):
+        parts = urllib.parse.urlsplit(url if "//" in url else f"http://{url}")
+        if parts.scheme != "http":
+            raise ValueError(f"only http:// URLs are supported, got {url!r}")
+        self.host, self.port = parts.hostname, parts.port or 80
+        self.prefix = parts.path.rstrip("/")
+        self.timeout = timeout
+        self._conn = None
+
+    def _connection(self):
+        if self._conn is None:
+            self._conn = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
+        return self._conn
+
+    def request(self, method, path, body=None):
+        """The decoded JSON answer (None for 204); a RemoteError for any 4xx or 5xx."""
+        data = None if body is None else json.dumps(body).encode()
+        headers = {"Content-Type": "application/json"} if data is not None else {}
+        for attempt in (0, 1):
+            conn = self._connection()
+            try:
+                conn.request(method, self.prefix + path, body=data, headers=headers)
+                resp = conn.getresponse()
+                raw = resp.read()
+                break
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
+                # An idle keep-alive connection the server closed: once more on a new one.
+                self.close()
+                if attempt:
+                    raise
+        if resp.status == 204:
+            return None
+        payload = json.loads(raw) if raw else {}
+        if resp.status >= 400:
+            kind = RemoteStateError if resp.status in (409, 410, 429) or resp.status >= 500 else RemoteValueError
+            raise kind(resp.status, payload if isinstance(payload, dict) else {"message": str(payload)})
+        return payload
+
+    def close(self):
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+
+def _bounds(space):
+    return [float(x) for x in space["low"]], [float(x) for x in space["high"]]
+
+
+def _obs(values):
+    """An observation off the wire: the server prints each float32 exactly."""
+    return np.asarray(values, dtype=np.float32)
+
+
+def _member_info(info):
+    if "final_obs" in info:
+        info["final_obs"] = _obs(info["final_obs"])
+    return info
+
+
+class HttpSession:
+    """One env behind POST /v1/sessions: the calls of the native env, over HTTP."""
+
+    def __init__(self, url, env_id, config):
+        self.client = Client(url)
+        body = {"env_id": env_id}
+        if config:
+            body["config"] = config
+        created = self.client.request("POST", "/v1/sessions", body)
+        self.session_id = created["session_id"]
+        self.spec = created["spec"]
+        self._spec_hash = created["spec_hash"]
+        self._obs_bounds = _bounds(created["observation_space"])
+        self._action_bounds = [float(x) for x in created["action_space"]["high"]]
+        self._path = f"/v1/sessions/{self.session_id}"
+
+    def spec_hash(self):
+        return self._spec_hash
+
+    def observation_bounds(self):
+        return self._obs_bounds
+
+    def action_bounds(self):
+        return self._action_bounds
+
+    def reset(self, seed, options):
+        body = {"seed": seed} if seed is not None else {}
+        if options:
+            body["options"] = options
+        r = self.client.request("POST", f"{self._path}/reset", body)
+        return _obs(r["obs"]), r["info"]
+
+    def step(self, action):
+        r = self.client.request("POST", f"{self._path}/step", {"action": [float(a) for a in action]})
+        return _obs(r["obs"]), float(r["reward"]), bool(r["terminated"]), bool(r["truncated"]), r["info"]
+
+    def close(self):
+        try:
+            self.client.request("DELETE", self._path)
+        except RemoteError as e:
+            if e.status not in (404, 410):
+                raise
+        finally:
+            self.client.close()
+
+
+class HttpBatch:
+    """n envs behind POST /v1/batches: the calls of the native vector env, over HTTP."""
+
+    def __init__(self, url, env_id, n, autoreset_mode, config):
+        self.client = Client(url)
+        body = {"env_id": env_id, "n": n, "autoreset_mode": autoreset_mode}
+        if config:
+            body["config"] = config
+        created = self.client.request("POST", "/v1/batches", body)
+        self.batch_id = created["batch_id"]
+        self._spec_hash = created["spec_hash"]
+        self._obs_bounds = _bounds(created["observation_space"])
+        self._action_bounds = [float(x) for x in created["action_space"]["high"]]
+        self._path = f"/v1/batches/{self.batch_id}"
+
+    def spec_hash(self):
+        return self._spec_hash
+
+    def observation_bounds(self):
+        return self._obs_bounds
+
+    def action_bounds(self):
+        return self._action_bounds
+
+    def reset(self, seeds, seed, options, mask):
+        body = {}
+        if seeds is not None:
+            body["seeds"] = seeds
+        if seed is not None:
+            body["seed"] = seed
+        if options:
+            body["options"] = options
+        if mask is not None:
+            body["mask"] = mask
+        r = self.client.request("POST", f"{self._path}/reset", body)
+        return np.asarray(r["obs"], dtype=np.float32), r["infos"]
+
+    def step(self, actions):
+        r = self.client.request("POST", f"{self._path}/step", {"actions": np.asarray(actions, dtype=np.float64).tolist()})
+        infos = [_member_info(i) for i in r["infos"]]
+        return np.asarray(r["obs"], dtype=np.float32), r["rewards"], r["terminated"], r["truncated"], infos
+
+    def close(self):
+        try:
+            self.client.request("DELETE", self._path)
+        except RemoteError as e:
+            if e.status not in (404, 410):
+                raise
+        finally:
+            self.client.close()

@@ -1,0 +1,118 @@
+"""The gymnasium VectorEnv of servoarena: n envs stepped together in-process (members in
+parallel, the GIL released) or by the server's batch API, in any of gymnasium's autoreset modes."""
+
+import json
+
+import gymnasium
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from ._native import NativeVectorEnv
+from .env import action_space, observation_space
+
+_MODES = {
+    "next_step": AutoresetMode.NEXT_STEP,
+    "same_step": AutoresetMode.SAME_STEP,
+    "disabled": AutoresetMode.DISABLED,
+}
+
+
+class _NativeBackend:
+    def __init__(self, env_id, n, mode, config):
+        self.native = NativeVectorEnv(env_id, n, mode, json.dumps(config) if config else None)
+        self.step = self.native.step
+
+    def reset(self, seeds, seed, options, mask):
+        return self.native.reset(seeds, seed, json.dumps(options) if options else None, mask)
+
+    def close(self):
+        pass
+
+
+class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
+    """``num_envs`` copies of one env id. ``autoreset_mode`` is gymnasium's: ``next_step``
+    (default: the step after an episode ends resets that member, ignoring its action, with
+    reward 0), ``same_step`` (it is reset within the step that ended it; ``final_obs`` and
+    ``final_info`` are in the infos) or ``disabled`` (reset members with
+    ``reset(options={"reset_mask": mask})``). ``url=None`` steps in-process; a URL uses the
+    server's /v1/batches. Actions are normalised to [-1, 1] by default, as in ``ServoArenaEnv``.
+    """
+
+    def __init__(self, env_id, num_envs=1, autoreset_mode="next_step", url=None, normalize_actions=True, **config):
+        if isinstance(autoreset_mode, AutoresetMode):
+            mode = next(k for k, m in _MODES.items() if m == autoreset_mode)
+        else:
+            mode = str(autoreset_mode)
+        if mode not in _MODES:
+            raise ValueError(f"autoreset_mode must be one of {sorted(_MODES)}, got {autoreset_mode!r}")
+        if url is None:
+            self._backend = _NativeBackend(env_id, num_envs, mode, config)
+            from ._native import NativeEnv
+
+            probe = NativeEnv(env_id, json.dumps(config) if config else None)
+            low, high = probe.observation_bounds()
+            bounds, self.spec_hash = probe.action_bounds(), probe.spec_hash()
+        else:
+            from .http import HttpBatch
+
+            self._backend = HttpBatch(url, env_id, num_envs, mode, config)
+            low, high = self._backend.observation_bounds()
+            bounds, self.spec_hash = self._backend.action_bounds(), self._backend.spec_hash()
+        self.env_id, self.url, self.num_envs = env_id, url, num_envs
+        self.metadata = {"autoreset_mode": _MODES[mode], "render_modes": []}
+        self._bounds = np.array(bounds, dtype=np.float64)
+        self.normalize_actions = normalize_actions
+        self.single_observation_space = observation_space(low, high)
+        self.single_action_space = action_space(self._bounds, normalize_actions)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._closed = False
+
+    def _infos(self, member_infos):
+        infos = {}
+        for i, info in enumerate(member_infos):
+            if info is not None:
+                infos = self._add_info(infos, info, i)
+        return infos
+
+    def reset(self, *, seed=None, options=None):
+        """``seed``: an int (member i gets seed + i) or a list of one int per member; without one
+        each member continues its RNG. ``options["reset_mask"]`` resets only the selected members."""
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is not None:
+            mask = [bool(m) for m in np.asarray(mask).reshape(-1)]
+        seeds, one = None, None
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            if len(seed) != self.num_envs or any(s is None for s in seed):
+                raise ValueError(f"a seed list needs {self.num_envs} integers")
+            seeds = [int(s) for s in seed]
+        elif seed is not None:
+            one = int(seed)
+            super().reset(seed=one)
+        obs, infos = self._backend.reset(seeds, one, options, mask)
+        return obs, self._infos(infos)
+
+    def step(self, actions):
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        if self.normalize_actions:
+            a = a * self._bounds
+        obs, rewards, terminated, truncated, infos = self._backend.step(a)
+        return (
+            obs,
+            np.asarray(rewards, dtype=np.float64),
+            np.asarray(terminated, dtype=np.bool_),
+            np.asarray(truncated, dtype=np.bool_),
+            self._infos(infos),
+        )
+
+    def close_extras(self, **kwargs):
+        if not self._closed:
+            self._closed = True
+            self._backend.close()
+
+
+def make_vec(env_id, num_envs=1, **kwargs):
+    """gymnasium's ``vector_entry_point``: ``gymnasium.make_vec("servoarena/<id>", n)``."""
+    return ServoArenaVectorEnv(env_id, num_envs=num_envs, **kwargs)

@@ -1,0 +1,100 @@
+"""The remote env over a real server: gymnasium's checker, bit-identity with the in-process env,
+structured errors, and sessions that close."""
+
+import json
+import urllib.request
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import servoarena
+from servoarena.http import RemoteStateError, RemoteValueError
+
+IDS = servoarena.env_ids()
+
+
+def open_sessions(url):
+    with urllib.request.urlopen(f"{url}/v1/info") as r:
+        return json.load(r)["sessions"]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_passes_remotely_with_warnings_as_errors(server_url, env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = servoarena.remote(server_url, env_id)
+        # Rendering is in-process only: a remote env declares no render mode.
+        check_env(env, skip_render_check=True)
+        env.close()
+
+
+def test_registered_ids_make_remote_envs_through_gymnasium(server_url):
+    env = gymnasium.make("servoarena/Sphere-Arm-v1", url=server_url)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_in_process_and_remote_are_bit_identical(server_url, env_id):
+    """The same seeds and actions give the same observations (every bit), rewards and infos."""
+    local, far = servoarena.make(env_id), servoarena.remote(server_url, env_id)
+    assert local.spec_hash == far.spec_hash
+    assert local.observation_space == far.observation_space and local.action_space == far.action_space
+    rng = np.random.default_rng(1)
+    for seed in (0, 1):
+        a, ia = local.reset(seed=seed)
+        b, ib = far.reset(seed=seed)
+        assert a.tobytes() == b.tobytes() and ia == ib
+        for _ in range(120):
+            action = rng.uniform(-0.3, 0.3, size=local.action_space.shape).astype(np.float32)
+            ra, rb = local.step(action), far.step(action)
+            assert ra[0].dtype == rb[0].dtype == np.float32
+            assert ra[0].tobytes() == rb[0].tobytes()
+            assert ra[1:] == rb[1:]
+            if ra[2] or ra[3]:
+                break
+    local.close()
+    far.close()
+
+
+def test_errors_are_structured_and_change_nothing(server_url):
+    env = servoarena.remote(server_url, "ThreePoints-FreeCamera-v1")
+    with pytest.raises(RemoteStateError) as e:
+        env.step(np.zeros(6, dtype=np.float32))
+    assert e.value.status == 409 and e.value.code == "not_reset"
+    obs, _ = env.reset(seed=2)
+    with pytest.raises(RemoteValueError) as e:
+        env._backend.step([0.0] * 5)
+    assert e.value.status == 422 and e.value.code == "bad_action"
+    # The refused step changed nothing: the next one equals the in-process first step.
+    local = servoarena.make("ThreePoints-FreeCamera-v1")
+    local.reset(seed=2)
+    a = np.full(6, 0.1, dtype=np.float32)
+    assert env.step(a)[0].tobytes() == local.step(a)[0].tobytes()
+    with pytest.raises(RemoteValueError) as e:
+        servoarena.remote(server_url, "NoSuchEnv-v1")
+    assert e.value.status == 404 and e.value.code == "unknown_env"
+    with pytest.raises(RemoteValueError) as e:
+        servoarena.remote(server_url, "Sphere-FreeCamera-v1", pixel_noise=-1)
+    assert e.value.status == 422
+    env.close()
+
+
+def test_close_is_idempotent_and_a_thousand_cycles_leave_no_session(server_url):
+    before = open_sessions(server_url)
+    env = servoarena.remote(server_url, "Sphere-FreeCamera-v1")
+    assert open_sessions(server_url) == before + 1
+    env.close()
+    env.close()
+    assert open_sessions(server_url) == before
+    for i in range(1000):
+        env = servoarena.remote(server_url, "Sphere-FreeCamera-v1")
+        if i % 100 == 0:
+            env.reset(seed=i)
+            env.step(env.action_space.sample())
+        env.close()
+    assert open_sessions(server_url) == before == 0

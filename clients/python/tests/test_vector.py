@@ -1,0 +1,121 @@
+"""Vector envs in gymnasium's three autoreset modes, in-process and on the server's batch API,
+step for step against gymnasium's own SyncVectorEnv over the single env: the reference of what
+gymnasium documents (the reset step in next_step, final_obs / final_info in same_step,
+reset_mask in disabled)."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import servoarena
+
+MODES = ["next_step", "same_step", "disabled"]
+GYM_MODE = {
+    "next_step": AutoresetMode.NEXT_STEP,
+    "same_step": AutoresetMode.SAME_STEP,
+    "disabled": AutoresetMode.DISABLED,
+}
+# Short episodes, so that members end (time limit or target lost) and are reset within the test.
+CONFIG = {"max_steps": 7}
+
+
+def assert_same(a, b, path="infos"):
+    """Vector infos equal key by key: arrays bit for bit, object arrays element by element."""
+    assert set(a) == set(b), (path, sorted(set(a) ^ set(b)))
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, dict):
+            assert_same(x, y, f"{path}.{k}")
+        elif isinstance(x, np.ndarray) and x.dtype == object:
+            assert len(x) == len(y), f"{path}.{k}"
+            for u, v in zip(x, y):
+                if isinstance(u, np.ndarray):
+                    assert u.tobytes() == v.tobytes(), f"{path}.{k}"
+                else:
+                    assert u == v, f"{path}.{k}: {u} != {v}"
+        else:
+            assert np.array_equal(np.asarray(x), np.asarray(y)), f"{path}.{k}: {x} != {y}"
+
+
+def reference(env_id, n, mode):
+    return SyncVectorEnv(
+        [lambda: servoarena.make(env_id, **CONFIG) for _ in range(n)],
+        autoreset_mode=GYM_MODE[mode],
+    )
+
+
+@pytest.mark.parametrize("remote", [False, True], ids=["in_process", "remote"])
+@pytest.mark.parametrize("mode", MODES)
+def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode, remote):
+    env_id, n = "Sphere-Arm-v1", 3
+    ours = servoarena.make_vec(env_id, n, autoreset_mode=mode, url=server_url if remote else None, **CONFIG)
+    ref = reference(env_id, n, mode)
+    assert ours.metadata["autoreset_mode"] == GYM_MODE[mode]
+    assert ours.observation_space == ref.observation_space and ours.action_space == ref.action_space
+    a, ia = ours.reset(seed=10)
+    b, ib = ref.reset(seed=10)
+    assert a.tobytes() == b.tobytes()
+    assert_same(ia, ib)
+    rng = np.random.default_rng(0)
+    ended_seen = 0
+    for t in range(40):
+        actions = rng.uniform(-0.2, 0.2, size=ours.action_space.shape).astype(np.float32)
+        ra, rb = ours.step(actions), ref.step(actions)
+        assert ra[0].tobytes() == rb[0].tobytes(), t
+        for x, y in zip(ra[1:4], rb[1:4]):
+            assert x.dtype == y.dtype and np.array_equal(x, y), t
+        assert_same(ra[4], rb[4])
+        done = ra[2] | ra[3]
+        ended_seen += int(done.sum())
+        if mode == "same_step" and done.any():
+            assert "final_obs" in ra[4] and "final_info" in ra[4]
+            assert ra[4]["_final_obs"].tolist() == done.tolist()
+        if mode == "disabled" and done.any():
+            # Stepping an ended member is refused until a masked reset selects it.
+            with pytest.raises(RuntimeError):
+                ours.step(actions)
+            a, ia = ours.reset(options={"reset_mask": done})
+            b, ib = ref.reset(options={"reset_mask": done})
+            assert a.tobytes() == b.tobytes()
+            assert_same(ia, ib)
+    # Every member ended at least once, so each mode's reset path ran.
+    assert ended_seen >= n
+    ours.close()
+    ours.close()
+    ref.close()
+
+
+def test_next_step_gives_the_reset_step_with_reward_zero():
+    v = servoarena.make_vec("Sphere-FreeCamera-v1", 2, max_steps=3)
+    v.reset(seed=0)
+    for _ in range(3):
+        _, _, _, truncated, _ = v.step(np.zeros((2, 6), dtype=np.float32))
+    assert truncated.all()
+    obs, rewards, terminated, truncated, infos = v.step(np.ones((2, 6), dtype=np.float32))
+    assert (rewards == 0).all() and not terminated.any() and not truncated.any()
+    assert (infos["step"] == 0).all()
+    v.close()
+
+
+def test_gymnasium_make_vec_uses_the_vector_entry_point():
+    v = gymnasium.make_vec("servoarena/ThreePoints-ArmDynamic-v1", num_envs=4)
+    assert isinstance(v.unwrapped, servoarena.ServoArenaVectorEnv)
+    obs, _ = v.reset(seed=0)
+    assert obs.shape == (4, v.single_observation_space.shape[0]) and obs.dtype == np.float32
+    assert v.observation_space.contains(obs)
+    v.close()
+
+
+def test_bad_vector_input_is_refused():
+    v = servoarena.make_vec("Sphere-FreeCamera-v1", 2)
+    with pytest.raises(RuntimeError):
+        v.step(np.zeros((2, 6)))
+    v.reset(seed=0)
+    with pytest.raises(ValueError):
+        v.step(np.zeros((3, 6)))
+    with pytest.raises(ValueError):
+        v.reset(seed=[1])
+    with pytest.raises(ValueError):
+        servoarena.make_vec("Sphere-FreeCamera-v1", 2, autoreset_mode="sometimes")
+    v.close()
