@@ -25,7 +25,7 @@ def main():
             steps += 1
             if terminated or truncated:
                 break
-        print(f"episode {episode}: {steps} steps, return {total:.2f}, ended by {info['reason']['code']}")
+        print(f"episode {episode}: {steps} steps, return {total:.2f}, ended by {info['reason']}")
     env.close()
 
 

@@ -36,7 +36,7 @@ fn every_env_id_resets_and_steps() {
                 .zip(low.iter().zip(&high))
                 .all(|(x, (l, h))| (*l..=*h).contains(&(*x as f64)))
         );
-        assert_eq!((info.step, info.reason.clone(), info.is_success), (0, None, None));
+        assert_eq!((info.step, info.reason.clone(), info.is_success), (0, None, false));
         let mut law = controller_by_name("default", &e.spec().feature).unwrap();
         let bounds = e.action_bounds();
         law.reset(&Task::of(&e, &bounds).unwrap()).unwrap();
@@ -114,7 +114,7 @@ fn gymnasium_call_order_is_enforced() {
     let last = e.step(&[0.0; 6]).unwrap();
     assert!(last.truncated && !last.terminated);
     assert_eq!(last.info.reason, Some(Reason::TimeLimit));
-    assert_eq!(last.info.is_success, Some(false));
+    assert!(!last.info.is_success);
     assert_eq!(e.step(&[0.0; 6]).unwrap_err(), EnvError::EpisodeOver);
     assert!(e.reset(None, &none()).is_ok());
 }
@@ -152,7 +152,7 @@ fn target_lost_when_the_camera_turns_away() {
             "{id}: {:?}",
             s.info.reason
         );
-        assert_eq!(s.info.is_success, Some(false));
+        assert!(!s.info.is_success);
         // The episode stops: the cost of the steps left, at least 1 each.
         assert!(s.reward <= -((500 - s.info.step + 1) as f64), "{id}: {}", s.reward);
     }

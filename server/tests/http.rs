@@ -45,7 +45,7 @@ fn every_env_over_http_equals_the_in_process_run() {
             local = s.obs;
             if s.terminated || s.truncated {
                 assert_eq!(r["info"]["is_success"], true, "{id}: the built-in law succeeds");
-                assert_eq!(r["info"]["reason"]["code"], "success");
+                assert_eq!(r["info"]["reason"], "success");
                 break;
             }
         }
@@ -262,7 +262,7 @@ fn episode_end_ttl_cap_and_delete() {
         &json!({ "action": [0, 0, 0, 0, 0, 0] }),
     );
     assert_eq!(
-        (r["terminated"].as_bool(), r["info"]["reason"]["code"].as_str()),
+        (r["terminated"].as_bool(), r["info"]["reason"].as_str()),
         (Some(true), Some("success"))
     );
     assert_eq!(

@@ -56,17 +56,8 @@ fn info_dict<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> 
     let d = PyDict::new(py);
     d.set_item("step", info.step)?;
     d.set_item("e2", info.e2)?;
-    match &info.reason {
-        None => d.set_item("reason", py.None())?,
-        Some(r) => {
-            let reason = PyDict::new(py);
-            reason.set_item("code", r.code())?;
-            if let Some(detail) = r.detail() {
-                reason.set_item("detail", detail)?;
-            }
-            d.set_item("reason", reason)?;
-        }
-    }
+    d.set_item("reason", info.reason.as_ref().map(|r| r.code()))?;
+    d.set_item("reason_detail", info.reason.as_ref().and_then(|r| r.detail()))?;
     d.set_item("is_success", info.is_success)?;
     d.set_item("action_clipped", info.action_clipped)?;
     match &info.arm {
@@ -182,6 +173,26 @@ impl NativeEnv {
             "table_top": table,
         })
         .to_string())
+    }
+
+    /// Seconds to step through `actions` (n x k, physical units) inside Rust, resetting (without
+    /// a seed) where an episode ends: the same work as a Python loop of `step`, minus the
+    /// Python boundary, for the benchmark that measures that boundary.
+    fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
+        let a = actions.as_array();
+        let rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+        let env = &mut self.env;
+        py.detach(|| {
+            let start = std::time::Instant::now();
+            for r in &rows {
+                let s = env.step(r)?;
+                if s.terminated || s.truncated {
+                    env.reset(None, &ResetOptions::default())?;
+                }
+            }
+            Ok(start.elapsed().as_secs_f64())
+        })
+        .map_err(err)
     }
 
     /// The control period (s): one step.

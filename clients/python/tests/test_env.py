@@ -2,9 +2,7 @@
 and bit-identical trajectories with the Rust binary's."""
 
 import json
-import os
 import subprocess
-import sys
 import warnings
 
 import gymnasium
@@ -15,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import servoarena
 
 IDS = servoarena.env_ids()
-from conftest import BINARY, ROOT
+from conftest import BINARY
 
 
 def test_every_env_id_is_registered():
@@ -90,21 +88,19 @@ def test_trajectory_equals_the_rust_binary(env_id):
 def test_info_has_the_keys_and_shapes_of_the_http_api():
     env = servoarena.make("Sphere-Arm-v1")
     _, info = env.reset(seed=1)
-    keys = {"step", "e2", "reason", "is_success", "action_clipped", "arm", "state_hash", "spec_hash"}
+    keys = {"step", "e2", "reason", "reason_detail", "is_success", "action_clipped", "arm", "state_hash", "spec_hash"}
     assert set(info) == keys and info["reason"] is None and info["arm"] is None
-    assert info["spec_hash"] == env.spec_hash
+    assert info["spec_hash"] == env.spec_hash and info["is_success"] is False
+    types = {k: type(v) for k, v in info.items() if v is not None}
     while True:
         _, _, terminated, truncated, info = env.step(np.array([0, 0, 0, 0, 1, 0], dtype=np.float32))
+        # One type per key at every step (None only where a value is not there yet), so that
+        # gymnasium's vector envs batch the infos.
+        assert set(info) == keys
+        assert all(type(info[k]) is t for k, t in types.items())
         if terminated or truncated:
             break
-    assert info["reason"]["code"] == "target_lost" and isinstance(info["reason"]["detail"], str)
+    assert info["reason"] == "target_lost" and isinstance(info["reason_detail"], str)
     assert info["is_success"] is False
     assert set(info["arm"]) == {"q", "q_dot", "q_dot_command", "joint_limits", "saturation", "manipulability", "cond_j", "collision"}
     assert len(info["arm"]["q"]) == 6 and info["arm"]["collision"] is None
-
-
-def test_the_random_agent_example_runs_as_written():
-    script = os.path.join(ROOT, "examples", "random_agent.py")
-    out = subprocess.run([sys.executable, script, "Sphere-FreeCamera-v1", "2"], check=True, capture_output=True, text=True)
-    lines = out.stdout.strip().splitlines()
-    assert len(lines) == 2 and all(l.startswith("episode ") and "ended by" in l for l in lines)

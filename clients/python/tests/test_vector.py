@@ -16,8 +16,12 @@ GYM_MODE = {
     "same_step": AutoresetMode.SAME_STEP,
     "disabled": AutoresetMode.DISABLED,
 }
-# Short episodes, so that members end (time limit or target lost) and are reset within the test.
-CONFIG = {"max_steps": 7}
+# Short episodes of the arm end together (time limit); large random twists on the free camera
+# lose the target at different steps. Either way members are reset within the test.
+CASES = {
+    "arm_time_limit": ("Sphere-Arm-v1", {"max_steps": 7}, 0.2),
+    "free_camera_target_lost": ("ThreePoints-FreeCamera-v1", {"max_steps": 30}, 1.0),
+}
 
 
 def assert_same(a, b, path="infos"):
@@ -38,19 +42,20 @@ def assert_same(a, b, path="infos"):
             assert np.array_equal(np.asarray(x), np.asarray(y)), f"{path}.{k}: {x} != {y}"
 
 
-def reference(env_id, n, mode):
+def reference(env_id, n, mode, config):
     return SyncVectorEnv(
-        [lambda: servoarena.make(env_id, **CONFIG) for _ in range(n)],
+        [lambda: servoarena.make(env_id, **config) for _ in range(n)],
         autoreset_mode=GYM_MODE[mode],
     )
 
 
+@pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("remote", [False, True], ids=["in_process", "remote"])
 @pytest.mark.parametrize("mode", MODES)
-def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode, remote):
-    env_id, n = "Sphere-Arm-v1", 3
-    ours = servoarena.make_vec(env_id, n, autoreset_mode=mode, url=server_url if remote else None, **CONFIG)
-    ref = reference(env_id, n, mode)
+def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode, remote, case):
+    (env_id, config, scale), n = CASES[case], 3
+    ours = servoarena.make_vec(env_id, n, autoreset_mode=mode, url=server_url if remote else None, **config)
+    ref = reference(env_id, n, mode, config)
     assert ours.metadata["autoreset_mode"] == GYM_MODE[mode]
     assert ours.observation_space == ref.observation_space and ours.action_space == ref.action_space
     a, ia = ours.reset(seed=10)
@@ -60,7 +65,7 @@ def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode
     rng = np.random.default_rng(0)
     ended_seen = 0
     for t in range(40):
-        actions = rng.uniform(-0.2, 0.2, size=ours.action_space.shape).astype(np.float32)
+        actions = rng.uniform(-scale, scale, size=ours.action_space.shape).astype(np.float32)
         ra, rb = ours.step(actions), ref.step(actions)
         assert ra[0].tobytes() == rb[0].tobytes(), t
         for x, y in zip(ra[1:4], rb[1:4]):

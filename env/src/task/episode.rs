@@ -83,24 +83,40 @@ impl Reason {
     }
 }
 
-/// gymnasium's `info`: nothing volatile (no timings), so that equal seeds give equal infos.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// gymnasium's `info`: nothing volatile (no timings), so that equal seeds give equal infos. Every
+/// key is present at every step with one type, so that gymnasium's vector envs can batch it.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Info {
     pub step: usize,
     /// ||e||^2 of the spec's feature.
     pub e2: f64,
-    /// Set when the episode ends.
+    /// Set when the episode ends; on the wire `reason` (the code) and `reason_detail`.
     pub reason: Option<Reason>,
-    /// Set when the episode ends: whether it ended in success.
-    pub is_success: Option<bool>,
+    /// Whether the episode ended in success (false while it runs).
+    pub is_success: bool,
     /// Whether the action was outside its bounds and clipped.
     pub action_clipped: bool,
     pub arm: Option<ArmReport>,
     /// FNV-1a of the plant state and the observation (16 hex digits on the wire).
-    #[serde(serialize_with = "super::spec::hex")]
     pub state_hash: u64,
-    #[serde(serialize_with = "super::spec::hex")]
     pub spec_hash: u64,
+}
+
+impl Serialize for Info {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut m = ser.serialize_struct("Info", 9)?;
+        m.serialize_field("step", &self.step)?;
+        m.serialize_field("e2", &self.e2)?;
+        m.serialize_field("reason", &self.reason.as_ref().map(Reason::code))?;
+        m.serialize_field("reason_detail", &self.reason.as_ref().and_then(Reason::detail))?;
+        m.serialize_field("is_success", &self.is_success)?;
+        m.serialize_field("action_clipped", &self.action_clipped)?;
+        m.serialize_field("arm", &self.arm)?;
+        m.serialize_field("state_hash", &format!("{:016x}", self.state_hash))?;
+        m.serialize_field("spec_hash", &format!("{:016x}", self.spec_hash))?;
+        m.end()
+    }
 }
 
 /// One step's result.
@@ -594,7 +610,7 @@ impl Env {
         Info {
             step: ep.k,
             e2: ep.e_norm * ep.e_norm,
-            is_success: reason.as_ref().map(|r| *r == Reason::Success),
+            is_success: reason == Some(Reason::Success),
             reason,
             action_clipped,
             arm,

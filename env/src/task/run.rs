@@ -83,7 +83,7 @@ pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, seed: u64) ->
         seed,
         steps: info.step,
         episode_return: ret,
-        is_success: info.is_success == Some(true),
+        is_success: info.is_success,
         reason: info.reason,
         final_e2: info.e2,
         controller_error,

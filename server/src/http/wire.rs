@@ -319,7 +319,7 @@ pub struct StepResponse {
     pub reward: f64,
     pub terminated: bool,
     pub truncated: bool,
-    /// step, e2, reason {code, detail}, is_success, action_clipped, arm (q, q_dot, joint_limits,
+    /// step, e2, reason (code or null), reason_detail, is_success, action_clipped, arm (q, q_dot, joint_limits,
     /// saturation, manipulability, cond_j, collision), state_hash, spec_hash.
     #[schema(value_type = Object)]
     pub info: Info,

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# servoarena's Python package against gymnasium's MuJoCo Reacher-v5 in one process
+# (scripts/bench_python.py): single-env rates, the Python-boundary cost per step, and a 4-env
+# vector env. Builds the package into target/bench-venv (with gymnasium[mujoco]).
+# Usage: scripts/bench-python.sh [--steps N] [--seed S]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${VENV:-target/bench-venv}"
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+PY="$VENV/bin/python"
+"$PY" -c 'import gymnasium, mujoco, numpy, maturin' 2>/dev/null \
+    || "$PY" -m pip install -q "gymnasium[mujoco]" numpy "maturin>=1.9.4,<2"
+PATH="$PWD/$VENV/bin:$PATH" "$PY" -m pip install -q --no-build-isolation ./clients/python
+"$PY" scripts/bench_python.py "$@"

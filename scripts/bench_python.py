@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""servoarena through Python against gymnasium's MuJoCo Reacher-v5, in one process.
+
+Every env steps through pre-generated actions, resetting where an episode ends. Prints one JSON
+line per figure: the peer (before and after ours: this machine drifts), each servoarena plant
+in-process, the Python-boundary cost per step (the same actions stepped inside Rust, subtracted),
+and a 4-env in-process vector env against the single env.
+"""
+
+import argparse
+import json
+import time
+
+import gymnasium
+import numpy as np
+
+import servoarena
+
+PLANTS = ["ThreePoints-FreeCamera-v1", "ThreePoints-Arm-v1", "ThreePoints-ArmDynamic-v1"]
+
+
+def loop(env, actions, seed):
+    """Seconds for env.step over `actions`, resetting at episode end."""
+    env.reset(seed=seed)
+    step, reset = env.step, env.reset
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = step(a)
+        if terminated or truncated:
+            reset()
+    return time.perf_counter() - start
+
+
+def peer(steps, seed):
+    env = gymnasium.make("Reacher-v5")
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    loop(env, actions[:500], seed)
+    rate = steps / loop(env, actions, seed)
+    env.close()
+    return rate
+
+
+def ours(env_id, steps, seed):
+    """(steps/s through Python, steps/s of the same actions inside Rust)."""
+    env = servoarena.make(env_id)
+    rng = np.random.default_rng(seed)
+    # Small twists keep most episodes running, as a learning agent's early actions would.
+    actions = (0.2 * rng.uniform(-1, 1, size=(steps, env.action_space.shape[0]))).astype(np.float32)
+    loop(env, actions[:500], seed)
+    python = steps / loop(env, actions, seed)
+    env.reset(seed=seed)
+    physical = np.array([env.physical_action(a) for a in actions])
+    env.native.time_actions(physical[:500])
+    env.reset(seed=seed)
+    rust = steps / env.native.time_actions(physical)
+    env.close()
+    return python, rust
+
+
+def vector(env_id, n, steps, seed):
+    """Env steps per second of an n-env in-process vector env (next_step autoreset)."""
+    env = servoarena.make_vec(env_id, n)
+    rng = np.random.default_rng(seed)
+    actions = (0.2 * rng.uniform(-1, 1, size=(steps // n, n, env.single_action_space.shape[0]))).astype(np.float32)
+    env.reset(seed=seed)
+    for a in actions[:50]:
+        env.step(a)
+    start = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    rate = len(actions) * n / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--steps", type=int, default=20000)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    print(json.dumps({"gymnasium": gymnasium.__version__}))
+    before = peer(args.steps, args.seed)
+    rows = {}
+    for env_id in PLANTS:
+        steps = args.steps * (10 if "FreeCamera" in env_id else 2)
+        rows[env_id] = ours(env_id, steps, args.seed)
+    after = peer(args.steps, args.seed)
+    reacher = (before + after) / 2
+    print(json.dumps({"peer": "Reacher-v5", "steps_per_s": [round(before), round(after)]}))
+    for env_id, (python, rust) in rows.items():
+        print(json.dumps({
+            "env": env_id,
+            "python_steps_per_s": round(python),
+            "x_reacher": round(python / reacher, 2),
+            "rust_steps_per_s": round(rust),
+            "boundary_us_per_step": round(1e6 / python - 1e6 / rust, 2),
+        }))
+    for env_id in ["ThreePoints-ArmDynamic-v1", "ThreePoints-Arm-v1"]:
+        single = rows[env_id][0]
+        four = vector(env_id, 4, 4 * args.steps, args.seed)
+        print(json.dumps({
+            "env": env_id,
+            "vector_4_env_steps_per_s": round(four),
+            "x_single": round(four / single, 2),
+        }))
+
+
+if __name__ == "__main__":
+    main()
