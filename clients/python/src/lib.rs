@@ -246,6 +246,9 @@ struct NativeVectorEnv {
     envs: VectorEnv,
 }
 
+/// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
+type VectorResetResult<'py> = (Bound<'py, PyArray2<f32>>, Vec<Option<Bound<'py, PyDict>>>);
+
 /// What a vector step gives Python: (obs n x m, rewards, terminated, truncated, infos).
 type VectorStepResult<'py> = (
     Bound<'py, PyArray2<f32>>,
@@ -284,7 +287,7 @@ impl NativeVectorEnv {
         seed: Option<u64>,
         options_json: Option<&str>,
         mask: Option<Vec<bool>>,
-    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Vec<Option<Bound<'py, PyDict>>>)> {
+    ) -> PyResult<VectorResetResult<'py>> {
         let options = options_of(options_json)?;
         let envs = &mut self.envs;
         let out = py

@@ -89,7 +89,7 @@ def test_info_has_the_keys_and_shapes_of_the_http_api():
     env = servoarena.make("Sphere-Arm-v1")
     _, info = env.reset(seed=1)
     keys = {"step", "e2", "reason", "reason_detail", "is_success", "action_clipped", "arm", "state_hash", "spec_hash"}
-    assert set(info) == keys and info["reason"] is None and info["arm"] is None
+    assert set(info) == keys and info["reason"] is None and set(info["arm"]) >= {"q", "cond_j"}
     assert info["spec_hash"] == env.spec_hash and info["is_success"] is False
     types = {k: type(v) for k, v in info.items() if v is not None}
     while True:

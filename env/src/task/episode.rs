@@ -326,7 +326,13 @@ impl Env {
         let episode = self.start(&mut rng, options, noise)?;
         // Only a successful reset replaces the RNG and the episode.
         self.rng = Some(rng);
-        let info = self.info(&episode, None, false, None);
+        // On the arm the reset's info carries the arm's state too: every info has the same keys
+        // and types, which gymnasium's vector envs need.
+        let arm = match &episode.plant {
+            Plant::Arm(a) => Some(a.report_at_rest()),
+            Plant::Free(_) => None,
+        };
+        let info = self.info(&episode, None, false, arm);
         let obs = episode.last.clone();
         self.episode = Some(episode);
         Ok((obs, info))

@@ -469,6 +469,23 @@ impl Arm {
         (q_dot, saturation, hit)
     }
 
+    /// The report of the arm at rest where it stands (the info of a reset): no command, no limit
+    /// cut.
+    pub fn report_at_rest(&self) -> ArmReport {
+        let (manipulability, cond_j) = self.jacobian().manipulability_and_condition();
+        let n = self.q.len();
+        ArmReport {
+            q: self.q.clone(),
+            q_dot: self.q_dot.clone(),
+            q_dot_command: vec![0.0; n],
+            joint_limits: vec![false; n],
+            saturation: 1.0,
+            manipulability,
+            cond_j,
+            collision: self.collision(),
+        }
+    }
+
     /// One control period.
     pub fn step(&mut self, command: &ArmCommand) -> ArmReport {
         let (q_dot, saturation, joint_limits) = self.shape(command);
