@@ -2,13 +2,16 @@
 //! Physics runs with the GIL released; observations come back as fresh float32 arrays.
 
 use nalgebra::{Point3, Vector3};
+mod info;
+
+use info::{add_finals, info_dict, vector_infos};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use servoarena_env::geometry::Pose;
 use servoarena_env::task::{
-    Autoreset, Controller, Env, EnvError, EnvSpec, Info, ResetOptions, Task, VectorEnv, VectorError,
+    Autoreset, Controller, Env, EnvError, EnvSpec, Info, MemberStep, ResetOptions, Task, VectorEnv, VectorError,
     controller_by_name, env_ids as ids, make_spec,
 };
 
@@ -50,35 +53,6 @@ fn options_of(options_json: Option<&str>) -> PyResult<ResetOptions> {
 
 /// What `step` gives Python: (obs, reward, terminated, truncated, info).
 type StepResult<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>);
-
-/// `info` as a dict, built directly (the same keys and values as the JSON the HTTP API sends).
-fn info_dict<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("step", info.step)?;
-    d.set_item("e2", info.e2)?;
-    d.set_item("reason", info.reason.as_ref().map(|r| r.code()))?;
-    d.set_item("reason_detail", info.reason.as_ref().and_then(|r| r.detail()))?;
-    d.set_item("is_success", info.is_success)?;
-    d.set_item("action_clipped", info.action_clipped)?;
-    match &info.arm {
-        None => d.set_item("arm", py.None())?,
-        Some(a) => {
-            let arm = PyDict::new(py);
-            arm.set_item("q", &a.q)?;
-            arm.set_item("q_dot", &a.q_dot)?;
-            arm.set_item("q_dot_command", &a.q_dot_command)?;
-            arm.set_item("joint_limits", &a.joint_limits)?;
-            arm.set_item("saturation", a.saturation)?;
-            arm.set_item("manipulability", a.manipulability)?;
-            arm.set_item("cond_j", a.cond_j)?;
-            arm.set_item("collision", &a.collision)?;
-            d.set_item("arm", arm)?;
-        }
-    }
-    d.set_item("state_hash", format!("{:016x}", info.state_hash))?;
-    d.set_item("spec_hash", format!("{:016x}", info.spec_hash))?;
-    Ok(d)
-}
 
 /// One env; `config_json` replaces top-level fields of the registered spec.
 #[pyclass(module = "servoarena._native")]
@@ -247,15 +221,15 @@ struct NativeVectorEnv {
 }
 
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
-type VectorResetResult<'py> = (Bound<'py, PyArray2<f32>>, Vec<Option<Bound<'py, PyDict>>>);
+type VectorResetResult<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>);
 
 /// What a vector step gives Python: (obs n x m, rewards, terminated, truncated, infos).
 type VectorStepResult<'py> = (
     Bound<'py, PyArray2<f32>>,
-    Vec<f64>,
-    Vec<bool>,
-    Vec<bool>,
-    Vec<Bound<'py, PyDict>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
 );
 
 fn rows<'py>(py: Python<'py>, rows: Vec<Vec<f32>>, m: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
@@ -297,12 +271,9 @@ impl NativeVectorEnv {
             })
             .map_err(vector_err)?;
         let m = self.envs.envs()[0].observation_bounds().0.len();
-        let mut infos = Vec::with_capacity(out.len());
-        let mut obs = Vec::with_capacity(out.len());
-        for (o, info) in out {
-            obs.push(o);
-            infos.push(info.map(|i| info_dict(py, &i)).transpose()?);
-        }
+        let infos: Vec<Option<&Info>> = out.iter().map(|(_, i)| i.as_ref()).collect();
+        let infos = vector_infos(py, &infos)?;
+        let obs = out.iter().map(|(o, _)| o.clone()).collect();
         Ok((rows(py, obs, m)?, infos))
     }
 
@@ -313,27 +284,22 @@ impl NativeVectorEnv {
         let envs = &mut self.envs;
         let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
         let m = self.envs.envs()[0].observation_bounds().0.len();
-        let n = members.len();
-        let (mut obs, mut rewards, mut terminated, mut truncated, mut infos) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
-        for s in members {
-            let info = info_dict(py, &s.info)?;
-            if let (Some(o), Some(i)) = (s.final_obs, &s.final_info) {
-                info.set_item("final_obs", PyArray1::from_vec(py, o))?;
-                info.set_item("final_info", info_dict(py, i)?)?;
-            }
-            obs.push(s.obs);
-            rewards.push(s.reward);
-            terminated.push(s.terminated);
-            truncated.push(s.truncated);
-            infos.push(info);
-        }
-        Ok((rows(py, obs, m)?, rewards, terminated, truncated, infos))
+        let infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
+        let infos = vector_infos(py, &infos)?;
+        let finals: Vec<Option<(&Vec<f32>, &Info)>> = members
+            .iter()
+            .map(|s| s.final_obs.as_ref().zip(s.final_info.as_ref()))
+            .collect();
+        add_finals(py, &infos, &finals)?;
+        let column = |f: fn(&MemberStep) -> f64| PyArray1::from_vec(py, members.iter().map(f).collect());
+        let flags = |f: fn(&MemberStep) -> bool| PyArray1::from_vec(py, members.iter().map(f).collect());
+        Ok((
+            rows(py, members.iter().map(|s| s.obs.clone()).collect(), m)?,
+            column(|s| s.reward),
+            flags(|s| s.terminated),
+            flags(|s| s.truncated),
+            infos,
+        ))
     }
 }
 

@@ -4,6 +4,7 @@ the test command built)."""
 import os
 import subprocess
 
+import numpy as np
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
@@ -25,3 +26,15 @@ def server_url():
     yield url
     proc.terminate()
     proc.wait(timeout=10)
+
+
+def same(a, b):
+    """Deep equality of infos and observations: numpy arrays bit for bit, dicts key by key."""
+    if isinstance(a, dict) or isinstance(b, dict):
+        return isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        if a.dtype == object or b.dtype == object:
+            return a.shape == b.shape and all(same(x, y) for x, y in zip(a.ravel(), b.ravel()))
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    return type(a) is type(b) and a == b

@@ -11,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import servoarena
+from conftest import same
 from servoarena.http import RemoteStateError, RemoteValueError
 
 IDS = servoarena.env_ids()
@@ -48,13 +49,13 @@ def test_in_process_and_remote_are_bit_identical(server_url, env_id):
     for seed in (0, 1):
         a, ia = local.reset(seed=seed)
         b, ib = far.reset(seed=seed)
-        assert a.tobytes() == b.tobytes() and ia == ib
+        assert same(a, b) and same(ia, ib)
         for _ in range(120):
             action = rng.uniform(-0.3, 0.3, size=local.action_space.shape).astype(np.float32)
             ra, rb = local.step(action), far.step(action)
             assert ra[0].dtype == rb[0].dtype == np.float32
             assert ra[0].tobytes() == rb[0].tobytes()
-            assert ra[1:] == rb[1:]
+            assert all(same(x, y) for x, y in zip(ra[1:], rb[1:]))
             if ra[2] or ra[3]:
                 break
     local.close()

@@ -9,6 +9,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import servoarena
+from conftest import same
 
 MODES = ["next_step", "same_step", "disabled"]
 GYM_MODE = {
@@ -22,24 +23,6 @@ CASES = {
     "arm_time_limit": ("Sphere-Arm-v1", {"max_steps": 7}, 0.2),
     "free_camera_target_lost": ("ThreePoints-FreeCamera-v1", {"max_steps": 30}, 1.0),
 }
-
-
-def assert_same(a, b, path="infos"):
-    """Vector infos equal key by key: arrays bit for bit, object arrays element by element."""
-    assert set(a) == set(b), (path, sorted(set(a) ^ set(b)))
-    for k in a:
-        x, y = a[k], b[k]
-        if isinstance(x, dict):
-            assert_same(x, y, f"{path}.{k}")
-        elif isinstance(x, np.ndarray) and x.dtype == object:
-            assert len(x) == len(y), f"{path}.{k}"
-            for u, v in zip(x, y):
-                if isinstance(u, np.ndarray):
-                    assert u.tobytes() == v.tobytes(), f"{path}.{k}"
-                else:
-                    assert u == v, f"{path}.{k}: {u} != {v}"
-        else:
-            assert np.array_equal(np.asarray(x), np.asarray(y)), f"{path}.{k}: {x} != {y}"
 
 
 def reference(env_id, n, mode, config):
@@ -61,16 +44,15 @@ def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode
     a, ia = ours.reset(seed=10)
     b, ib = ref.reset(seed=10)
     assert a.tobytes() == b.tobytes()
-    assert_same(ia, ib)
+    assert same(ia, ib)
     rng = np.random.default_rng(0)
     ended_seen = 0
     for t in range(40):
         actions = rng.uniform(-scale, scale, size=ours.action_space.shape).astype(np.float32)
         ra, rb = ours.step(actions), ref.step(actions)
-        assert ra[0].tobytes() == rb[0].tobytes(), t
-        for x, y in zip(ra[1:4], rb[1:4]):
-            assert x.dtype == y.dtype and np.array_equal(x, y), t
-        assert_same(ra[4], rb[4])
+        for x, y in zip(ra[:4], rb[:4]):
+            assert same(x, y), t
+        assert same(ra[4], rb[4]), t
         done = ra[2] | ra[3]
         ended_seen += int(done.sum())
         if mode == "same_step" and done.any():
@@ -83,7 +65,7 @@ def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode
             a, ia = ours.reset(options={"reset_mask": done})
             b, ib = ref.reset(options={"reset_mask": done})
             assert a.tobytes() == b.tobytes()
-            assert_same(ia, ib)
+            assert same(ia, ib)
     # Every member ended at least once, so each mode's reset path ran.
     assert ended_seen >= n
     ours.close()

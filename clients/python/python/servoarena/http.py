@@ -83,9 +83,23 @@ def _obs(values):
     return np.asarray(values, dtype=np.float32)
 
 
+_ARM_VECTORS = {"q": np.float64, "q_dot": np.float64, "q_dot_command": np.float64, "joint_limits": np.bool_}
+
+
+def _info(info):
+    """An info off the wire in the in-process env's types: the arm's vectors as numpy arrays."""
+    arm = info.get("arm")
+    if arm is not None:
+        for k, dtype in _ARM_VECTORS.items():
+            arm[k] = np.asarray(arm[k], dtype=dtype)
+    return info
+
+
 def _member_info(info):
+    _info(info)
     if "final_obs" in info:
         info["final_obs"] = _obs(info["final_obs"])
+        _info(info["final_info"])
     return info
 
 
@@ -119,11 +133,11 @@ class HttpSession:
         if options:
             body["options"] = options
         r = self.client.request("POST", f"{self._path}/reset", body)
-        return _obs(r["obs"]), r["info"]
+        return _obs(r["obs"]), _info(r["info"])
 
     def step(self, action):
         r = self.client.request("POST", f"{self._path}/step", {"action": [float(a) for a in action]})
-        return _obs(r["obs"]), float(r["reward"]), bool(r["terminated"]), bool(r["truncated"]), r["info"]
+        return _obs(r["obs"]), float(r["reward"]), bool(r["terminated"]), bool(r["truncated"]), _info(r["info"])
 
     def close(self):
         try:
@@ -170,7 +184,7 @@ class HttpBatch:
         if mask is not None:
             body["mask"] = mask
         r = self.client.request("POST", f"{self._path}/reset", body)
-        return np.asarray(r["obs"], dtype=np.float32), r["infos"]
+        return np.asarray(r["obs"], dtype=np.float32), [None if i is None else _info(i) for i in r["infos"]]
 
     def step(self, actions):
         r = self.client.request("POST", f"{self._path}/step", {"actions": np.asarray(actions, dtype=np.float64).tolist()})

@@ -69,12 +69,15 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._closed = False
 
-    def _infos(self, member_infos):
-        infos = {}
-        for i, info in enumerate(member_infos):
+    def _infos(self, infos):
+        """The native backend batches infos itself; the server's come per member."""
+        if isinstance(infos, dict):
+            return infos
+        batched = {}
+        for i, info in enumerate(infos):
             if info is not None:
-                infos = self._add_info(infos, info, i)
-        return infos
+                batched = self._add_info(batched, info, i)
+        return batched
 
     def reset(self, *, seed=None, options=None):
         """``seed``: an int (member i gets seed + i) or a list of one int per member; without one
@@ -99,6 +102,8 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         if self.normalize_actions:
             a = a * self._bounds
         obs, rewards, terminated, truncated, infos = self._backend.step(a)
+        if self.url is None:
+            return obs, rewards, terminated, truncated, infos
         return (
             obs,
             np.asarray(rewards, dtype=np.float64),
