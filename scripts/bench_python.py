@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """servoarena through Python against gymnasium's MuJoCo Reacher-v5, in one process.
 
-Every env steps through pre-generated actions, resetting where an episode ends. Prints one JSON
-line per figure: the peer (before and after ours: this machine drifts), each servoarena plant
-in-process, the Python-boundary cost per step (the same actions stepped inside Rust, subtracted),
-and a 4-env in-process vector env against the single env.
+Every env steps through pre-generated actions, resetting where an episode ends. The figures
+are taken in rounds that interleave every env and the peer, and each is the best of its rounds
+(as timeit does): this machine drifts by up to 2x between runs. Prints one JSON line per figure:
+the peer, each servoarena plant in-process, the Python-boundary cost per step (the same actions
+stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env.
 """
 
 import argparse
@@ -17,6 +18,7 @@ import numpy as np
 import servoarena
 
 PLANTS = ["ThreePoints-FreeCamera-v1", "ThreePoints-Arm-v1", "ThreePoints-ArmDynamic-v1"]
+VECTOR = ["ThreePoints-ArmDynamic-v1", "ThreePoints-Arm-v1"]
 
 
 def loop(env, actions, seed):
@@ -76,19 +78,29 @@ def vector(env_id, n, steps, seed):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=20000)
+    p.add_argument("--steps", type=int, default=10000, help="steps of the peer per round")
+    p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    print(json.dumps({"gymnasium": gymnasium.__version__}))
-    before = peer(args.steps, args.seed)
-    rows = {}
+    print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
+    best = {}
+
+    def keep(key, value):
+        best[key] = max(best.get(key, 0.0), value)
+
+    for _ in range(args.rounds):
+        keep("peer", peer(args.steps, args.seed))
+        for env_id in PLANTS:
+            steps = args.steps * (10 if "FreeCamera" in env_id else 2)
+            python, rust = ours(env_id, steps, args.seed)
+            keep((env_id, "python"), python)
+            keep((env_id, "rust"), rust)
+        for env_id in VECTOR:
+            keep((env_id, "vector"), vector(env_id, 4, 4 * args.steps, args.seed))
+    reacher = best["peer"]
+    print(json.dumps({"peer": "Reacher-v5", "steps_per_s": round(reacher)}))
     for env_id in PLANTS:
-        steps = args.steps * (10 if "FreeCamera" in env_id else 2)
-        rows[env_id] = ours(env_id, steps, args.seed)
-    after = peer(args.steps, args.seed)
-    reacher = (before + after) / 2
-    print(json.dumps({"peer": "Reacher-v5", "steps_per_s": [round(before), round(after)]}))
-    for env_id, (python, rust) in rows.items():
+        python, rust = best[(env_id, "python")], best[(env_id, "rust")]
         print(json.dumps({
             "env": env_id,
             "python_steps_per_s": round(python),
@@ -96,9 +108,8 @@ def main():
             "rust_steps_per_s": round(rust),
             "boundary_us_per_step": round(1e6 / python - 1e6 / rust, 2),
         }))
-    for env_id in ["ThreePoints-ArmDynamic-v1", "ThreePoints-Arm-v1"]:
-        single = rows[env_id][0]
-        four = vector(env_id, 4, 4 * args.steps, args.seed)
+    for env_id in VECTOR:
+        four, single = best[(env_id, "vector")], best[(env_id, "python")]
         print(json.dumps({
             "env": env_id,
             "vector_4_env_steps_per_s": round(four),

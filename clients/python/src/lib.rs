@@ -5,7 +5,7 @@ use nalgebra::{Point3, Vector3};
 mod info;
 
 use info::{add_finals, info_dict, vector_infos};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -58,6 +58,32 @@ type StepResult<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, P
 #[pyclass(module = "servoarena._native")]
 struct NativeEnv {
     env: Env,
+    /// What `step` multiplies an action by: the action bounds for a normalised action space.
+    scale: Option<Vec<f64>>,
+}
+
+/// An action from Python: a float32 or float64 array, or a sequence of numbers, times `scale`.
+fn action_of(action: &Bound<'_, PyAny>, scale: Option<&[f64]>) -> PyResult<Vec<f64>> {
+    let mut a: Vec<f64> = if let Ok(x) = action.cast::<PyArray1<f32>>() {
+        x.readonly().as_array().iter().map(|v| f64::from(*v)).collect()
+    } else if let Ok(x) = action.cast::<PyArray1<f64>>() {
+        x.readonly().as_array().to_vec()
+    } else {
+        action
+            .extract::<Vec<f64>>()
+            .map_err(|_| PyValueError::new_err("an action is a 1-D array or sequence of numbers"))?
+    };
+    if let Some(scale) = scale {
+        if a.len() != scale.len() {
+            return Err(PyValueError::new_err(format!(
+                "invalid action: {} numbers expected, got {}",
+                scale.len(),
+                a.len()
+            )));
+        }
+        a.iter_mut().zip(scale).for_each(|(x, k)| *x *= k);
+    }
+    Ok(a)
 }
 
 #[pymethods]
@@ -67,6 +93,7 @@ impl NativeEnv {
     fn new(env_id: &str, config_json: Option<&str>) -> PyResult<Self> {
         Ok(Self {
             env: Env::new(spec_of(env_id, config_json)?).map_err(err)?,
+            scale: None,
         })
     }
 
@@ -198,9 +225,24 @@ impl NativeEnv {
         Ok((PyArray1::from_vec(py, obs.vector()), info_dict(py, &info)?))
     }
 
-    /// (obs, reward, terminated, truncated, info) for an action in physical units.
-    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f64>) -> PyResult<StepResult<'py>> {
-        let a = action.as_slice()?.to_vec();
+    /// Makes `step` take normalised actions: each component is multiplied by `scale` (the
+    /// bounds); None for physical units.
+    #[pyo3(signature = (scale=None))]
+    fn set_action_scale(&mut self, scale: Option<Vec<f64>>) -> PyResult<()> {
+        if scale
+            .as_ref()
+            .is_some_and(|s| s.len() != self.env.action_bounds().len())
+        {
+            return Err(PyValueError::new_err("one scale per action component"));
+        }
+        self.scale = scale;
+        Ok(())
+    }
+
+    /// (obs, reward, terminated, truncated, info) for an action (physical units unless a scale
+    /// was set), a float32/float64 array or a sequence.
+    fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<StepResult<'py>> {
+        let a = action_of(action, self.scale.as_deref())?;
         let env = &mut self.env;
         let s = py.detach(|| env.step(&a)).map_err(err)?;
         Ok((
@@ -218,6 +260,8 @@ impl NativeEnv {
 #[pyclass(module = "servoarena._native")]
 struct NativeVectorEnv {
     envs: VectorEnv,
+    /// What `step` multiplies each action by (the bounds, for normalised actions).
+    scale: Option<Vec<f64>>,
 }
 
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
@@ -248,8 +292,10 @@ impl NativeVectorEnv {
         }
         let mode: Autoreset = serde_json::from_value(serde_json::Value::String(autoreset_mode.into()))
             .map_err(|_| PyValueError::new_err("autoreset_mode must be next_step, same_step or disabled"))?;
-        let envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
-        Ok(Self { envs })
+        let mut envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
+        // A Python loop steps back to back: keep a worker awake between steps.
+        envs.keep_warm(true);
+        Ok(Self { envs, scale: None })
     }
 
     /// (obs n x m, infos: a dict per member, None where the mask left it).
@@ -277,10 +323,42 @@ impl NativeVectorEnv {
         Ok((rows(py, obs, m)?, infos))
     }
 
-    /// One step of every member; actions n x k in physical units.
-    fn step<'py>(&mut self, py: Python<'py>, actions: PyReadonlyArray2<'py, f64>) -> PyResult<VectorStepResult<'py>> {
-        let a = actions.as_array();
-        let actions: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+    /// Makes `step` take normalised actions (times `scale`, the bounds); None for physical units.
+    #[pyo3(signature = (scale=None))]
+    fn set_action_scale(&mut self, scale: Option<Vec<f64>>) -> PyResult<()> {
+        if scale
+            .as_ref()
+            .is_some_and(|s| s.len() != self.envs.envs()[0].action_bounds().len())
+        {
+            return Err(PyValueError::new_err("one scale per action component"));
+        }
+        self.scale = scale;
+        Ok(())
+    }
+
+    /// One step of every member; actions n x k (float32 or float64), physical units unless a
+    /// scale was set.
+    fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<VectorStepResult<'py>> {
+        let given: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
+            let x = x.readonly();
+            x.as_array()
+                .rows()
+                .into_iter()
+                .map(|r| r.iter().map(|v| f64::from(*v)).collect())
+                .collect()
+        } else {
+            let x: PyReadonlyArray2<'py, f64> = actions
+                .extract()
+                .map_err(|_| PyValueError::new_err("actions are an n x k float32 or float64 array"))?;
+            x.as_array().rows().into_iter().map(|r| r.to_vec()).collect()
+        };
+        let actions: Vec<Vec<f64>> = match &self.scale {
+            None => given,
+            Some(k) => given
+                .into_iter()
+                .map(|r| r.iter().zip(k).map(|(a, k)| a * k).collect())
+                .collect(),
+        };
         let envs = &mut self.envs;
         let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
         let m = self.envs.envs()[0].observation_bounds().0.len();

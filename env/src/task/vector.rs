@@ -3,8 +3,9 @@
 
 use super::episode::{Env, EnvError, Info, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,6 +65,10 @@ pub struct VectorEnv {
     ended: Vec<bool>,
     /// Members per rayon task: a free-camera step is too short to be worth a task of its own.
     min_len: usize,
+    /// Keep a pool worker awake between steps (`keep_warm`).
+    keep_warm: bool,
+    /// Counts steps, so that a worker kept awake knows when the next one began.
+    epoch: Arc<AtomicU64>,
 }
 
 impl VectorEnv {
@@ -78,7 +83,34 @@ impl VectorEnv {
             mode,
             ended: vec![false; n],
             min_len,
+            keep_warm: false,
+            epoch: Arc::new(AtomicU64::new(0)),
         })
+    }
+
+    /// After each step, keep one pool worker awake for a short while (0.3 ms), running any pool
+    /// work that comes, so that the next step does not wait for a worker to wake up (tens of
+    /// microseconds, as long as an arm step). For a caller that steps back to back, as an
+    /// in-process training loop does; the server leaves it off (its requests are farther apart
+    /// and a spinning worker would delay other sessions' batches).
+    pub fn keep_warm(&mut self, on: bool) {
+        self.keep_warm = on;
+    }
+
+    fn warm_pool(&self) {
+        let epoch = self.epoch.clone();
+        let start = epoch.load(Ordering::Relaxed);
+        // One worker: with the calling thread that makes as many busy threads as two cores.
+        if rayon::current_num_threads() > 1 {
+            rayon::spawn(move || {
+                let deadline = std::time::Instant::now() + std::time::Duration::from_micros(300);
+                while epoch.load(Ordering::Relaxed) == start && std::time::Instant::now() < deadline {
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -185,14 +217,46 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
-        let outs: Vec<Result<MemberStep, EnvError>> = self
+        self.epoch.fetch_add(1, Ordering::Relaxed);
+        // One chunk per core; the calling thread steps the first chunk itself while the pool
+        // takes the others, so that a step waits for at most one wake-up of a worker.
+        let chunk = self.min_len.max(n.div_ceil(rayon::current_num_threads()));
+        let mut outs: Vec<Option<Result<MemberStep, EnvError>>> = (0..n).map(|_| None).collect();
+        let ended = &self.ended;
+        let mut parts = self
             .envs
-            .par_iter_mut()
-            .zip(actions.par_iter())
-            .zip(self.ended.par_iter())
-            .with_min_len(self.min_len)
-            .map(|((e, a), ended)| step_member(e, a, mode, *ended))
-            .collect();
+            .chunks_mut(chunk)
+            .zip(outs.chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, (envs, outs))| (k * chunk, envs, outs));
+        let run = |(start, envs, outs): (usize, &mut [Env], &mut [Option<Result<MemberStep, EnvError>>])| {
+            for (j, (env, out)) in envs.iter_mut().zip(outs).enumerate() {
+                *out = Some(step_member(env, &actions[start + j], mode, ended[start + j]));
+            }
+        };
+        let first = parts.next();
+        let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
+        rayon::in_place_scope(|scope| {
+            for part in parts {
+                let pending = &pending;
+                scope.spawn(move |_| {
+                    run(part);
+                    pending.fetch_sub(1, Ordering::Release);
+                });
+            }
+            if let Some(part) = first {
+                run(part);
+            }
+            // The other chunks take about as long as this one: spin rather than sleep, so that
+            // leaving the scope does not wait for a wake-up.
+            while pending.load(Ordering::Acquire) > 0 {
+                std::hint::spin_loop();
+            }
+        });
+        if self.keep_warm {
+            self.warm_pool();
+        }
+        let outs = outs.into_iter().map(|o| o.expect("every member was stepped"));
         let mut steps = Vec::with_capacity(n);
         for (i, o) in outs.into_iter().enumerate() {
             // Only an autoreset that finds no initial pose can fail here.

@@ -78,6 +78,12 @@ class ServoArenaEnv(gymnasium.Env):
         self._bounds = np.array(self._backend.action_bounds(), dtype=np.float64)
         self.normalize_actions = normalize_actions
         self.action_space = action_space(self._bounds, normalize_actions)
+        if url is None:
+            # The native env scales a normalised action itself: no numpy work per step here.
+            self._backend.native.set_action_scale(self._bounds.tolist() if normalize_actions else None)
+            self._step = self._backend.step
+        else:
+            self._step = lambda action: self._backend.step(self.physical_action(action))
         self._episodes = 0
         self._closed = False
 
@@ -100,7 +106,7 @@ class ServoArenaEnv(gymnasium.Env):
         return obs, info
 
     def step(self, action):
-        return self._backend.step(self.physical_action(action))
+        return self._step(action)
 
     def render(self):
         if self.render_mode is None:

@@ -63,6 +63,8 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         self.metadata = {"autoreset_mode": _MODES[mode], "render_modes": []}
         self._bounds = np.array(bounds, dtype=np.float64)
         self.normalize_actions = normalize_actions
+        if url is None:
+            self._backend.native.set_action_scale(self._bounds.tolist() if normalize_actions else None)
         self.single_observation_space = observation_space(low, high)
         self.single_action_space = action_space(self._bounds, normalize_actions)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -98,12 +100,14 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         return obs, self._infos(infos)
 
     def step(self, actions):
+        if self.url is None:
+            # The native vector env scales normalised actions and batches the infos itself.
+            a = actions if isinstance(actions, np.ndarray) and actions.ndim == 2 else np.asarray(actions, np.float64)
+            return self._backend.step(a)
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         if self.normalize_actions:
             a = a * self._bounds
         obs, rewards, terminated, truncated, infos = self._backend.step(a)
-        if self.url is None:
-            return obs, rewards, terminated, truncated, infos
         return (
             obs,
             np.asarray(rewards, dtype=np.float64),
