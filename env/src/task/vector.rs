@@ -221,7 +221,7 @@ impl VectorEnv {
         // One chunk per core; the calling thread steps the first chunk itself while the pool
         // takes the others, so that a step waits for at most one wake-up of a worker.
         let chunk = self.min_len.max(n.div_ceil(rayon::current_num_threads()));
-        let mut outs: Vec<Option<Result<MemberStep, EnvError>>> = (0..n).map(|_| None).collect();
+        let mut outs: Vec<Slot> = (0..n).map(|_| None).collect();
         let ended = &self.ended;
         let mut parts = self
             .envs
@@ -229,7 +229,7 @@ impl VectorEnv {
             .zip(outs.chunks_mut(chunk))
             .enumerate()
             .map(|(k, (envs, outs))| (k * chunk, envs, outs));
-        let run = |(start, envs, outs): (usize, &mut [Env], &mut [Option<Result<MemberStep, EnvError>>])| {
+        let run = |(start, envs, outs): (usize, &mut [Env], &mut [Slot])| {
             for (j, (env, out)) in envs.iter_mut().zip(outs).enumerate() {
                 *out = Some(step_member(env, &actions[start + j], mode, ended[start + j]));
             }
@@ -267,6 +267,9 @@ impl VectorEnv {
         Ok(steps)
     }
 }
+
+/// Where a member's step result lands.
+type Slot = Option<Result<MemberStep, EnvError>>;
 
 /// Steps one member under the autoreset mode; `ended`: its episode ended at the previous step.
 fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> Result<MemberStep, EnvError> {
