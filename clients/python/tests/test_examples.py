@@ -28,3 +28,12 @@ def test_servo_baseline_beats_the_random_agent():
 def test_remote_agent_servoes_the_ball_over_http(server_url):
     lines = run("remote_agent.py", server_url, "2")
     assert lines == [line for line in lines if line.endswith("ended by success")] and len(lines) == 2
+
+
+def test_the_readme_python_example_runs_as_written():
+    text = open(os.path.join(ROOT, "README.md")).read()
+    start = text.index("```python\nimport gymnasium\nimport servoarena")
+    code = text[start + len("```python\n") : text.index("```", start + 10)]
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, timeout=300)
+    law, random_agent = out.stdout.strip().splitlines()
+    assert law.endswith("success True") and not random_agent.endswith("True")
