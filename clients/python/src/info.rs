@@ -43,10 +43,11 @@ fn arm_dict<'py>(py: Python<'py>, a: &ArmReport) -> PyResult<Bound<'py, PyDict>>
     Ok(arm)
 }
 
-/// Sets `key` and its mask `_key`, as `_add_info` does.
-fn put<'py>(d: &Bound<'py, PyDict>, key: &str, value: Bound<'py, PyAny>, mask: &[bool]) -> PyResult<()> {
+/// Sets `key` and its mask `_key`, as `_add_info` does. Every key of a level has the same mask
+/// (the members that have an info), so one array serves them all.
+fn put<'py>(d: &Bound<'py, PyDict>, key: &str, value: Bound<'py, PyAny>, mask: &Bound<'py, PyAny>) -> PyResult<()> {
     d.set_item(key, value)?;
-    d.set_item(format!("_{key}"), PyArray1::from_slice(d.py(), mask))
+    d.set_item(format!("_{key}"), mask)
 }
 
 /// One array over the members: values where a member has an info, `default` elsewhere.
@@ -93,17 +94,18 @@ fn matrix<'py, T: numpy::Element + Copy + Default>(
 /// one, e.g. outside a reset mask). Equal to what `_add_info` makes of `info_dict`'s dicts.
 pub fn vector_infos<'py>(py: Python<'py>, members: &[Option<&Info>]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let mask: Vec<bool> = members.iter().map(Option::is_some).collect();
+    let present: Vec<bool> = members.iter().map(Option::is_some).collect();
     let Some(first) = members.iter().flatten().next() else {
         return Ok(d);
     };
-    put(&d, "step", column(py, members, 0i64, |i| i.step as i64), &mask)?;
-    put(&d, "e2", column(py, members, 0.0, |i| i.e2), &mask)?;
+    let mask = &PyArray1::from_vec(py, present).into_any();
+    put(&d, "step", column(py, members, 0i64, |i| i.step as i64), mask)?;
+    put(&d, "e2", column(py, members, 0.0, |i| i.e2), mask)?;
     put(
         &d,
         "reason",
         objects(py, members, |i| i.reason.as_ref().map(|r| r.code()).into_py_any(py))?,
-        &mask,
+        mask,
     )?;
     put(
         &d,
@@ -111,53 +113,53 @@ pub fn vector_infos<'py>(py: Python<'py>, members: &[Option<&Info>]) -> PyResult
         objects(py, members, |i| {
             i.reason.as_ref().and_then(|r| r.detail()).into_py_any(py)
         })?,
-        &mask,
+        mask,
     )?;
-    put(&d, "is_success", column(py, members, false, |i| i.is_success), &mask)?;
+    put(&d, "is_success", column(py, members, false, |i| i.is_success), mask)?;
     put(
         &d,
         "action_clipped",
         column(py, members, false, |i| i.action_clipped),
-        &mask,
+        mask,
     )?;
     if first.arm.is_some() {
         let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
         let arm = PyDict::new(py);
         let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
-        put(&arm, "q", matrix(py, &rows(|a| &a.q))?, &mask)?;
-        put(&arm, "q_dot", matrix(py, &rows(|a| &a.q_dot))?, &mask)?;
-        put(&arm, "q_dot_command", matrix(py, &rows(|a| &a.q_dot_command))?, &mask)?;
+        put(&arm, "q", matrix(py, &rows(|a| &a.q))?, mask)?;
+        put(&arm, "q_dot", matrix(py, &rows(|a| &a.q_dot))?, mask)?;
+        put(&arm, "q_dot_command", matrix(py, &rows(|a| &a.q_dot_command))?, mask)?;
         let limits: Vec<Option<&[bool]>> = arms.iter().map(|a| a.map(|a| a.joint_limits.as_slice())).collect();
-        put(&arm, "joint_limits", matrix(py, &limits)?, &mask)?;
-        put(&arm, "saturation", column(py, &arms, 0.0, |a| a.saturation), &mask)?;
+        put(&arm, "joint_limits", matrix(py, &limits)?, mask)?;
+        put(&arm, "saturation", column(py, &arms, 0.0, |a| a.saturation), mask)?;
         put(
             &arm,
             "manipulability",
             column(py, &arms, 0.0, |a| a.manipulability),
-            &mask,
+            mask,
         )?;
-        put(&arm, "cond_j", column(py, &arms, 0.0, |a| a.cond_j), &mask)?;
+        put(&arm, "cond_j", column(py, &arms, 0.0, |a| a.cond_j), mask)?;
         put(
             &arm,
             "collision",
             objects(py, &arms, |a| a.collision.as_deref().into_py_any(py))?,
-            &mask,
+            mask,
         )?;
-        put(&d, "arm", arm.into_any(), &mask)?;
+        put(&d, "arm", arm.into_any(), mask)?;
     } else {
-        put(&d, "arm", objects(py, members, |_| Ok(py.None()))?, &mask)?;
+        put(&d, "arm", objects(py, members, |_| Ok(py.None()))?, mask)?;
     }
     put(
         &d,
         "state_hash",
         objects(py, members, |i| format!("{:016x}", i.state_hash).into_py_any(py))?,
-        &mask,
+        mask,
     )?;
     put(
         &d,
         "spec_hash",
         objects(py, members, |i| format!("{:016x}", i.spec_hash).into_py_any(py))?,
-        &mask,
+        mask,
     )?;
     Ok(d)
 }
@@ -167,9 +169,9 @@ pub fn add_finals<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, finals: &[Option
     if finals.iter().all(Option::is_none) {
         return Ok(());
     }
-    let mask: Vec<bool> = finals.iter().map(Option::is_some).collect();
+    let mask = &PyArray1::from_vec(py, finals.iter().map(Option::is_some).collect()).into_any();
     let obs = objects(py, finals, |(o, _)| PyArray1::from_slice(py, o).into_py_any(py))?;
-    put(d, "final_obs", obs, &mask)?;
+    put(d, "final_obs", obs, mask)?;
     let infos: Vec<Option<&Info>> = finals.iter().map(|f| f.map(|(_, i)| i)).collect();
-    put(d, "final_info", vector_infos(py, &infos)?.into_any(), &mask)
+    put(d, "final_info", vector_infos(py, &infos)?.into_any(), mask)
 }

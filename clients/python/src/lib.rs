@@ -276,10 +276,21 @@ type VectorStepResult<'py> = (
     Bound<'py, PyDict>,
 );
 
-fn rows<'py>(py: Python<'py>, rows: Vec<Vec<f32>>, m: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
+/// An n x m float32 array of the members' observations, written in place.
+fn rows<'a, 'py>(
+    py: Python<'py>,
+    rows: impl ExactSizeIterator<Item = &'a [f32]>,
+    m: usize,
+) -> Bound<'py, PyArray2<f32>> {
     let n = rows.len();
-    let flat: Vec<f32> = rows.into_iter().flatten().collect();
-    PyArray1::from_vec(py, flat).reshape([n, m])
+    let out = PyArray2::<f32>::zeros(py, [n, m], false);
+    {
+        let mut rw = out.readwrite();
+        for (mut row, obs) in rw.as_array_mut().rows_mut().into_iter().zip(rows) {
+            row.assign(&numpy::ndarray::ArrayView1::from(obs));
+        }
+    }
+    out
 }
 
 #[pymethods]
@@ -319,8 +330,7 @@ impl NativeVectorEnv {
         let m = self.envs.envs()[0].observation_bounds().0.len();
         let infos: Vec<Option<&Info>> = out.iter().map(|(_, i)| i.as_ref()).collect();
         let infos = vector_infos(py, &infos)?;
-        let obs = out.iter().map(|(o, _)| o.clone()).collect();
-        Ok((rows(py, obs, m)?, infos))
+        Ok((rows(py, out.iter().map(|(o, _)| o.as_slice()), m), infos))
     }
 
     /// Makes `step` take normalised actions (times `scale`, the bounds); None for physical units.
@@ -372,7 +382,7 @@ impl NativeVectorEnv {
         let column = |f: fn(&MemberStep) -> f64| PyArray1::from_vec(py, members.iter().map(f).collect());
         let flags = |f: fn(&MemberStep) -> bool| PyArray1::from_vec(py, members.iter().map(f).collect());
         Ok((
-            rows(py, members.iter().map(|s| s.obs.clone()).collect(), m)?,
+            rows(py, members.iter().map(|s| s.obs.as_slice()), m),
             column(|s| s.reward),
             flags(|s| s.terminated),
             flags(|s| s.truncated),
