@@ -5,7 +5,7 @@ use super::episode::{Env, EnvError, Info, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -69,6 +69,8 @@ pub struct VectorEnv {
     keep_warm: bool,
     /// Counts steps, so that a worker kept awake knows when the next one began.
     epoch: Arc<AtomicU64>,
+    /// Whether a worker kept awake is running.
+    spinning: Arc<AtomicBool>,
 }
 
 impl VectorEnv {
@@ -85,6 +87,7 @@ impl VectorEnv {
             min_len,
             keep_warm: false,
             epoch: Arc::new(AtomicU64::new(0)),
+            spinning: Arc::new(AtomicBool::new(false)),
         })
     }
 
@@ -97,20 +100,29 @@ impl VectorEnv {
         self.keep_warm = on;
     }
 
+    /// Starts a worker that runs pool work as it comes (a step's chunks) and spins in between,
+    /// until no step began for 0.3 ms; one at a time per vector env.
     fn warm_pool(&self) {
-        let epoch = self.epoch.clone();
-        let start = epoch.load(Ordering::Relaxed);
-        // One worker: with the calling thread that makes as many busy threads as two cores.
-        if rayon::current_num_threads() > 1 {
-            rayon::spawn(move || {
-                let deadline = std::time::Instant::now() + std::time::Duration::from_micros(300);
-                while epoch.load(Ordering::Relaxed) == start && std::time::Instant::now() < deadline {
-                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        std::hint::spin_loop();
-                    }
-                }
-            });
+        if self.spinning.swap(true, Ordering::AcqRel) {
+            return;
         }
+        let (epoch, spinning) = (self.epoch.clone(), self.spinning.clone());
+        rayon::spawn(move || {
+            let mut last = epoch.load(Ordering::Relaxed);
+            let mut since = std::time::Instant::now();
+            loop {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::hint::spin_loop();
+                }
+                let now = epoch.load(Ordering::Relaxed);
+                if now != last {
+                    (last, since) = (now, std::time::Instant::now());
+                } else if since.elapsed() > std::time::Duration::from_micros(300) {
+                    break;
+                }
+            }
+            spinning.store(false, Ordering::Release);
+        });
     }
 
     pub fn len(&self) -> usize {
@@ -240,8 +252,10 @@ impl VectorEnv {
             for part in parts {
                 let pending = &pending;
                 scope.spawn(move |_| {
+                    // Counted down even if the step panics, so that the wait below ends
+                    // and the scope passes the panic on.
+                    let _done = Done(pending);
                     run(part);
-                    pending.fetch_sub(1, Ordering::Release);
                 });
             }
             if let Some(part) = first {
@@ -253,7 +267,7 @@ impl VectorEnv {
                 std::hint::spin_loop();
             }
         });
-        if self.keep_warm {
+        if self.keep_warm && chunk < n {
             self.warm_pool();
         }
         let outs = outs.into_iter().map(|o| o.expect("every member was stepped"));
@@ -265,6 +279,15 @@ impl VectorEnv {
             steps.push(o);
         }
         Ok(steps)
+    }
+}
+
+/// Counts a chunk as finished when dropped.
+struct Done<'a>(&'a AtomicUsize);
+
+impl Drop for Done<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Release);
     }
 }
 
