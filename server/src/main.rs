@@ -1,9 +1,10 @@
-//! `servoarena`: the command-line entry point (inspection tools and benchmarks; the HTTP server
-//! comes with the server issue).
+//! `servoarena`: the command-line entry point: the HTTP server, episodes, the papers'
+//! reproduction, inspection tools and benchmarks.
 
 mod alloc_count;
 mod cli;
 mod http;
+mod reproduce;
 
 #[global_allocator]
 static ALLOC: alloc_count::Counting = alloc_count::Counting;
@@ -93,6 +94,19 @@ enum Command {
         #[arg(long, default_value_t = 20_000)]
         steps: usize,
     },
+    /// Runs the papers' simulations: JSON results and PNG figures per case and a report
+    /// (report.md) beside what the papers report. Exits 2 when a claim does not hold.
+    Reproduce {
+        /// Where to write (created).
+        #[arg(long, default_value = "reproduce")]
+        out: PathBuf,
+        /// Only this case.
+        #[arg(long)]
+        case: Option<String>,
+        /// The checks and JSON without the figures.
+        #[arg(long)]
+        fast: bool,
+    },
     /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
     Bench {
         /// Timed repetitions per measurement.
@@ -143,6 +157,7 @@ fn main() -> ExitCode {
             episodes,
             summary_only,
         } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
+        Command::Reproduce { out, case, fast } => reproduce::run(&out, case.as_deref(), fast),
         Command::Bench { iterations } => cli::bench::run(iterations),
         Command::BenchHttp { steps } => cli::bench_http::run(steps),
         Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),

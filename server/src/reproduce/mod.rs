@@ -1,0 +1,211 @@
+//! `servoarena reproduce`: the papers' simulations, run from the configs built into the binary,
+//! written as JSON results, PNG figures in the papers' style and one markdown report that sets
+//! each result beside what the paper reports.
+
+mod cases;
+mod plot;
+
+use cases::{CASES, Case};
+use servoarena_env::task::{Run, ServoConfig, simulate};
+use std::fmt::Write as _;
+use std::path::Path;
+
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+/// One case run: its runs (label, result) and the check of its claim.
+struct Done<'a> {
+    case: &'a Case,
+    runs: Vec<(&'static str, Run)>,
+    check: cases::Check,
+    figures: Vec<String>,
+}
+
+/// Runs every case (or `only`), writes `out/<case>/*.json|png` and `out/report.md`; prints one
+/// JSON line per case. `fast` skips the figures (the checks and JSON are the same). Fails when a
+/// claim does not hold.
+pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
+    let chosen: Vec<&Case> = CASES.iter().filter(|c| only.is_none_or(|n| c.name == n)).collect();
+    if chosen.is_empty() {
+        let names: Vec<&str> = CASES.iter().map(|c| c.name).collect();
+        return Err(format!("unknown case {:?}; cases: {}", only.unwrap_or(""), names.join(", ")).into());
+    }
+    std::fs::create_dir_all(out)?;
+    let mut done = Vec::new();
+    for case in chosen {
+        let dir = out.join(case.name);
+        std::fs::create_dir_all(&dir)?;
+        let mut runs = Vec::new();
+        for (label, json) in case.runs {
+            let config = ServoConfig::from_json(json)?;
+            let r = simulate(&config)?;
+            std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?;
+            runs.push((*label, r));
+        }
+        let results: Vec<Run> = runs.iter().map(|(_, r)| r.clone()).collect();
+        let check = (case.check)(&results);
+        let figures = if fast { Vec::new() } else { figures(&dir, case, &runs)? };
+        println!(
+            "{}",
+            serde_json::json!({ "case": case.name, "claim": check.claim, "holds": check.holds, "measured": check.measured })
+        );
+        done.push(Done {
+            case,
+            runs,
+            check,
+            figures,
+        });
+    }
+    std::fs::write(out.join("report.md"), report(&done))?;
+    let failed: Vec<&str> = done.iter().filter(|d| !d.check.holds).map(|d| d.case.name).collect();
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("claims that do not hold: {}", failed.join(", ")).into())
+    }
+}
+
+/// The case's figures: feature errors and camera velocities per run, the camera trajectories, the
+/// image trajectories, and cond(L_v) where the set has it.
+fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<String>> {
+    let mut names = Vec::new();
+    for (label, r) in runs {
+        let k = r.iterations.first().map_or(0, |i| i.e.len());
+        let errors: Vec<(String, Vec<f64>)> = (0..k)
+            .map(|j| (format!("e{j}"), r.iterations.iter().map(|i| i.e[j]).collect()))
+            .collect();
+        let name = format!("errors-{label}.png");
+        plot::curves(
+            &dir.join(&name),
+            &format!("{}: errors on {label}", case.figure),
+            "e",
+            &errors,
+            false,
+        )?;
+        names.push(name);
+        let axes = ["vx", "vy", "vz", "wx", "wy", "wz"];
+        let v: Vec<(String, Vec<f64>)> = axes
+            .iter()
+            .enumerate()
+            .map(|(j, a)| (a.to_string(), r.iterations.iter().map(|i| i.v[j]).collect()))
+            .collect();
+        let name = format!("velocities-{label}.png");
+        plot::curves(
+            &dir.join(&name),
+            &format!("{}: camera velocities, {label} (m/s, rad/s)", case.figure),
+            "v",
+            &v,
+            false,
+        )?;
+        names.push(name);
+        if r.iterations.iter().any(|i| i.cond_lv.is_some()) {
+            let cond = vec![(
+                "cond(L_v)".to_string(),
+                r.iterations.iter().map(|i| i.cond_lv.unwrap_or(f64::NAN)).collect(),
+            )];
+            let name = format!("cond-lv-{label}.png");
+            plot::curves(
+                &dir.join(&name),
+                &format!("{}: cond(L_v), {label}", case.figure),
+                "cond",
+                &cond,
+                false,
+            )?;
+            names.push(name);
+        }
+    }
+    let paths: Vec<(String, Vec<[f64; 3]>)> = runs
+        .iter()
+        .map(|(label, r)| (label.to_string(), r.iterations.iter().map(|i| i.pose.t).collect()))
+        .collect();
+    plot::trajectory(
+        &dir.join("trajectory.png"),
+        &format!("{}: camera trajectory (m)", case.figure),
+        &paths,
+    )?;
+    names.push("trajectory.png".into());
+    let tracks: Vec<(String, Vec<Vec<[f64; 2]>>)> = runs
+        .iter()
+        .map(|(label, r)| {
+            let n = r.iterations.first().map_or(0, |i| i.pixels.len());
+            let t = (0..n)
+                .map(|p| r.iterations.iter().map(|i| i.pixels[p]).collect())
+                .collect();
+            (label.to_string(), t)
+        })
+        .collect();
+    plot::image_tracks(
+        &dir.join("image.png"),
+        &format!("{}: image trajectories", case.figure),
+        (640.0, 480.0),
+        &tracks,
+    )?;
+    names.push("image.png".into());
+    Ok(names)
+}
+
+fn report(done: &[Done]) -> String {
+    let mut md = String::from(
+        "# Reproduction of the papers' simulations\n\n\
+         Written by `servoarena reproduce` from the configs in `configs/` (built into the binary): the \
+         free-flying camera of both papers, integrated as ViSP's simulator does. For each case: what the \
+         paper reports, what ran here, the check of the claim, and where the two differ, why. Nothing is \
+         tuned to hit a number.\n\n| case | paper | figure | claim | holds |\n|---|---|---|---|---|\n",
+    );
+    for d in done {
+        let _ = writeln!(
+            md,
+            "| [{}](#{}) | {} | {} | {} | {} |",
+            d.case.name,
+            d.case.name,
+            d.case.paper,
+            d.case.figure,
+            d.check.claim,
+            if d.check.holds { "yes" } else { "**no**" }
+        );
+    }
+    for d in done {
+        let _ = write!(
+            md,
+            "\n## {}\n\n{}, {}. **Paper:** {}\n\n",
+            d.case.name, d.case.paper, d.case.figure, d.case.reported
+        );
+        md.push_str(
+            "| run | outcome | iterations | final ‖t‖ (m) | final θ (rad) | path (m) | max ‖v‖ (m/s) | cond(L_v) at start |\n\
+             |---|---|---|---|---|---|---|---|\n",
+        );
+        for (label, r) in &d.runs {
+            let s = &r.summary;
+            let outcome = serde_json::to_value(&s.outcome)
+                .ok()
+                .and_then(|v| v["kind"].as_str().map(String::from))
+                .unwrap_or_default();
+            let _ = writeln!(
+                md,
+                "| {label} | {outcome} | {} | {:.3} | {:.3} | {:.3} | {:.2e} | {} |",
+                s.iterations,
+                s.final_translation_error,
+                s.final_rotation_error,
+                s.path_length,
+                s.max_translation_speed,
+                s.initial_cond_lv.map_or("—".into(), |c| format!("{c:.1}"))
+            );
+        }
+        let _ = write!(
+            md,
+            "\n**Claim:** {} — {}. Measured: {}.\n",
+            d.check.claim,
+            if d.check.holds { "holds" } else { "**does not hold**" },
+            d.check.measured
+        );
+        if let Some(why) = d.case.differs {
+            let _ = write!(md, "\n**Differs from the paper:** {why}\n");
+        }
+        if !d.figures.is_empty() {
+            md.push('\n');
+            for f in &d.figures {
+                let _ = writeln!(md, "![{f}]({}/{f})", d.case.name);
+            }
+        }
+    }
+    md
+}

@@ -1,0 +1,84 @@
+//! `servoarena reproduce` on the real binary: every case's claim holds, the JSON results parse,
+//! the figures are real PNG files of the plotted size, and the report lists every case.
+
+use std::path::Path;
+use std::process::Command;
+
+fn reproduce(out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_servoarena"))
+        .arg("reproduce")
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// (width, height) from a PNG's IHDR chunk, after checking the signature.
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+#[test]
+fn every_case_holds_with_json_png_figures_and_a_report() {
+    let out = std::env::temp_dir().join(format!("servoarena-reproduce-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = reproduce(&out, &[]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(lines.len() >= 7);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for line in &lines {
+        let case = line["case"].as_str().unwrap();
+        assert_eq!(line["holds"], true, "{line}");
+        assert!(report.contains(&format!("## {case}")), "{case} missing from the report");
+        let dir = out.join(case);
+        let mut pngs = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            match p.extension().and_then(|x| x.to_str()) {
+                Some("png") => {
+                    assert_eq!(png_size(&p), (640, 420));
+                    // Drawn, not blank: a plot of a few curves compresses to more than this.
+                    assert!(std::fs::metadata(&p).unwrap().len() > 10_000, "{}", p.display());
+                    assert!(report.contains(&format!("{case}/{}", p.file_name().unwrap().to_str().unwrap())));
+                    pngs += 1;
+                }
+                Some("json") => {
+                    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+                    assert!(r["iterations"].as_array().unwrap().len() > 10);
+                    assert!(r["summary"]["outcome"]["kind"].is_string());
+                }
+                _ => {}
+            }
+        }
+        // Errors and velocities per run, the trajectory and the image.
+        assert!(pngs >= 4, "{case}: {pngs} figures");
+    }
+    // The paper's claims the checks stand for.
+    assert!(report.contains("s_sp does not translate the camera; s_pp does"));
+    assert!(report.contains("**Differs from the paper:**"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn fast_skips_the_figures_and_an_unknown_case_is_an_error() {
+    let out = std::env::temp_dir().join(format!("servoarena-reproduce-fast-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = reproduce(&out, &["--fast", "--case", "tro2011-rotation"]);
+    assert!(run.status.success());
+    assert!(out.join("tro2011-rotation/s_sp.json").exists());
+    assert!(!out.join("tro2011-rotation/trajectory.png").exists());
+    let bad = reproduce(&out, &["--case", "no-such-case"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown case"));
+    let _ = std::fs::remove_dir_all(&out);
+}
