@@ -103,21 +103,18 @@ def _member_info(info):
     return info
 
 
-class HttpSession:
-    """One env behind POST /v1/sessions: the calls of the native env, over HTTP."""
+class _Remote:
+    """What a session and a batch share: the spaces from the creation answer, and close()."""
 
-    def __init__(self, url, env_id, config):
+    def __init__(self, url, path, body):
         self.client = Client(url)
-        body = {"env_id": env_id}
-        if config:
-            body["config"] = config
-        created = self.client.request("POST", "/v1/sessions", body)
-        self.session_id = created["session_id"]
-        self.spec = created["spec"]
+        created = self.client.request("POST", path, body)
+        self.id = created.get("session_id") or created["batch_id"]
+        self.spec = created.get("spec")
         self._spec_hash = created["spec_hash"]
         self._obs_bounds = _bounds(created["observation_space"])
         self._action_bounds = [float(x) for x in created["action_space"]["high"]]
-        self._path = f"/v1/sessions/{self.session_id}"
+        self._path = f"{path}/{self.id}"
 
     def spec_hash(self):
         return self._spec_hash
@@ -127,6 +124,23 @@ class HttpSession:
 
     def action_bounds(self):
         return self._action_bounds
+
+    def close(self):
+        """Deletes the server's session (one that is already gone is fine)."""
+        try:
+            self.client.request("DELETE", self._path)
+        except RemoteError as e:
+            if e.status not in (404, 410):
+                raise
+        finally:
+            self.client.close()
+
+
+class HttpSession(_Remote):
+    """One env behind POST /v1/sessions: the calls of the native env, over HTTP."""
+
+    def __init__(self, url, env_id, config):
+        super().__init__(url, "/v1/sessions", {"env_id": env_id, **({"config": config} if config else {})})
 
     def reset(self, seed, options):
         body = {"seed": seed} if seed is not None else {}
@@ -139,39 +153,13 @@ class HttpSession:
         r = self.client.request("POST", f"{self._path}/step", {"action": [float(a) for a in action]})
         return _obs(r["obs"]), float(r["reward"]), bool(r["terminated"]), bool(r["truncated"]), _info(r["info"])
 
-    def close(self):
-        try:
-            self.client.request("DELETE", self._path)
-        except RemoteError as e:
-            if e.status not in (404, 410):
-                raise
-        finally:
-            self.client.close()
 
-
-class HttpBatch:
+class HttpBatch(_Remote):
     """n envs behind POST /v1/batches: the calls of the native vector env, over HTTP."""
 
     def __init__(self, url, env_id, n, autoreset_mode, config):
-        self.client = Client(url)
         body = {"env_id": env_id, "n": n, "autoreset_mode": autoreset_mode}
-        if config:
-            body["config"] = config
-        created = self.client.request("POST", "/v1/batches", body)
-        self.batch_id = created["batch_id"]
-        self._spec_hash = created["spec_hash"]
-        self._obs_bounds = _bounds(created["observation_space"])
-        self._action_bounds = [float(x) for x in created["action_space"]["high"]]
-        self._path = f"/v1/batches/{self.batch_id}"
-
-    def spec_hash(self):
-        return self._spec_hash
-
-    def observation_bounds(self):
-        return self._obs_bounds
-
-    def action_bounds(self):
-        return self._action_bounds
+        super().__init__(url, "/v1/batches", {**body, **({"config": config} if config else {})})
 
     def reset(self, seeds, seed, options, mask):
         body = {}
@@ -190,12 +178,3 @@ class HttpBatch:
         r = self.client.request("POST", f"{self._path}/step", {"actions": np.asarray(actions, dtype=np.float64).tolist()})
         infos = [_member_info(i) for i in r["infos"]]
         return np.asarray(r["obs"], dtype=np.float32), r["rewards"], r["terminated"], r["truncated"], infos
-
-    def close(self):
-        try:
-            self.client.request("DELETE", self._path)
-        except RemoteError as e:
-            if e.status not in (404, 410):
-                raise
-        finally:
-            self.client.close()
