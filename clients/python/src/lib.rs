@@ -333,6 +333,20 @@ impl NativeVectorEnv {
         Ok((rows(py, out.iter().map(|(o, _)| o.as_slice()), m), infos))
     }
 
+    fn spec_hash(&self) -> String {
+        format!("{:016x}", self.envs.envs()[0].spec_hash())
+    }
+
+    /// (low, high) of one member's observation vector.
+    fn observation_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.envs.envs()[0].observation_bounds()
+    }
+
+    /// Per-component bounds of one member's action (symmetric).
+    fn action_bounds(&self) -> Vec<f64> {
+        self.envs.envs()[0].action_bounds()
+    }
+
     /// Makes `step` take normalised actions (times `scale`, the bounds); None for physical units.
     #[pyo3(signature = (scale=None))]
     fn set_action_scale(&mut self, scale: Option<Vec<f64>>) -> PyResult<()> {

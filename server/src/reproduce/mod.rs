@@ -34,15 +34,14 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
     for case in chosen {
         let dir = out.join(case.name);
         std::fs::create_dir_all(&dir)?;
-        let mut runs = Vec::new();
+        let mut results = Vec::new();
         for (label, json) in case.runs {
-            let config = ServoConfig::from_json(json)?;
-            let r = simulate(&config)?;
+            let r = simulate(&ServoConfig::from_json(json)?)?;
             std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?;
-            runs.push((*label, r));
+            results.push(r);
         }
-        let results: Vec<Run> = runs.iter().map(|(_, r)| r.clone()).collect();
         let check = (case.check)(&results);
+        let runs: Vec<(&'static str, Run)> = case.runs.iter().map(|(label, _)| *label).zip(results).collect();
         let figures = if fast { Vec::new() } else { figures(&dir, case, &runs)? };
         println!(
             "{}",

@@ -22,6 +22,9 @@ class _NativeBackend:
     def __init__(self, env_id, n, mode, config):
         self.native = NativeVectorEnv(env_id, n, mode, json.dumps(config) if config else None)
         self.step = self.native.step
+        self.spec_hash = self.native.spec_hash
+        self.observation_bounds = self.native.observation_bounds
+        self.action_bounds = self.native.action_bounds
 
     def reset(self, seeds, seed, options, mask):
         return self.native.reset(seeds, seed, json.dumps(options) if options else None, mask)
@@ -48,17 +51,12 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
             raise ValueError(f"autoreset_mode must be one of {sorted(_MODES)}, got {autoreset_mode!r}")
         if url is None:
             self._backend = _NativeBackend(env_id, num_envs, mode, config)
-            from ._native import NativeEnv
-
-            probe = NativeEnv(env_id, json.dumps(config) if config else None)
-            low, high = probe.observation_bounds()
-            bounds, self.spec_hash = probe.action_bounds(), probe.spec_hash()
         else:
             from .http import HttpBatch
 
             self._backend = HttpBatch(url, env_id, num_envs, mode, config)
-            low, high = self._backend.observation_bounds()
-            bounds, self.spec_hash = self._backend.action_bounds(), self._backend.spec_hash()
+        low, high = self._backend.observation_bounds()
+        bounds, self.spec_hash = self._backend.action_bounds(), self._backend.spec_hash()
         self.env_id, self.url, self.num_envs = env_id, url, num_envs
         self.metadata = {"autoreset_mode": _MODES[mode], "render_modes": []}
         self._bounds = np.array(bounds, dtype=np.float64)
