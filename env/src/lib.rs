@@ -5,6 +5,7 @@
 //! (Tatsambon Fomena, Chaumette, spherical targets).
 
 pub mod camera;
+pub mod eval;
 pub mod features;
 pub mod geometry;
 pub mod law;

@@ -4,10 +4,11 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use servoarena_env::eval::Builtin;
 use servoarena_env::geometry::PoseVector;
 use servoarena_env::task::{
     ActionSpec, Controller, Env, EnvError, EnvSpec, Fnv1a, LawController, PlantSpec, Reason, ResetOptions, Task,
-    controller_by_name, env_ids, make_spec, run_episode,
+    env_ids, make_spec, run_episode,
 };
 
 fn env(id: &str) -> Env {
@@ -37,7 +38,7 @@ fn every_env_id_resets_and_steps() {
                 .all(|(x, (l, h))| (*l..=*h).contains(&(*x as f64)))
         );
         assert_eq!((info.step, info.reason.clone(), info.is_success), (0, None, false));
-        let mut law = controller_by_name("default", &e.spec().feature).unwrap();
+        let mut law = Builtin::parse("default", e.spec()).unwrap().controller();
         let bounds = e.action_bounds();
         law.reset(&Task::of(&e, &bounds).unwrap()).unwrap();
         let mut obs = obs;

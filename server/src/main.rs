@@ -3,7 +3,9 @@
 
 mod alloc_count;
 mod cli;
+mod db;
 mod http;
+mod plot;
 mod reproduce;
 
 #[global_allocator]
@@ -53,6 +55,40 @@ enum Command {
         /// Largest request body on /v1/batches (bytes).
         #[arg(long, default_value_t = 4 * 1024 * 1024)]
         batch_body_limit: usize,
+        /// The leaderboard database (SQLite; created if missing).
+        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
+        db: PathBuf,
+    },
+    /// Runs an evaluation suite with a built-in law or a policy behind a URL, prints a table and
+    /// stores the run in the leaderboard database.
+    Eval {
+        /// A registered env id (every id with --all-baselines when left out).
+        #[arg(long)]
+        env: Option<String>,
+        /// A built-in (`default`, `zero`, `<feature>[/desired|/mean][/z-desired]`) or the URL of a
+        /// policy that answers {"action": [..]} to {"observation": [..], "new_episode", "episode"}.
+        #[arg(long, conflicts_with = "all_baselines")]
+        controller: Option<String>,
+        /// Every built-in law and feature-set variant that applies to each env.
+        #[arg(long)]
+        all_baselines: bool,
+        #[arg(long, value_enum, default_value = "public")]
+        suite: Suite,
+        /// The first N episodes of the suite (at most 100).
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
+        db: PathBuf,
+        /// One JSON line per run (aggregates and episodes) instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Bearer tokens for starting scored evaluations over HTTP.
+    Token {
+        #[command(subcommand)]
+        action: TokenAction,
+        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db", global = true)]
+        db: PathBuf,
     },
     /// Lists the registered env ids and their spec hashes.
     Envs {
@@ -115,6 +151,25 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Suite {
+    Public,
+    Hidden,
+}
+
+#[derive(Subcommand)]
+enum TokenAction {
+    /// Creates a token and prints it (once: only its digest is stored).
+    Create {
+        #[arg(long)]
+        name: String,
+    },
+    /// Lists tokens (never their values).
+    List,
+    /// Revokes a token by name or id.
+    Revoke { name_or_id: String },
+}
+
 fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -141,6 +196,7 @@ fn main() -> ExitCode {
             max_sessions,
             body_limit,
             batch_body_limit,
+            db,
         } => serve(http::ServeConfig {
             bind,
             idle_ttl: std::time::Duration::from_secs_f64(session_ttl.max(0.001)),
@@ -148,7 +204,33 @@ fn main() -> ExitCode {
             max_sessions,
             body_limit,
             batch_body_limit,
+            db,
         }),
+        Command::Eval {
+            env,
+            controller,
+            all_baselines,
+            suite,
+            episodes,
+            db,
+            json,
+        } => cli::eval::run(cli::eval::Request {
+            env: env.as_deref(),
+            controller: controller.as_deref(),
+            all_baselines,
+            suite: match suite {
+                Suite::Public => servoarena_env::eval::SuiteKind::Public,
+                Suite::Hidden => servoarena_env::eval::SuiteKind::Hidden,
+            },
+            episodes,
+            db: &db,
+            json,
+        }),
+        Command::Token { action, db } => match action {
+            TokenAction::Create { name } => cli::token::create(&db, &name),
+            TokenAction::List => cli::token::list(&db),
+            TokenAction::Revoke { name_or_id } => cli::token::revoke(&db, &name_or_id),
+        },
         Command::Envs { full } => cli::episode::envs(full),
         Command::Run {
             env,

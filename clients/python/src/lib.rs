@@ -9,10 +9,11 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use servoarena_env::eval::Builtin;
 use servoarena_env::geometry::Pose;
 use servoarena_env::task::{
     Autoreset, Controller, Env, EnvError, EnvSpec, Info, MemberStep, ResetOptions, Task, VectorEnv, VectorError,
-    controller_by_name, env_ids as ids, make_spec,
+    env_ids as ids, make_spec,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -417,7 +418,9 @@ struct NativeBaseline {
 impl NativeBaseline {
     #[new]
     fn new(name: &str, env: PyRef<'_, NativeEnv>) -> PyResult<Self> {
-        let controller = controller_by_name(name, &env.env.spec().feature).map_err(PyValueError::new_err)?;
+        let controller = Builtin::parse(name, env.env.spec())
+            .map_err(PyValueError::new_err)?
+            .controller();
         Ok(Self { controller })
     }
 

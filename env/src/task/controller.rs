@@ -105,6 +105,7 @@ impl Controller for LawController {
 }
 
 /// Sends zero: the do-nothing baseline.
+#[derive(Default)]
 pub struct Zero(usize);
 
 impl Controller for Zero {
@@ -117,20 +118,5 @@ impl Controller for Zero {
     }
     fn act(&mut self, _: &Observation) -> Result<Vec<f64>, String> {
         Ok(vec![0.0; self.0])
-    }
-}
-
-/// A controller by name: `default` (the env's own feature set with its paper's law), `zero`,
-/// or a feature set kind (`s_sp`, `s_pp`, `s_t`, `s`, `s_p`, `s_n`, `s_n_st`, `s_cc`, `pbvs`)
-/// with its default law.
-pub fn controller_by_name(name: &str, env_feature: &FeatureSet) -> Result<Box<dyn Controller>, String> {
-    match name {
-        "zero" => Ok(Box::new(Zero(0))),
-        "default" => Ok(Box::new(LawController::default_for(env_feature.clone()))),
-        kind => {
-            let feature: FeatureSet = serde_json::from_value(serde_json::json!({ "kind": kind }))
-                .map_err(|_| format!("unknown controller {kind:?}: use default, zero or a feature set kind"))?;
-            Ok(Box::new(LawController::default_for(feature)))
-        }
     }
 }

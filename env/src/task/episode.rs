@@ -501,6 +501,17 @@ impl Env {
         self.episode.as_ref().map(|e| &e.last)
     }
 
+    /// cond(L) of the spec's feature at the last observation (its image and depths): how well
+    /// the feature constrains the camera there. Infinite where L is singular.
+    pub fn interaction_condition(&self) -> Option<f64> {
+        let ep = self.episode.as_ref()?;
+        let m = self
+            .feature
+            .measure(&ep.last.view, &ep.reference, &self.estimates(&ep.last.depths))
+            .ok()?;
+        Some(crate::law::condition_number(&m.l))
+    }
+
     /// The number of components of s.
     pub fn feature_dim(&self) -> usize {
         self.feature.dim()

@@ -14,11 +14,11 @@ mod vector;
 
 pub use config::depths;
 pub use config::{ConfigError, ServoConfig};
-pub use controller::{Controller, LawController, Task, Zero, controller_by_name};
+pub use controller::{Controller, LawController, Task, Zero};
 pub use episode::{Env, EnvError, Info, Observation, Reason, ResetOptions, Step};
 pub use registry::{env_ids, make_spec};
 pub use reward::reward;
-pub use run::{EpisodeRun, EpisodeSummary, TraceStep, run_episode};
+pub use run::{Driven, EpisodeRun, EpisodeSummary, Event, TraceStep, drive, run_episode};
 pub use simulate::{Commands, FirstCommands, Iteration, Outcome, Run, ServoLoop, Summary, first_commands, simulate};
 pub use spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, InitialPoses, OutOfBounds, PlantSpec, RewardSpec, SpecError};
 pub use vector::{Autoreset, MemberReset, MemberStep, VectorEnv, VectorError};

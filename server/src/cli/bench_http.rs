@@ -37,6 +37,7 @@ pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
         max_sessions: 2000,
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
+        db: ":memory:".into(),
     };
     let addr = serve_on(config)?;
     let c = Client {

@@ -1,6 +1,7 @@
 //! `envs` and `run`: the registered scenarios, and one episode of a controller on one of them.
 
-use servoarena_env::task::{Env, EnvSpec, controller_by_name, env_ids, make_spec, run_episode};
+use servoarena_env::eval::Builtin;
+use servoarena_env::task::{Env, EnvSpec, env_ids, make_spec, run_episode};
 use std::io::{BufWriter, Write};
 
 /// The env: a registered id, or a spec file (JSON) when `env` ends in `.json`.
@@ -36,7 +37,7 @@ pub fn run(
     summary_only: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let mut env = load_env(env)?;
-    let mut controller = controller_by_name(controller, &env.spec().feature)?;
+    let mut controller = Builtin::parse(controller, env.spec())?.controller();
     let mut out = BufWriter::new(std::io::stdout().lock());
     let (mut successes, mut steps, mut ret) = (0u64, 0usize, 0.0);
     for s in seed..seed.saturating_add(episodes.max(1)) {

@@ -4,4 +4,7 @@ pub mod bench;
 pub mod bench_envs;
 pub mod bench_http;
 pub mod episode;
+pub mod eval;
 pub mod inspect;
+mod remote_policy;
+pub mod token;

@@ -4,7 +4,7 @@
 use super::AppState;
 use super::error::{ApiError, JsonBody};
 use super::routes::{blocking, spec_with};
-use super::sessions::{Envs, Session, format_id, lock_kind, parse_id};
+use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
 use axum::extract::{Path, State};
@@ -195,7 +195,7 @@ pub async fn reset_batch(
 ) -> Result<Json<BatchResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
-        let mut g = lock_kind(&session, true)?;
+        let mut g = lock_kind(&session, Kind::Batch)?;
         let batch = g.batch();
         let seeds = batch.seeds(req.seeds.as_deref(), req.seed).map_err(vector_error)?;
         let options = req.options.unwrap_or_default();
@@ -219,7 +219,7 @@ pub async fn step_batch(
 ) -> Result<Json<BatchStepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
-        let mut g = lock_kind(&session, true)?;
+        let mut g = lock_kind(&session, Kind::Batch)?;
         let n = g.batch().len();
         if req.actions.len() != n {
             return Err(vector_error(VectorError::Length {

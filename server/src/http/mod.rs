@@ -7,10 +7,13 @@
 
 mod batches;
 mod error;
+mod evaluations;
+mod leaderboard;
 mod routes;
 mod sessions;
 mod wire;
 
+use crate::db::Db;
 use axum::extract::{DefaultBodyLimit, Request};
 use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::Next;
@@ -20,8 +23,8 @@ use error::ApiError;
 use servoarena_env::task::{Env, env_ids, make_spec};
 use sessions::{Limits, Store};
 use std::net::SocketAddr;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tracing::Instrument;
 use utoipa::OpenApi;
@@ -34,6 +37,16 @@ pub struct AppState {
     sessions: Store,
     /// Every registered env, described once at start-up.
     envs: Vec<EnvDescription>,
+    /// The leaderboard database, locked only on blocking threads.
+    db: Mutex<Db>,
+    /// What the hidden suites are drawn from (read from the database once).
+    secret: [u8; 32],
+}
+
+impl AppState {
+    fn db(&self) -> std::sync::MutexGuard<'_, Db> {
+        self.db.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
 
 /// How `serve` runs.
@@ -47,14 +60,30 @@ pub struct ServeConfig {
     pub body_limit: usize,
     /// The same for /v1/batches (n actions per request).
     pub batch_body_limit: usize,
+    /// The leaderboard database (`:memory:` for none that outlives the process).
+    pub db: std::path::PathBuf,
 }
 
 #[derive(OpenApi)]
 #[openapi(info(
     title = "servoarena",
     description = "Visual-servoing episodes over HTTP with gymnasium's reset/step semantics. Errors are JSON {code, message, field?, expected?, got?}."
-))]
+),
+    modifiers(&BearerAuth)
+)]
 struct ApiDoc;
+
+/// Declares the bearer token that POST /v1/evaluations needs (`servoarena token create`).
+struct BearerAuth;
+
+impl utoipa::Modify for BearerAuth {
+    fn modify(&self, api: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+        api.components
+            .get_or_insert_with(Default::default)
+            .add_security_scheme("bearer", SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)));
+    }
+}
 
 /// The router with its OpenAPI document.
 pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenApi), Box<dyn std::error::Error>> {
@@ -62,6 +91,8 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
     for id in env_ids() {
         envs.push(EnvDescription::of(&Env::new(make_spec(&id)?)?));
     }
+    let db = Db::open(&config.db).map_err(|e| format!("cannot open the database {}: {e}", config.db.display()))?;
+    let secret = db.hidden_secret()?;
     let state = Arc::new(AppState {
         sessions: Store::new(Limits {
             idle_ttl: config.idle_ttl,
@@ -69,6 +100,8 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
             max_sessions: config.max_sessions,
         }),
         envs,
+        db: Mutex::new(db),
+        secret,
     });
     let (router, mut api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(routes::info))
@@ -87,6 +120,14 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
                 .routes(routes!(batches::step_batch))
                 .layer(DefaultBodyLimit::max(config.batch_body_limit)),
         )
+        .routes(routes!(evaluations::create_evaluation))
+        .routes(routes!(evaluations::evaluation, evaluations::delete_evaluation))
+        .routes(routes!(evaluations::reset_evaluation))
+        .routes(routes!(evaluations::step_evaluation))
+        .routes(routes!(leaderboard::leaderboard))
+        .routes(routes!(leaderboard::run))
+        .routes(routes!(leaderboard::episode))
+        .routes(routes!(leaderboard::figure))
         .routes(routes!(routes::healthz))
         .with_state(state.clone())
         .split_for_parts();
@@ -95,6 +136,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
     let router = router
         .route("/v1/openapi.json", get(move || async move { axum::Json(doc) }))
         .route("/docs", get(docs))
+        .route("/", get(leaderboard::page))
         .fallback(|| async { ApiError::not_found("no_route", "no such endpoint; see /v1/openapi.json") })
         .method_not_allowed_fallback(|| async {
             ApiError::new(

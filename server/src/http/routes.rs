@@ -2,7 +2,7 @@
 
 use super::AppState;
 use super::error::{ApiError, JsonBody};
-use super::sessions::{Session, format_id, lock_kind, parse_id};
+use super::sessions::{Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::*;
 use axum::Json;
 use axum::extract::{Path, State};
@@ -28,10 +28,17 @@ pub(super) async fn blocking<T: Send + 'static>(
     })
 }
 
-/// Server, protocol and Rapier versions, and every env id with its spec hash.
-#[utoipa::path(get, path = "/v1/info", responses((status = 200, body = ServerInfo)))]
-pub async fn info(State(s): Shared) -> Json<ServerInfo> {
-    Json(ServerInfo {
+/// Server, protocol and Rapier versions, every env id with its spec hash, and counts.
+#[utoipa::path(get, path = "/v1/info", responses((status = 200, body = ServerInfo), (status = 503, body = ApiError)))]
+pub async fn info(State(s): Shared) -> Result<Json<ServerInfo>, ApiError> {
+    let db = s.clone();
+    let (leaderboard_runs, schema_version) = blocking(move || {
+        let db = db.db();
+        Ok((db.run_count(), db.schema_version()))
+    })
+    .await?;
+    let store = super::evaluations::store_error;
+    Ok(Json(ServerInfo {
         server: "servoarena".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         protocol: "1".into(),
@@ -46,7 +53,9 @@ pub async fn info(State(s): Shared) -> Json<ServerInfo> {
             })
             .collect(),
         sessions: s.sessions.len(),
-    })
+        leaderboard_runs: leaderboard_runs.map_err(store)?,
+        schema_version: schema_version.map_err(store)?,
+    }))
 }
 
 /// Every registered env, described.
@@ -155,7 +164,7 @@ pub async fn reset(
 ) -> Result<Json<ResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
-        let mut g = lock_kind(&session, false)?;
+        let mut g = lock_kind(&session, Kind::Single)?;
         let (obs, info) = g.env().reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
@@ -177,7 +186,7 @@ pub async fn step(
 ) -> Result<Json<StepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
-        let mut g = lock_kind(&session, false)?;
+        let mut g = lock_kind(&session, Kind::Single)?;
         let env = g.env();
         let action = super::wire::action(&req.action, env.action_bounds().len(), "action")?;
         let step = env.step(&action)?;

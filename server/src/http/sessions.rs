@@ -3,6 +3,7 @@
 //! (renewed by every request), every session after an absolute age; the count is capped.
 
 use super::error::ApiError;
+use super::evaluations::Scored;
 use axum::http::StatusCode;
 use servoarena_env::task::{Env, VectorEnv};
 use std::collections::{HashMap, VecDeque};
@@ -43,6 +44,41 @@ pub struct Session {
 pub enum Envs {
     Single(Box<Env>),
     Batch(VectorEnv),
+    /// A scored evaluation: the server's seeds, the client's actions.
+    Evaluation(Box<Scored>),
+}
+
+/// The three kinds of session, each served by its own routes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Single,
+    Batch,
+    Evaluation,
+}
+
+impl Kind {
+    fn of(envs: &Envs) -> Self {
+        match envs {
+            Envs::Single(_) => Kind::Single,
+            Envs::Batch(_) => Kind::Batch,
+            Envs::Evaluation(_) => Kind::Evaluation,
+        }
+    }
+
+    /// The 404 a route of this kind gives for an id of another kind.
+    fn mismatch(self, got: Kind) -> ApiError {
+        let (code, want) = match self {
+            Kind::Single => ("unknown_session", "a session"),
+            Kind::Batch => ("unknown_batch", "a batch"),
+            Kind::Evaluation => ("unknown_evaluation", "an evaluation"),
+        };
+        let route = match got {
+            Kind::Single => "/v1/sessions/{session_id}",
+            Kind::Batch => "/v1/batches/{batch_id}",
+            Kind::Evaluation => "/v1/evaluations/{evaluation_id}",
+        };
+        ApiError::not_found(code, format!("this id is not {want}: use {route}"))
+    }
 }
 
 impl Session {
@@ -54,19 +90,27 @@ impl Session {
         }
     }
 
-    /// The env of a single session (`lock_kind(.., false)` checked the kind).
+    /// The env of a single session (`lock_kind(.., Kind::Single)` checked the kind).
     pub fn env(&mut self) -> &mut Env {
         match &mut self.envs {
             Envs::Single(e) => e,
-            Envs::Batch(_) => unreachable!("lock_kind checked that this is a single session"),
+            _ => unreachable!("lock_kind checked that this is a single session"),
         }
     }
 
-    /// The envs of a batch (`lock_kind(.., true)` checked the kind).
+    /// The envs of a batch (`lock_kind(.., Kind::Batch)` checked the kind).
     pub fn batch(&mut self) -> &mut VectorEnv {
         match &mut self.envs {
             Envs::Batch(b) => b,
-            Envs::Single(_) => unreachable!("lock_kind checked that this is a batch"),
+            _ => unreachable!("lock_kind checked that this is a batch"),
+        }
+    }
+
+    /// The evaluation (`lock_kind(.., Kind::Evaluation)` checked the kind).
+    pub fn evaluation(&mut self) -> &mut Scored {
+        match &mut self.envs {
+            Envs::Evaluation(e) => e,
+            _ => unreachable!("lock_kind checked that this is an evaluation"),
         }
     }
 
@@ -75,25 +119,17 @@ impl Session {
         match &self.envs {
             Envs::Single(e) => e.status(),
             Envs::Batch(b) => b.envs()[0].status(),
+            Envs::Evaluation(e) => e.evaluation.env().status(),
         }
     }
 }
 
-/// The session locked, if it is of the kind the route serves (a batch or a single env); a poisoned
-/// lock is taken over (the env state is whole after any refused call).
-pub fn lock_kind(session: &Mutex<Session>, batch: bool) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
+/// The session locked, if it is of the kind the route serves; a poisoned lock is taken over (the
+/// env state is whole after any refused call).
+pub fn lock_kind(session: &Mutex<Session>, kind: Kind) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
     let g = session.lock().unwrap_or_else(|p| p.into_inner());
-    match (matches!(g.envs, Envs::Batch(_)), batch) {
-        (true, false) => Err(ApiError::not_found(
-            "unknown_session",
-            "this id is a batch: use /v1/batches/{batch_id}",
-        )),
-        (false, true) => Err(ApiError::not_found(
-            "unknown_batch",
-            "this id is a single session: use /v1/sessions/{session_id}",
-        )),
-        _ => Ok(g),
-    }
+    let got = Kind::of(&g.envs);
+    if got == kind { Ok(g) } else { Err(kind.mismatch(got)) }
 }
 
 struct Slot {

@@ -112,8 +112,12 @@ pub struct ServerInfo {
     pub rapier: String,
     pub rapier_features: Vec<String>,
     pub envs: Vec<EnvSummary>,
-    /// Sessions and batches open now.
+    /// Sessions, batches and evaluations open now.
     pub sessions: usize,
+    /// Complete runs in the leaderboard database.
+    pub leaderboard_runs: usize,
+    /// The database's schema version (migrations applied).
+    pub schema_version: i64,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]

@@ -3,7 +3,7 @@
 //! each result beside what the paper reports.
 
 mod cases;
-mod plot;
+use crate::plot;
 
 use cases::{CASES, Case};
 use servoarena_env::task::{Run, ServoConfig, simulate};
@@ -73,12 +73,9 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             .map(|j| (format!("e{j}"), r.iterations.iter().map(|i| i.e[j]).collect()))
             .collect();
         let name = format!("errors-{label}.png");
-        plot::curves(
+        std::fs::write(
             &dir.join(&name),
-            &format!("{}: errors on {label}", case.figure),
-            "e",
-            &errors,
-            false,
+            plot::curves(&format!("{}: errors on {label}", case.figure), "e", &errors, false)?,
         )?;
         names.push(name);
         let axes = ["vx", "vy", "vz", "wx", "wy", "wz"];
@@ -88,12 +85,14 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             .map(|(j, a)| (a.to_string(), r.iterations.iter().map(|i| i.v[j]).collect()))
             .collect();
         let name = format!("velocities-{label}.png");
-        plot::curves(
+        std::fs::write(
             &dir.join(&name),
-            &format!("{}: camera velocities, {label} (m/s, rad/s)", case.figure),
-            "v",
-            &v,
-            false,
+            plot::curves(
+                &format!("{}: camera velocities, {label} (m/s, rad/s)", case.figure),
+                "v",
+                &v,
+                false,
+            )?,
         )?;
         names.push(name);
         if r.iterations.iter().any(|i| i.cond_lv.is_some()) {
@@ -102,12 +101,9 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
                 r.iterations.iter().map(|i| i.cond_lv.unwrap_or(f64::NAN)).collect(),
             )];
             let name = format!("cond-lv-{label}.png");
-            plot::curves(
+            std::fs::write(
                 &dir.join(&name),
-                &format!("{}: cond(L_v), {label}", case.figure),
-                "cond",
-                &cond,
-                false,
+                plot::curves(&format!("{}: cond(L_v), {label}", case.figure), "cond", &cond, false)?,
             )?;
             names.push(name);
         }
@@ -116,10 +112,9 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
         .iter()
         .map(|(label, r)| (label.to_string(), r.iterations.iter().map(|i| i.pose.t).collect()))
         .collect();
-    plot::trajectory(
-        &dir.join("trajectory.png"),
-        &format!("{}: camera trajectory (m)", case.figure),
-        &paths,
+    std::fs::write(
+        dir.join("trajectory.png"),
+        plot::trajectory(&format!("{}: camera trajectory (m)", case.figure), &paths)?,
     )?;
     names.push("trajectory.png".into());
     let tracks: Vec<(String, Vec<Vec<[f64; 2]>>)> = runs
@@ -132,11 +127,9 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             (label.to_string(), t)
         })
         .collect();
-    plot::image_tracks(
-        &dir.join("image.png"),
-        &format!("{}: image trajectories", case.figure),
-        (640.0, 480.0),
-        &tracks,
+    std::fs::write(
+        dir.join("image.png"),
+        plot::image_tracks(&format!("{}: image trajectories", case.figure), (640.0, 480.0), &tracks)?,
     )?;
     names.push("image.png".into());
     Ok(names)

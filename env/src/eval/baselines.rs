@@ -1,0 +1,158 @@
+//! The built-in controllers by name, and the variants `eval --all-baselines` runs per target:
+//! every feature set the papers pair with the target, with L^ at the current pose, at the desired
+//! pose or their mean (CURRENT, DESIRED, MEAN), with true or desired depths where L^ needs
+//! depths, and PBVS where the target gives a pose.
+
+use crate::features::{FeatureSet, Marks, Orientation};
+use crate::law::{DepthSource, Interaction, LawConfig};
+use crate::target::TargetSpec;
+use crate::task::{Controller, EnvSpec, LawController, Zero};
+use serde::{Deserialize, Serialize};
+
+/// A built-in controller: what a run stores as its controller config, and what replays it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Builtin {
+    /// Sends zero: the floor every law must beat.
+    Zero,
+    /// A servo law on a feature set.
+    Law { feature: FeatureSet, law: LawConfig },
+}
+
+const INTERACTIONS: [Interaction; 3] = [Interaction::Current, Interaction::Desired, Interaction::Mean];
+
+impl Builtin {
+    /// The paper's law for `feature`, with L^ from `interaction` and depths from `depth`.
+    fn law(feature: FeatureSet, interaction: Interaction, depth: DepthSource) -> Self {
+        let LawController { feature, config, .. } = LawController::default_for(feature);
+        Builtin::Law {
+            feature,
+            law: LawConfig {
+                interaction,
+                depth,
+                ..config
+            },
+        }
+    }
+
+    /// `zero`, `default` (the env's feature set with its paper's law), or
+    /// `<feature>[/current|/desired|/mean][/z-desired]` (e.g. `s_pp/mean/z-desired`): the names
+    /// `id` gives. On a CC target the s_n sets use its tangent mark.
+    pub fn parse(name: &str, spec: &EnvSpec) -> Result<Self, String> {
+        if name == "zero" {
+            return Ok(Builtin::Zero);
+        }
+        let mut parts = name.split('/');
+        let kind = parts.next().unwrap_or_default();
+        let feature = if kind == "default" {
+            spec.feature.clone()
+        } else {
+            let f: FeatureSet = serde_json::from_value(serde_json::json!({ "kind": kind })).map_err(|_| {
+                format!("unknown controller {name:?}: use zero, default or <feature>[/desired|/mean][/z-desired]")
+            })?;
+            for_target(f, &spec.target)
+        };
+        let (mut interaction, mut depth) = (Interaction::Current, DepthSource::True);
+        for p in parts {
+            match p {
+                "current" => interaction = Interaction::Current,
+                "desired" => interaction = Interaction::Desired,
+                "mean" => interaction = Interaction::Mean,
+                "z-desired" => depth = DepthSource::Desired,
+                _ => return Err(format!("unknown controller option {p:?} in {name:?}")),
+            }
+        }
+        Ok(Self::law(feature, interaction, depth))
+    }
+
+    /// The name `parse` reads back: the feature kind, then the non-default choices.
+    pub fn id(&self) -> String {
+        match self {
+            Builtin::Zero => "zero".into(),
+            Builtin::Law { feature, law } => {
+                let mut id = kind_of(feature);
+                match law.interaction {
+                    Interaction::Current => {}
+                    Interaction::Desired => id.push_str("/desired"),
+                    Interaction::Mean => id.push_str("/mean"),
+                }
+                if law.depth == DepthSource::Desired {
+                    id.push_str("/z-desired");
+                }
+                id
+            }
+        }
+    }
+
+    pub fn controller(&self) -> Box<dyn Controller> {
+        match self {
+            Builtin::Zero => Box::new(Zero::default()),
+            Builtin::Law { feature, law } => Box::new(LawController::new(feature.clone(), law.clone())),
+        }
+    }
+}
+
+fn kind_of(feature: &FeatureSet) -> String {
+    serde_json::to_value(feature)
+        .ok()
+        .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(String::from))
+        .unwrap_or_else(|| "law".into())
+}
+
+/// The variant of `feature` that fits `target` (the s_n sets read a CC target's tangent mark).
+fn for_target(feature: FeatureSet, target: &TargetSpec) -> FeatureSet {
+    match (feature, target) {
+        (FeatureSet::SN { .. }, TargetSpec::CcTarget { .. }) => FeatureSet::SN { marks: Marks::Tangent },
+        (FeatureSet::SNSt { .. }, TargetSpec::CcTarget { .. }) => FeatureSet::SNSt { marks: Marks::Tangent },
+        (f, _) => f,
+    }
+}
+
+/// Every built-in law variant that applies to the spec's target, the env's own feature set first.
+pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
+    let xi = Orientation::Xi;
+    // (feature, whether L^ uses point depths)
+    let sets: Vec<(FeatureSet, bool)> = match &spec.target {
+        TargetSpec::ThreePoints { .. } => vec![
+            (FeatureSet::SSp { orientation: xi }, true),
+            (FeatureSet::SPp { n: None }, true),
+            (FeatureSet::Pbvs, false),
+        ],
+        TargetSpec::FourPoints { .. } | TargetSpec::Points { .. } => {
+            vec![(FeatureSet::SPp { n: None }, true), (FeatureSet::Pbvs, false)]
+        }
+        TargetSpec::Sphere { .. } => vec![(FeatureSet::S, false), (FeatureSet::SP, false)],
+        TargetSpec::CcTarget { .. } => vec![
+            (FeatureSet::SCc, false),
+            (FeatureSet::SN { marks: Marks::Tangent }, false),
+            (FeatureSet::SNSt { marks: Marks::Tangent }, false),
+        ],
+        TargetSpec::SpecialSphere { .. } => vec![
+            (FeatureSet::SN { marks: Marks::Surface }, false),
+            (FeatureSet::SNSt { marks: Marks::Surface }, false),
+        ],
+    };
+    let mut out = Vec::new();
+    for (feature, uses_depths) in sets {
+        if feature == FeatureSet::Pbvs {
+            // PBVS servos the pose itself: no interaction-matrix or depth choice.
+            out.push(Builtin::law(feature, Interaction::Current, DepthSource::True));
+            continue;
+        }
+        let depths: &[DepthSource] = if uses_depths {
+            &[DepthSource::True, DepthSource::Desired]
+        } else {
+            &[DepthSource::True]
+        };
+        for d in depths {
+            for i in INTERACTIONS {
+                // L* is built at the desired pose, where the true depths are the desired ones.
+                if i == Interaction::Desired && *d == DepthSource::Desired {
+                    continue;
+                }
+                out.push(Builtin::law(feature.clone(), i, d.clone()));
+            }
+        }
+    }
+    out
+}

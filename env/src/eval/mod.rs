@@ -1,0 +1,18 @@
+//! Evaluation suites: fixed seed sets per env id (`suite`), what one episode scored (`metrics`),
+//! what a run of episodes scored (`aggregate`), the built-in baselines a suite is run with
+//! (`baselines`), the parallel runner (`runner`) and the client-driven form a server scores
+//! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
+
+mod aggregate;
+mod baselines;
+mod evaluation;
+mod metrics;
+mod runner;
+mod suite;
+
+pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
+pub use baselines::{Builtin, all_baselines};
+pub use evaluation::{Evaluation, EvaluationError};
+pub use metrics::{EpisodeMetrics, Recorder};
+pub use runner::{MakeController, Recorded, ReplayStep, evaluate, replay};
+pub use suite::{PUBLIC_SEED_BASE, SUITE_EPISODES, Suite, SuiteKind};

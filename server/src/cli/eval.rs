@@ -1,0 +1,119 @@
+//! `servoarena eval`: a suite run with a built-in law or a policy behind a URL, a progress bar,
+//! a table, and the run stored in the leaderboard database.
+
+use super::remote_policy::RemotePolicy;
+use crate::db::{Db, NewRun};
+use indicatif::{ProgressBar, ProgressStyle};
+use servoarena_env::eval::{Aggregate, Builtin, Suite, SuiteKind, all_baselines, evaluate};
+use servoarena_env::task::{Controller, env_ids, make_spec};
+use std::path::Path;
+
+/// What to evaluate.
+pub struct Request<'a> {
+    /// One env id, or every one.
+    pub env: Option<&'a str>,
+    /// A built-in name or a URL; None with `all_baselines`.
+    pub controller: Option<&'a str>,
+    pub all_baselines: bool,
+    pub suite: SuiteKind,
+    pub episodes: usize,
+    pub db: &'a Path,
+    /// One JSON line per run instead of the table.
+    pub json: bool,
+}
+
+enum Who {
+    Builtin(Builtin),
+    Url(String),
+}
+
+pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
+    if req.episodes == 0 || req.episodes > servoarena_env::eval::SUITE_EPISODES {
+        return Err(format!("--episodes must be 1 to {}", servoarena_env::eval::SUITE_EPISODES).into());
+    }
+    let ids = match req.env {
+        Some(id) => vec![make_spec(id)?.id],
+        None if req.all_baselines => env_ids(),
+        None => return Err("give --env ID, or --all-baselines for every env id".into()),
+    };
+    let mut plan = Vec::new();
+    for id in &ids {
+        let spec = make_spec(id)?;
+        match (req.controller, req.all_baselines) {
+            (_, true) => plan.extend(all_baselines(&spec).into_iter().map(|b| (id.clone(), Who::Builtin(b)))),
+            (Some(url), false) if url.starts_with("http://") || url.starts_with("https://") => {
+                plan.push((id.clone(), Who::Url(url.to_string())))
+            }
+            (Some(name), false) => plan.push((id.clone(), Who::Builtin(Builtin::parse(name, &spec)?))),
+            (None, false) => return Err("give --controller NAME|URL or --all-baselines".into()),
+        }
+    }
+    let mut db = Db::open(req.db)?;
+    let secret = db.hidden_secret()?;
+    let bar = ProgressBar::new((plan.len() * req.episodes) as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {pos}/{len} episodes ({eta} left) {msg}",
+    )?);
+    // Rows go to stdout (the bar, on stderr, draws only on a terminal).
+    let print = |line: String| bar.suspend(|| println!("{line}"));
+    if !req.json {
+        print(format!(
+            "{:<28} {:<22} {:>4} {:>18} {:>22} {:>9} {:>6}",
+            "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
+        ));
+    }
+    for (id, who) in plan {
+        let spec = make_spec(&id)?;
+        let suite = Suite::of(&id, req.suite, &secret, req.episodes);
+        let (name, kind, config, parallel) = match &who {
+            Who::Builtin(b) => (b.id(), "builtin", serde_json::to_value(b)?, true),
+            Who::Url(u) => (u.clone(), "external", serde_json::json!({ "url": u }), false),
+        };
+        bar.set_message(format!("{id} {name}"));
+        let make = || -> Box<dyn Controller> {
+            match &who {
+                Who::Builtin(b) => b.controller(),
+                Who::Url(u) => Box::new(RemotePolicy::new(u)),
+            }
+        };
+        let started_at = crate::db::now();
+        let results = evaluate(&spec, &suite, &make, parallel, kind == "external", &|| bar.inc(1))?;
+        let run_id = db.insert_run(&NewRun {
+            spec_hash: format!("{:016x}", spec.hash()),
+            controller: name.clone(),
+            controller_kind: kind,
+            controller_config: config,
+            suite: &suite,
+            results: &results,
+            token_id: None,
+            started_at,
+        })?;
+        let metrics: Vec<_> = results.into_iter().map(|(m, _)| m).collect();
+        let a = Aggregate::of(&metrics);
+        print(if req.json {
+            serde_json::json!({ "run_id": run_id, "env_id": id, "controller": name,
+                "suite": req.suite, "aggregate": a, "episodes": metrics })
+            .to_string()
+        } else {
+            row(&id, &name, &a, run_id)
+        });
+    }
+    bar.finish_and_clear();
+    Ok(())
+}
+
+fn row(id: &str, name: &str, a: &Aggregate, run_id: i64) -> String {
+    let iqm = match (a.iqm_steps, a.iqm_steps_ci) {
+        (Some(m), Some(ci)) => format!("{m:.1} [{:.1}, {:.1}]", ci.low, ci.high),
+        _ => "-".into(),
+    };
+    format!(
+        "{id:<28} {name:<22} {:>4} {:>18} {iqm:>22} {:>9.3} {run_id:>6}",
+        a.episodes,
+        format!(
+            "{:.2} [{:.2}, {:.2}]",
+            a.success_rate, a.success_rate_ci.low, a.success_rate_ci.high
+        ),
+        a.mean_path_length
+    )
+}

@@ -1,0 +1,220 @@
+//! Runs and their episodes: written whole in one transaction, read by the leaderboard.
+
+use super::{Db, Result, now};
+use rusqlite::{OptionalExtension, Row, params};
+use serde::Serialize;
+use servoarena_env::eval::{Aggregate, EpisodeMetrics, Suite, SuiteKind};
+
+/// A complete run, as the evaluation produced it.
+pub struct NewRun<'a> {
+    pub spec_hash: String,
+    /// The name on the leaderboard.
+    pub controller: String,
+    /// `builtin` or `external`.
+    pub controller_kind: &'static str,
+    pub controller_config: serde_json::Value,
+    pub suite: &'a Suite,
+    /// Every episode of the suite, in order, with its actions (kept for external controllers).
+    pub results: &'a [(EpisodeMetrics, Vec<f64>)],
+    pub token_id: Option<i64>,
+    pub started_at: f64,
+}
+
+/// A run as the leaderboard lists it.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct RunRow {
+    pub run_id: i64,
+    pub env_id: String,
+    pub spec_hash: String,
+    pub server_version: String,
+    pub controller: String,
+    /// `builtin` or `external`.
+    pub controller_kind: String,
+    pub suite: SuiteKind,
+    pub episodes: usize,
+    pub aggregate: Aggregate,
+    /// Unix seconds.
+    pub started_at: f64,
+    pub finished_at: f64,
+}
+
+/// One episode of a run; the seed only for the public suite.
+#[derive(Clone, Debug, Serialize, utoipa::ToSchema)]
+pub struct EpisodeRow {
+    pub seed: Option<u64>,
+    #[serde(flatten)]
+    pub metrics: EpisodeMetrics,
+}
+
+/// What replaying one episode needs.
+pub struct ReplayInput {
+    pub env_id: String,
+    pub spec_hash: String,
+    pub suite: SuiteKind,
+    pub controller_config: serde_json::Value,
+    pub seed: u64,
+    pub actions: Option<Vec<f64>>,
+}
+
+const RUN_COLUMNS: &str = "id, env_id, spec_hash, server_version, controller, controller_kind, suite, episodes, \
+                           aggregate, started_at, finished_at";
+
+fn suite_kind(s: &str) -> SuiteKind {
+    if s == "hidden" {
+        SuiteKind::Hidden
+    } else {
+        SuiteKind::Public
+    }
+}
+
+fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
+    let aggregate: String = r.get(8)?;
+    let suite: String = r.get(6)?;
+    Ok(RunRow {
+        run_id: r.get(0)?,
+        env_id: r.get(1)?,
+        spec_hash: r.get(2)?,
+        server_version: r.get(3)?,
+        controller: r.get(4)?,
+        controller_kind: r.get(5)?,
+        suite: suite_kind(&suite),
+        episodes: r.get::<_, i64>(7)? as usize,
+        aggregate: serde_json::from_str(&aggregate)
+            .map_err(|e| rusqlite::Error::FromSqlConversionFailure(8, rusqlite::types::Type::Text, e.into()))?,
+        started_at: r.get(9)?,
+        finished_at: r.get(10)?,
+    })
+}
+
+impl Db {
+    /// Stores a complete run and its episodes in one transaction; returns its id.
+    pub fn insert_run(&mut self, run: &NewRun) -> Result<i64> {
+        let metrics: Vec<EpisodeMetrics> = run.results.iter().map(|(m, _)| m.clone()).collect();
+        let aggregate = Aggregate::of(&metrics);
+        let tx = self.conn.transaction()?;
+        tx.execute(
+            "INSERT INTO runs (env_id, spec_hash, server_version, controller, controller_kind, controller_config, \
+             suite, episodes, seeds, success_rate, iqm_steps, mean_path_length, aggregate, token_id, started_at, \
+             finished_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
+            params![
+                run.suite.env_id,
+                run.spec_hash,
+                env!("CARGO_PKG_VERSION"),
+                run.controller,
+                run.controller_kind,
+                json(&run.controller_config),
+                run.suite.kind.as_str(),
+                run.results.len() as i64,
+                json(&run.suite.seeds),
+                aggregate.success_rate,
+                aggregate.iqm_steps,
+                aggregate.mean_path_length,
+                json(&aggregate),
+                run.token_id,
+                run.started_at,
+                now(),
+            ],
+        )?;
+        let run_id = tx.last_insert_rowid();
+        {
+            let mut insert = tx.prepare(
+                "INSERT INTO episodes (run_id, episode, seed, success, steps, metrics, actions) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            )?;
+            for ((m, actions), seed) in run.results.iter().zip(&run.suite.seeds) {
+                let blob: Option<Vec<u8>> =
+                    (!actions.is_empty()).then(|| actions.iter().flat_map(|a| a.to_le_bytes()).collect());
+                insert.execute(params![
+                    run_id,
+                    m.episode as i64,
+                    *seed as i64,
+                    m.success,
+                    m.steps as i64,
+                    json(m),
+                    blob
+                ])?;
+            }
+        }
+        tx.commit()?;
+        Ok(run_id)
+    }
+
+    /// Complete runs, best first per env id (success rate, then fewer steps).
+    pub fn leaderboard(&self, env_id: Option<&str>) -> Result<Vec<RunRow>> {
+        let mut q = self.conn.prepare(&format!(
+            "SELECT {RUN_COLUMNS} FROM runs WHERE ?1 IS NULL OR env_id = ?1 \
+             ORDER BY env_id, success_rate DESC, iqm_steps IS NULL, iqm_steps, id"
+        ))?;
+        q.query_map(params![env_id], run_row)?.collect()
+    }
+
+    /// One run with its controller config and episodes.
+    pub fn run(&self, run_id: i64) -> Result<Option<(RunRow, serde_json::Value, Vec<EpisodeRow>)>> {
+        let row = self
+            .conn
+            .query_row(
+                &format!("SELECT {RUN_COLUMNS}, controller_config FROM runs WHERE id = ?1"),
+                params![run_id],
+                |r| Ok((run_row(r)?, r.get::<_, String>(11)?)),
+            )
+            .optional()?;
+        let Some((row, config)) = row else { return Ok(None) };
+        let public = row.suite == SuiteKind::Public;
+        let mut q = self
+            .conn
+            .prepare("SELECT seed, metrics FROM episodes WHERE run_id = ?1 ORDER BY episode")?;
+        let episodes = q
+            .query_map(params![run_id], |r| {
+                let seed: i64 = r.get(0)?;
+                let metrics: String = r.get(1)?;
+                Ok(EpisodeRow {
+                    seed: public.then_some(seed as u64),
+                    metrics: serde_json::from_str(&metrics).map_err(|e| {
+                        rusqlite::Error::FromSqlConversionFailure(1, rusqlite::types::Type::Text, e.into())
+                    })?,
+                })
+            })?
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Some((row, serde_json::from_str(&config).unwrap_or_default(), episodes)))
+    }
+
+    /// What replaying episode `episode` of run `run_id` needs.
+    pub fn replay_input(&self, run_id: i64, episode: usize) -> Result<Option<ReplayInput>> {
+        self.conn
+            .query_row(
+                "SELECT r.env_id, r.spec_hash, r.suite, r.controller_config, e.seed, e.actions \
+                 FROM runs r JOIN episodes e ON e.run_id = r.id WHERE r.id = ?1 AND e.episode = ?2",
+                params![run_id, episode as i64],
+                |r| {
+                    let suite: String = r.get(2)?;
+                    let config: String = r.get(3)?;
+                    let blob: Option<Vec<u8>> = r.get(5)?;
+                    Ok(ReplayInput {
+                        env_id: r.get(0)?,
+                        spec_hash: r.get(1)?,
+                        suite: suite_kind(&suite),
+                        controller_config: serde_json::from_str(&config).unwrap_or_default(),
+                        seed: r.get::<_, i64>(4)? as u64,
+                        actions: blob.map(|b| {
+                            b.chunks_exact(8)
+                                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                                .collect()
+                        }),
+                    })
+                },
+            )
+            .optional()
+    }
+
+    /// The number of complete runs.
+    pub fn run_count(&self) -> Result<usize> {
+        self.conn
+            .query_row("SELECT COUNT(*) FROM runs", [], |r| r.get::<_, i64>(0))
+            .map(|n| n as usize)
+    }
+}
+
+/// JSON text of a stored value (the types stored always serialize).
+fn json<T: Serialize + ?Sized>(v: &T) -> String {
+    serde_json::to_string(v).unwrap_or_else(|_| "null".into())
+}

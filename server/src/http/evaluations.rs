@@ -1,0 +1,344 @@
+//! Scored evaluation sessions: a bearer token opens one, the server picks every episode's seed
+//! (the hidden suite's stay secret) and keeps the score; the client only resets and sends
+//! actions, episode after episode. When the last episode ends the run is stored whole.
+//! Results cannot be posted: there is no route that takes them.
+
+use super::AppState;
+use super::error::{ApiError, JsonBody};
+use super::routes::{blocking, spec_with};
+use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
+use super::wire::{LosslessFloat, Space};
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use serde::{Deserialize, Serialize};
+use servoarena_env::eval::{Aggregate, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind};
+use servoarena_env::task::Info;
+use std::sync::Arc;
+use utoipa::ToSchema;
+
+type Shared = State<Arc<AppState>>;
+
+/// An evaluation in progress, and what its run will record.
+pub struct Scored {
+    pub evaluation: Evaluation,
+    controller_name: String,
+    token_id: i64,
+    started_at: f64,
+    run_id: Option<i64>,
+}
+
+/// POST /v1/evaluations.
+#[derive(Clone, Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateEvaluation {
+    pub env_id: String,
+    /// `public` (default) or `hidden`.
+    #[serde(default = "public")]
+    pub suite: SuiteKind,
+    /// The name the leaderboard shows.
+    pub controller_name: String,
+    /// The first N episodes of the suite (default and at most 100).
+    #[serde(default = "full")]
+    pub episodes: usize,
+}
+
+fn public() -> SuiteKind {
+    SuiteKind::Public
+}
+fn full() -> usize {
+    SUITE_EPISODES
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct EvaluationCreated {
+    pub evaluation_id: String,
+    pub env_id: String,
+    pub spec_hash: String,
+    pub suite: SuiteKind,
+    pub episodes: usize,
+    pub observation_space: Space,
+    pub action_space: Space,
+    pub idle_ttl_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct EvaluationReset {
+    pub obs: Vec<f32>,
+    #[schema(value_type = Object)]
+    pub info: Info,
+    /// The episode's index in the suite.
+    pub episode: usize,
+    /// The episode's seed on the public suite (null on the hidden one).
+    pub seed: Option<u64>,
+}
+
+/// POST /v1/evaluations/{id}/step.
+#[derive(Clone, Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EvaluationStepRequest {
+    pub action: Vec<LosslessFloat>,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct EvaluationStep {
+    pub obs: Vec<f32>,
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    #[schema(value_type = Object)]
+    pub info: Info,
+    pub episode: usize,
+    /// Set when this step ended the episode: what it scored.
+    pub metrics: Option<EpisodeMetrics>,
+    /// Set when this step ended the suite: the stored run.
+    pub run_id: Option<i64>,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct EvaluationStatus {
+    pub evaluation_id: String,
+    pub env_id: String,
+    pub suite: SuiteKind,
+    pub controller_name: String,
+    pub episodes: usize,
+    pub episodes_done: usize,
+    /// The running episode, if one runs.
+    pub running: Option<usize>,
+    /// `running`, `between_episodes` or `complete`.
+    pub status: &'static str,
+    /// The finished episodes' aggregates so far.
+    pub aggregate: Aggregate,
+    pub run_id: Option<i64>,
+}
+
+/// The token's id, from `Authorization: Bearer <token>`; 401 without a valid one.
+fn authorize(s: &AppState, headers: &HeaderMap) -> Result<i64, ApiError> {
+    let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
+    let value = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .ok_or_else(|| {
+            unauthorized("a scored evaluation needs Authorization: Bearer <token> (servoarena token create)")
+        })?;
+    let token = value
+        .strip_prefix("Bearer ")
+        .ok_or_else(|| unauthorized("the Authorization header must be Bearer <token>"))?;
+    s.db()
+        .verify_token(token.trim())
+        .map_err(store_error)?
+        .ok_or_else(|| unauthorized("unknown or revoked token"))
+}
+
+pub(super) fn store_error(e: rusqlite::Error) -> ApiError {
+    tracing::error!(error = %e, "leaderboard store");
+    ApiError::new(
+        StatusCode::SERVICE_UNAVAILABLE,
+        "store_unavailable",
+        "the leaderboard database failed; retry",
+    )
+}
+
+fn evaluation_error(e: EvaluationError) -> ApiError {
+    let m = e.to_string();
+    match e {
+        EvaluationError::EpisodeRunning(_) => ApiError::new(StatusCode::CONFLICT, "episode_running", m),
+        EvaluationError::NoEpisode => ApiError::new(StatusCode::CONFLICT, "not_reset", m),
+        EvaluationError::Complete => ApiError::new(StatusCode::CONFLICT, "evaluation_complete", m),
+        EvaluationError::Env(e) => e.into(),
+    }
+}
+
+/// Opens a scored evaluation of one env id's suite (bearer token required).
+#[utoipa::path(post, path = "/v1/evaluations", request_body = CreateEvaluation,
+    responses((status = 201, body = EvaluationCreated), (status = 401, body = ApiError), (status = 404, body = ApiError),
+        (status = 422, body = ApiError), (status = 429, body = ApiError)),
+    security(("bearer" = [])))]
+pub async fn create_evaluation(
+    State(s): Shared,
+    headers: HeaderMap,
+    JsonBody(req): JsonBody<CreateEvaluation>,
+) -> Result<(StatusCode, Json<EvaluationCreated>), ApiError> {
+    let token_id = {
+        let s = s.clone();
+        blocking(move || authorize(&s, &headers)).await?
+    };
+    if req.episodes == 0 || req.episodes > SUITE_EPISODES {
+        return Err(
+            ApiError::unprocessable("bad_episodes", format!("episodes must be in 1..={SUITE_EPISODES}"))
+                .field("episodes")
+                .expected(format!("1..={SUITE_EPISODES}"), req.episodes.to_string()),
+        );
+    }
+    let name = req.controller_name.trim().to_string();
+    if name.is_empty() || name.len() > 80 {
+        return Err(
+            ApiError::unprocessable("bad_controller_name", "controller_name must be 1 to 80 characters")
+                .field("controller_name"),
+        );
+    }
+    let spec = spec_with(&req.env_id, None)?;
+    let secret = s.secret;
+    let (env_id, kind, episodes) = (req.env_id.clone(), req.suite, req.episodes);
+    let evaluation =
+        blocking(move || Evaluation::new(spec, Suite::of(&env_id, kind, &secret, episodes)).map_err(ApiError::from))
+            .await?;
+    let env = evaluation.env();
+    let created = EvaluationCreated {
+        evaluation_id: String::new(),
+        env_id: req.env_id.clone(),
+        spec_hash: format!("{:016x}", env.spec_hash()),
+        suite: req.suite,
+        episodes: req.episodes,
+        observation_space: Space::observation(env),
+        action_space: Space::action(env),
+        idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
+    };
+    let id = s.sessions.insert(Session {
+        envs: Envs::Evaluation(Box::new(Scored {
+            evaluation,
+            controller_name: name,
+            token_id,
+            started_at: crate::db::now(),
+            run_id: None,
+        })),
+        env_id: req.env_id,
+        steps: 0,
+    })?;
+    Ok((
+        StatusCode::CREATED,
+        Json(EvaluationCreated {
+            evaluation_id: format_id(id),
+            ..created
+        }),
+    ))
+}
+
+/// Where an evaluation stands.
+#[utoipa::path(get, path = "/v1/evaluations/{evaluation_id}", params(("evaluation_id" = String, Path)),
+    responses((status = 200, body = EvaluationStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
+pub async fn evaluation(
+    State(s): Shared,
+    Path(evaluation_id): Path<String>,
+) -> Result<Json<EvaluationStatus>, ApiError> {
+    let id = parse_id(&evaluation_id)?;
+    let session = s.sessions.get(id)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Evaluation)?;
+        let e = g.evaluation();
+        if e.evaluation.is_complete() && e.run_id.is_none() {
+            e.run_id = Some(store(&s, e)?);
+        }
+        let metrics: Vec<EpisodeMetrics> = e.evaluation.results().iter().map(|(m, _)| m.clone()).collect();
+        Ok(Json(EvaluationStatus {
+            evaluation_id: format_id(id),
+            env_id: e.evaluation.suite().env_id.clone(),
+            suite: e.evaluation.suite().kind,
+            controller_name: e.controller_name.clone(),
+            episodes: e.evaluation.suite().seeds.len(),
+            episodes_done: metrics.len(),
+            running: e.evaluation.running(),
+            status: if e.evaluation.is_complete() {
+                "complete"
+            } else if e.evaluation.running().is_some() {
+                "running"
+            } else {
+                "between_episodes"
+            },
+            aggregate: Aggregate::of(&metrics),
+            run_id: e.run_id,
+        }))
+    })
+    .await
+}
+
+/// Abandons an evaluation: nothing is stored. Deleting it again is not an error.
+#[utoipa::path(delete, path = "/v1/evaluations/{evaluation_id}", params(("evaluation_id" = String, Path)),
+    responses((status = 204), (status = 404, body = ApiError)))]
+pub async fn delete_evaluation(State(s): Shared, Path(evaluation_id): Path<String>) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&evaluation_id)?)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// Starts the suite's next episode on the seed the server holds.
+#[utoipa::path(post, path = "/v1/evaluations/{evaluation_id}/reset", params(("evaluation_id" = String, Path)),
+    responses((status = 200, body = EvaluationReset), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError)))]
+pub async fn reset_evaluation(
+    State(s): Shared,
+    Path(evaluation_id): Path<String>,
+) -> Result<Json<EvaluationReset>, ApiError> {
+    let session = s.sessions.get(parse_id(&evaluation_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Evaluation)?;
+        let e = &mut g.evaluation().evaluation;
+        let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
+        let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
+        Ok(Json(EvaluationReset {
+            obs: obs.vector(),
+            info,
+            episode,
+            seed,
+        }))
+    })
+    .await
+}
+
+/// Steps the running episode. The step that ends the last episode stores the run.
+#[utoipa::path(post, path = "/v1/evaluations/{evaluation_id}/step", params(("evaluation_id" = String, Path)),
+    request_body = EvaluationStepRequest,
+    responses((status = 200, body = EvaluationStep), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError), (status = 422, body = ApiError), (status = 503, body = ApiError)))]
+pub async fn step_evaluation(
+    State(s): Shared,
+    Path(evaluation_id): Path<String>,
+    JsonBody(req): JsonBody<EvaluationStepRequest>,
+) -> Result<Json<EvaluationStep>, ApiError> {
+    let session = s.sessions.get(parse_id(&evaluation_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Evaluation)?;
+        g.steps += 1;
+        let scored = g.evaluation();
+        let e = &mut scored.evaluation;
+        let n = e.env().action_bounds().len();
+        let action = super::wire::action(&req.action, n, "action")?;
+        let episode = e
+            .running()
+            .ok_or_else(|| evaluation_error(EvaluationError::NoEpisode))?;
+        let step = e.step(&action).map_err(evaluation_error)?;
+        let ended = step.terminated || step.truncated;
+        let metrics = ended.then(|| e.results().last().map(|(m, _)| m.clone())).flatten();
+        if e.is_complete() && scored.run_id.is_none() {
+            // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
+            scored.run_id = store(&s, scored).ok();
+        }
+        Ok(Json(EvaluationStep {
+            obs: step.obs.vector(),
+            reward: step.reward,
+            terminated: step.terminated,
+            truncated: step.truncated,
+            info: step.info,
+            episode,
+            metrics,
+            run_id: scored.run_id,
+        }))
+    })
+    .await
+}
+
+/// Writes the complete run (one transaction).
+fn store(s: &AppState, scored: &Scored) -> Result<i64, ApiError> {
+    let e = &scored.evaluation;
+    s.db()
+        .insert_run(&crate::db::NewRun {
+            spec_hash: format!("{:016x}", e.env().spec_hash()),
+            controller: scored.controller_name.clone(),
+            controller_kind: "external",
+            controller_config: serde_json::json!({ "via": "POST /v1/evaluations" }),
+            suite: e.suite(),
+            results: e.results(),
+            token_id: Some(scored.token_id),
+            started_at: scored.started_at,
+        })
+        .map_err(store_error)
+}

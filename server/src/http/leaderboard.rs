@@ -1,0 +1,198 @@
+//! Reading the leaderboard: runs per env id, one run with its episodes, and one public episode
+//! replayed for its plots (the run page of the web page at /).
+
+use super::AppState;
+use super::error::ApiError;
+use super::evaluations::store_error;
+use super::routes::blocking;
+use crate::db::{EpisodeRow, RunRow};
+use axum::Json;
+use axum::extract::{Path, Query, State};
+use axum::http::{StatusCode, header};
+use axum::response::{Html, IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use servoarena_env::eval::{Builtin, Recorded, ReplayStep, SuiteKind, replay};
+use servoarena_env::task::{Controller, make_spec};
+use std::sync::Arc;
+use utoipa::{IntoParams, ToSchema};
+
+type Shared = State<Arc<AppState>>;
+
+#[derive(Clone, Debug, Deserialize, IntoParams)]
+pub struct LeaderboardQuery {
+    /// Only this env id.
+    pub env_id: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct Leaderboard {
+    /// Complete runs, best first per env id: success rate, then the IQM of steps.
+    pub runs: Vec<RunRow>,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct RunDetail {
+    pub run: RunRow,
+    /// The built-in's law, or what an external controller declared.
+    #[schema(value_type = Object)]
+    pub controller_config: serde_json::Value,
+    pub episodes: Vec<EpisodeRow>,
+}
+
+#[derive(Clone, Debug, Serialize, ToSchema)]
+pub struct EpisodeReplay {
+    pub run_id: i64,
+    pub episode: usize,
+    pub seed: u64,
+    pub steps: Vec<ReplayStep>,
+}
+
+/// Complete runs (no partial run is ever listed).
+#[utoipa::path(get, path = "/v1/leaderboard", params(LeaderboardQuery),
+    responses((status = 200, body = Leaderboard), (status = 404, body = ApiError)))]
+pub async fn leaderboard(State(s): Shared, Query(q): Query<LeaderboardQuery>) -> Result<Json<Leaderboard>, ApiError> {
+    if let Some(id) = &q.env_id
+        && !s.envs.iter().any(|e| &e.id == id)
+    {
+        return Err(
+            ApiError::not_found("unknown_env", format!("unknown env id {id:?}; GET /v1/envs lists them"))
+                .field("env_id"),
+        );
+    }
+    blocking(move || {
+        let runs = s.db().leaderboard(q.env_id.as_deref()).map_err(store_error)?;
+        Ok(Json(Leaderboard { runs }))
+    })
+    .await
+}
+
+fn unknown_run(id: i64) -> ApiError {
+    ApiError::not_found("unknown_run", format!("no run {id}"))
+}
+
+/// One run: aggregates, controller config and every episode's metrics (seeds only on the
+/// public suite).
+#[utoipa::path(get, path = "/v1/runs/{run_id}", params(("run_id" = i64, Path)),
+    responses((status = 200, body = RunDetail), (status = 404, body = ApiError)))]
+pub async fn run(State(s): Shared, Path(run_id): Path<i64>) -> Result<Json<RunDetail>, ApiError> {
+    blocking(move || {
+        let (run, controller_config, episodes) = s
+            .db()
+            .run(run_id)
+            .map_err(store_error)?
+            .ok_or_else(|| unknown_run(run_id))?;
+        Ok(Json(RunDetail {
+            run,
+            controller_config,
+            episodes,
+        }))
+    })
+    .await
+}
+
+/// Replays one episode of a run on the public suite. Hidden-suite episodes are not replayed: their
+/// trajectories would give their initial poses away.
+fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, ApiError> {
+    let input = s
+        .db()
+        .replay_input(run_id, episode)
+        .map_err(store_error)?
+        .ok_or_else(|| ApiError::not_found("unknown_episode", format!("no episode {episode} in run {run_id}")))?;
+    if input.suite == SuiteKind::Hidden {
+        return Err(ApiError::new(
+            StatusCode::FORBIDDEN,
+            "hidden_suite",
+            "episodes of the hidden suite are not replayed",
+        ));
+    }
+    let spec = make_spec(&input.env_id).map_err(|_| unknown_run(run_id))?;
+    if format!("{:016x}", spec.hash()) != input.spec_hash {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "spec_changed",
+            "this server's spec of the env differs from the run's: it cannot replay it",
+        ));
+    }
+    let mut controller: Box<dyn Controller> = match input.actions {
+        Some(actions) => Box::new(Recorded::new(actions)),
+        None => serde_json::from_value::<Builtin>(input.controller_config)
+            .map_err(|_| {
+                ApiError::new(
+                    StatusCode::CONFLICT,
+                    "not_replayable",
+                    "the run kept neither actions nor a built-in",
+                )
+            })?
+            .controller(),
+    };
+    let steps = replay(&spec, input.seed, controller.as_mut()).map_err(ApiError::from)?;
+    Ok(EpisodeReplay {
+        run_id,
+        episode,
+        seed: input.seed,
+        steps,
+    })
+}
+
+/// One public episode replayed step by step: s - s*, actions, the camera in the desired frame.
+#[utoipa::path(get, path = "/v1/runs/{run_id}/episodes/{episode}", params(("run_id" = i64, Path), ("episode" = usize, Path)),
+    responses((status = 200, body = EpisodeReplay), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
+pub async fn episode(
+    State(s): Shared,
+    Path((run_id, episode)): Path<(i64, usize)>,
+) -> Result<Json<EpisodeReplay>, ApiError> {
+    blocking(move || replayed(&s, run_id, episode).map(Json)).await
+}
+
+/// A figure of one public episode: `error` (s - s*), `velocity` (the actions) or `trajectory`
+/// (the camera in the desired frame, 3-D), as PNG.
+#[utoipa::path(get, path = "/v1/runs/{run_id}/episodes/{episode}/{figure}",
+    params(("run_id" = i64, Path), ("episode" = usize, Path), ("figure" = String, Path, description = "error.png, velocity.png or trajectory.png")),
+    responses((status = 200, content_type = "image/png"), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
+pub async fn figure(
+    State(s): Shared,
+    Path((run_id, episode, figure)): Path<(i64, usize, String)>,
+) -> Result<Response, ApiError> {
+    let kind = figure
+        .strip_suffix(".png")
+        .filter(|k| ["error", "velocity", "trajectory"].contains(k))
+        .ok_or_else(|| ApiError::not_found("unknown_figure", "figures: error.png, velocity.png, trajectory.png"))?
+        .to_string();
+    let png = blocking(move || {
+        let r = replayed(&s, run_id, episode)?;
+        let title = format!("run {run_id}, episode {episode}");
+        let failed = |e: Box<dyn std::error::Error>| {
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "plot_failed", e.to_string())
+        };
+        let columns = |f: fn(&ReplayStep) -> &[f64], names: &[&str]| -> Vec<(String, Vec<f64>)> {
+            let dim = r.steps.iter().map(|s| f(s).len()).max().unwrap_or(0);
+            (0..dim)
+                .map(|i| {
+                    let name = names.get(i).map_or_else(|| format!("e{i}"), |n| n.to_string());
+                    (name, r.steps.iter().filter_map(|s| f(s).get(i).copied()).collect())
+                })
+                .collect()
+        };
+        match kind.as_str() {
+            "error" => crate::plot::curves(&format!("{title}: s - s*"), "error", &columns(|s| &s.error, &[]), false),
+            "velocity" => crate::plot::curves(
+                &format!("{title}: action"),
+                "m/s, rad/s",
+                &columns(|s| &s.action, &["vx", "vy", "vz", "wx", "wy", "wz"]),
+                false,
+            ),
+            _ => crate::plot::trajectory(
+                &format!("{title}: camera in the desired frame (m)"),
+                &[("camera".into(), r.steps.iter().map(|s| s.camera).collect())],
+            ),
+        }
+        .map_err(failed)
+    })
+    .await?;
+    Ok(([(header::CONTENT_TYPE, "image/png")], png).into_response())
+}
+
+/// The leaderboard page: a sortable table per env id and a run page with plots.
+pub async fn page() -> Html<&'static str> {
+    Html(include_str!("web/index.html"))
+}
