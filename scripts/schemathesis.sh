@@ -9,9 +9,13 @@ VENV="${ST_VENV:-target/st-venv}"
 "$VENV/bin/python" -c 'import schemathesis' 2>/dev/null || "$VENV/bin/pip" install -q "schemathesis>=4,<5"
 
 out="$(mktemp)"
-./target/release/servoarena serve --bind 127.0.0.1:0 > "$out" 2> /dev/null &
+db="$(mktemp -d)"
+# One stored run, so that the run, episode and figure routes have something to find.
+./target/release/servoarena eval --env ThreePoints-FreeCamera-v1 --controller s_sp --episodes 3 \
+    --db "$db/servoarena.db" > /dev/null
+./target/release/servoarena serve --bind 127.0.0.1:0 --db "$db/servoarena.db" > "$out" 2> /dev/null &
 server=$!
-trap 'kill $server 2> /dev/null || true; rm -f "$out"' EXIT
+trap 'kill $server 2> /dev/null || true; rm -rf "$out" "$db"' EXIT
 for _ in $(seq 100); do grep -q listening "$out" && break; sleep 0.1; done
 url="$(awk '{print $NF}' "$out")"
 

@@ -12,9 +12,15 @@ BINARY = os.environ.get("SERVOARENA_BIN", os.path.join(ROOT, "target", "release"
 
 
 @pytest.fixture(scope="session")
-def server_url():
+def server_db(tmp_path_factory):
+    """The leaderboard database of the session's server."""
+    return str(tmp_path_factory.mktemp("db") / "servoarena.db")
+
+
+@pytest.fixture(scope="session")
+def server_url(server_db):
     proc = subprocess.Popen(
-        [BINARY, "serve", "--bind", "127.0.0.1:0"],
+        [BINARY, "serve", "--bind", "127.0.0.1:0", "--db", server_db],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env={**os.environ, "RUST_LOG": "warn"},

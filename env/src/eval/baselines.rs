@@ -121,7 +121,9 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
         TargetSpec::FourPoints { .. } | TargetSpec::Points { .. } => {
             vec![(FeatureSet::SPp { n: None }, true), (FeatureSet::Pbvs, false)]
         }
-        TargetSpec::Sphere { .. } => vec![(FeatureSet::S, false), (FeatureSet::SP, false)],
+        // s_p = (rho, theta, s_z) is undefined on the optical axis (T-RO 2009 §IV-B), where
+        // every registered desired image puts the ball: it does not apply to these envs.
+        TargetSpec::Sphere { .. } => vec![(FeatureSet::S, false)],
         TargetSpec::CcTarget { .. } => vec![
             (FeatureSet::SCc, false),
             (FeatureSet::SN { marks: Marks::Tangent }, false),

@@ -66,15 +66,26 @@ pub async fn leaderboard(State(s): Shared, Query(q): Query<LeaderboardQuery>) ->
     .await
 }
 
-fn unknown_run(id: i64) -> ApiError {
+fn unknown_run(id: impl std::fmt::Display) -> ApiError {
     ApiError::not_found("unknown_run", format!("no run {id}"))
+}
+
+/// Ids in paths are parsed here, so that a malformed one is a JSON 404 like an unknown one.
+fn run_id(text: &str) -> Result<i64, ApiError> {
+    text.parse().map_err(|_| unknown_run(format!("{text:?}")))
+}
+
+fn episode_index(run: i64, text: &str) -> Result<usize, ApiError> {
+    text.parse()
+        .map_err(|_| ApiError::not_found("unknown_episode", format!("no episode {text:?} in run {run}")))
 }
 
 /// One run: aggregates, controller config and every episode's metrics (seeds only on the
 /// public suite).
 #[utoipa::path(get, path = "/v1/runs/{run_id}", params(("run_id" = i64, Path)),
     responses((status = 200, body = RunDetail), (status = 404, body = ApiError)))]
-pub async fn run(State(s): Shared, Path(run_id): Path<i64>) -> Result<Json<RunDetail>, ApiError> {
+pub async fn run(State(s): Shared, Path(run): Path<String>) -> Result<Json<RunDetail>, ApiError> {
+    let run_id = run_id(&run)?;
     blocking(move || {
         let (run, controller_config, episodes) = s
             .db()
@@ -135,7 +146,7 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
 }
 
 /// One public episode replayed step by step: s - s*, actions, the camera in the desired frame.
-#[utoipa::path(get, path = "/v1/runs/{run_id}/episodes/{episode}", params(("run_id" = i64, Path), ("episode" = usize, Path)),
+#[utoipa::path(get, path = "/v1/runs/{run_id}/episodes/{episode}", params(("run_id" = i64, Path), ("episode" = u32, Path)),
     responses((status = 200, body = EpisodeReplay), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn episode(
     State(s): Shared,
@@ -147,7 +158,7 @@ pub async fn episode(
 /// A figure of one public episode: `error` (s - s*), `velocity` (the actions) or `trajectory`
 /// (the camera in the desired frame, 3-D), as PNG.
 #[utoipa::path(get, path = "/v1/runs/{run_id}/episodes/{episode}/{figure}",
-    params(("run_id" = i64, Path), ("episode" = usize, Path), ("figure" = String, Path, description = "error.png, velocity.png or trajectory.png")),
+    params(("run_id" = i64, Path), ("episode" = u32, Path), ("figure" = String, Path, description = "error.png, velocity.png or trajectory.png")),
     responses((status = 200, content_type = "image/png"), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn figure(
     State(s): Shared,

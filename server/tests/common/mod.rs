@@ -12,10 +12,17 @@ pub struct Server {
 }
 
 impl Server {
-    /// Starts the binary on a free port with extra `serve` flags.
+    /// Starts the binary on a free port with extra `serve` flags (an in-memory leaderboard
+    /// database unless they name one).
     pub fn start(flags: &[&str]) -> Self {
+        let db: &[&str] = if flags.contains(&"--db") {
+            &[]
+        } else {
+            &["--db", ":memory:"]
+        };
         let mut child = Command::new(env!("CARGO_BIN_EXE_servoarena"))
             .args(["serve", "--bind", "127.0.0.1:0"])
+            .args(db)
             .args(flags)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())

@@ -5,7 +5,9 @@
 - ``servoarena.remote(url, env_id, **config)``: the same env on a servoarena server, over HTTP;
 - ``servoarena.make_vec(env_id, num_envs, autoreset_mode=..., url=None)``: a gymnasium
   ``VectorEnv``, in-process or on the server's batch API;
-- ``servoarena.baseline(name, env)``: a built-in servo law as a policy.
+- ``servoarena.baseline(name, env)``: a built-in servo law as a policy;
+- ``servoarena.evaluate(policy, env_id, url=..., token=..., controller_name=...)``: a policy
+  through a server-scored evaluation suite, onto the server's leaderboard.
 
 Every env id is registered with gymnasium as ``servoarena/<env id>``, with a vector entry point:
 ``gymnasium.make("servoarena/ThreePoints-Arm-v1")``, ``gymnasium.make_vec(..., num_envs=4)``.
@@ -14,6 +16,7 @@ Every env id is registered with gymnasium as ``servoarena/<env id>``, with a vec
 from ._native import env_ids
 from .baseline import Baseline, baseline
 from .env import ServoArenaEnv, make, remote
+from .evaluate import evaluate
 from .vector import ServoArenaVectorEnv, make_vec
 
 __all__ = [
@@ -22,6 +25,7 @@ __all__ = [
     "ServoArenaVectorEnv",
     "baseline",
     "env_ids",
+    "evaluate",
     "make",
     "make_vec",
     "remote",

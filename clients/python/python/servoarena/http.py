@@ -20,7 +20,7 @@ class RemoteError(Exception):
 
 
 class RemoteValueError(RemoteError, ValueError):
-    """Refused input (400, 404, 413, 415, 422): nothing changed on the server."""
+    """Refused input (400, 401, 404, 413, 415, 422): nothing changed on the server."""
 
 
 class RemoteStateError(RemoteError, RuntimeError):
@@ -30,13 +30,14 @@ class RemoteStateError(RemoteError, RuntimeError):
 class Client:
     """JSON over one persistent HTTP/1.1 connection; reconnects once if the server closed it."""
 
-    def __init__(self, url, timeout=30.0):
+    def __init__(self, url, timeout=30.0, token=None):
         parts = urllib.parse.urlsplit(url if "//" in url else f"http://{url}")
         if parts.scheme != "http":
             raise ValueError(f"only http:// URLs are supported, got {url!r}")
         self.host, self.port = parts.hostname, parts.port or 80
         self.prefix = parts.path.rstrip("/")
         self.timeout = timeout
+        self._auth = {"Authorization": f"Bearer {token}"} if token else {}
         self._conn = None
 
     def _connection(self):
@@ -48,6 +49,7 @@ class Client:
         """The decoded JSON answer (None for 204); a RemoteError for any 4xx or 5xx."""
         data = None if body is None else json.dumps(body).encode()
         headers = {"Content-Type": "application/json"} if data is not None else {}
+        headers.update(self._auth)
         for attempt in (0, 1):
             conn = self._connection()
             try:

@@ -1,0 +1,68 @@
+"""Scored evaluations on a servoarena server: the server picks every episode's seed and keeps the
+score, the client only sends actions. The run lands on the server's leaderboard when the last
+episode ends; an evaluation abandoned half-way stores nothing."""
+
+import numpy as np
+
+from .http import Client, RemoteError, _info, _obs
+
+
+def evaluate(
+    policy,
+    env_id,
+    *,
+    url,
+    token,
+    controller_name,
+    suite="public",
+    episodes=100,
+    normalize_actions=False,
+    on_reset=None,
+):
+    """Runs ``policy(obs, info) -> action`` through ``episodes`` episodes of ``env_id``'s suite
+    (``"public"`` or ``"hidden"``) on the server at ``url``, with the bearer ``token`` that
+    ``servoarena token create`` printed, and returns the stored run as ``GET /v1/runs/{id}`` gives
+    it (``run``, ``controller_config``, ``episodes``).
+
+    Actions are in the env's physical units, or in [-1, 1] with ``normalize_actions=True``.
+    ``on_reset(episode, seed, obs, info)`` is called when each episode starts (``seed`` is None on
+    the hidden suite). An exception from the policy abandons the evaluation (nothing is stored).
+    """
+    client = Client(url, token=token)
+    try:
+        created = client.request(
+            "POST",
+            "/v1/evaluations",
+            {"env_id": env_id, "suite": suite, "controller_name": controller_name, "episodes": episodes},
+        )
+    except BaseException:
+        client.close()
+        raise
+    path = f"/v1/evaluations/{created['evaluation_id']}"
+    high = np.asarray(created["action_space"]["high"], dtype=np.float64)
+    try:
+        for _ in range(created["episodes"]):
+            r = client.request("POST", f"{path}/reset")
+            obs, info = _obs(r["obs"]), _info(r["info"])
+            if on_reset is not None:
+                on_reset(r["episode"], r["seed"], obs, info)
+            while True:
+                a = np.asarray(policy(obs, info), dtype=np.float64).reshape(-1)
+                if normalize_actions:
+                    a = np.clip(a, -1.0, 1.0) * high
+                s = client.request("POST", f"{path}/step", {"action": [float(x) for x in a]})
+                obs, info = _obs(s["obs"]), _info(s["info"])
+                if s["terminated"] or s["truncated"]:
+                    break
+        run_id = client.request("GET", path)["run_id"]
+        if run_id is None:
+            raise RuntimeError("the evaluation finished but the server could not store the run; retry GET " + path)
+        return client.request("GET", f"/v1/runs/{run_id}")
+    except BaseException:
+        try:
+            client.request("DELETE", path)
+        except RemoteError:
+            pass
+        raise
+    finally:
+        client.close()
