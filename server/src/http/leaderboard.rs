@@ -150,8 +150,10 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
     responses((status = 200, body = EpisodeReplay), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn episode(
     State(s): Shared,
-    Path((run_id, episode)): Path<(i64, usize)>,
+    Path((run, episode)): Path<(String, String)>,
 ) -> Result<Json<EpisodeReplay>, ApiError> {
+    let run_id = run_id(&run)?;
+    let episode = episode_index(run_id, &episode)?;
     blocking(move || replayed(&s, run_id, episode).map(Json)).await
 }
 
@@ -162,8 +164,10 @@ pub async fn episode(
     responses((status = 200, content_type = "image/png"), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn figure(
     State(s): Shared,
-    Path((run_id, episode, figure)): Path<(i64, usize, String)>,
+    Path((run, episode, figure)): Path<(String, String, String)>,
 ) -> Result<Response, ApiError> {
+    let run_id = run_id(&run)?;
+    let episode = episode_index(run_id, &episode)?;
     let kind = figure
         .strip_suffix(".png")
         .filter(|k| ["error", "velocity", "trajectory"].contains(k))

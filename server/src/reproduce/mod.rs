@@ -74,7 +74,7 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             .collect();
         let name = format!("errors-{label}.png");
         std::fs::write(
-            &dir.join(&name),
+            dir.join(&name),
             plot::curves(&format!("{}: errors on {label}", case.figure), "e", &errors, false)?,
         )?;
         names.push(name);
@@ -86,7 +86,7 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             .collect();
         let name = format!("velocities-{label}.png");
         std::fs::write(
-            &dir.join(&name),
+            dir.join(&name),
             plot::curves(
                 &format!("{}: camera velocities, {label} (m/s, rad/s)", case.figure),
                 "v",
@@ -102,7 +102,7 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             )];
             let name = format!("cond-lv-{label}.png");
             std::fs::write(
-                &dir.join(&name),
+                dir.join(&name),
                 plot::curves(&format!("{}: cond(L_v), {label}", case.figure), "cond", &cond, false)?,
             )?;
             names.push(name);

@@ -115,6 +115,26 @@ impl Client {
         Self::read(self.agent.post(format!("{}{path}", self.base)).send_json(body).unwrap())
     }
 
+    /// A POST with `Authorization: <auth>` (None: no header).
+    pub fn post_auth(&self, path: &str, auth: Option<&str>, body: &Value) -> (u16, Value) {
+        let mut r = self.agent.post(format!("{}{path}", self.base));
+        if let Some(a) = auth {
+            r = r.header("authorization", a);
+        }
+        Self::read(r.send_json(body).unwrap())
+    }
+
+    /// The status, content type and raw body of a GET.
+    pub fn get_bytes(&self, path: &str) -> (u16, String, Vec<u8>) {
+        let mut r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        let kind = r
+            .headers()
+            .get("content-type")
+            .map(|v| v.to_str().unwrap().to_string())
+            .unwrap_or_default();
+        (r.status().as_u16(), kind, r.body_mut().read_to_vec().unwrap())
+    }
+
     /// A body sent as is, with a content type (or none).
     pub fn post_raw(&self, path: &str, content_type: Option<&str>, body: &[u8]) -> (u16, Value) {
         let mut r = self.agent.post(format!("{}{path}", self.base));

@@ -1,0 +1,97 @@
+"""Scored evaluations from Python: a built-in law driven through the server's evaluation session
+scores exactly as the same law evaluated in-process by `servoarena eval`; tokens are required;
+an abandoned evaluation stores nothing."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import servoarena
+from servoarena.http import Client, RemoteValueError
+
+from conftest import BINARY
+
+
+def cli(db, *args):
+    return subprocess.run([BINARY, *args, "--db", db], check=True, capture_output=True, text=True).stdout
+
+
+@pytest.fixture(scope="module")
+def token(server_db, server_url):
+    return json.loads(cli(server_db, "token", "create", "--name", "pytest-evaluate"))["token"]
+
+
+def runs(url):
+    return Client(url).request("GET", "/v1/info")["leaderboard_runs"]
+
+
+@pytest.mark.parametrize("env_id, law", [("ThreePoints-Arm-v1", "s_pp/mean"), ("CCTarget-FreeCamera-v1", "default")])
+def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, server_db, token, env_id, law):
+    # The policy steps a local env beside the server's, on the public seeds the server announces,
+    # and sends the built-in law's actions: the server must see the same episodes.
+    local = servoarena.make(env_id, normalize_actions=False)
+    policy_law = servoarena.baseline(law, local)
+    state = {"resets": 0}
+
+    def on_reset(episode, seed, obs, info):
+        assert seed == 1_000_000 + episode
+        local_obs, _ = local.reset(seed=seed)
+        assert np.array_equal(local_obs, obs)
+        state["obs"], state["resets"] = local_obs, state["resets"] + 1
+
+    def policy(obs, info):
+        assert np.array_equal(obs, state["obs"])
+        action = policy_law(state["obs"])
+        state["obs"] = local.step(action)[0]
+        return action
+
+    result = servoarena.evaluate(
+        policy, env_id, url=server_url, token=token, controller_name=f"python {law}", episodes=5, on_reset=on_reset
+    )
+    assert state["resets"] == 5
+    expected = json.loads(cli(server_db, "eval", "--json", "--env", env_id, "--controller", law, "--episodes", "5"))
+    assert result["run"]["aggregate"] == expected["aggregate"]
+    assert result["run"]["controller"] == f"python {law}"
+    assert result["run"]["controller_kind"] == "external"
+    assert len(result["episodes"]) == 5
+    for got, want in zip(result["episodes"], expected["episodes"]):
+        got = dict(got)
+        assert got.pop("seed") == 1_000_000 + got["episode"]
+        assert got == want
+    assert result["run"]["aggregate"]["successes"] >= 4
+
+
+def test_normalised_actions_are_scaled_to_the_action_space(server_url, token):
+    zero = lambda obs, info: np.zeros(6, dtype=np.float32)  # noqa: E731
+    result = servoarena.evaluate(
+        zero, "Sphere-FreeCamera-v1", url=server_url, token=token, controller_name="zero", episodes=1,
+        normalize_actions=True,
+    )
+    assert result["episodes"][0]["path_length"] == 0.0
+    assert result["episodes"][0]["reason"] == "time_limit"
+
+
+def test_no_token_a_bad_token_and_a_failing_policy_store_nothing(server_url, token):
+    before = runs(server_url)
+    open_before = Client(server_url).request("GET", "/v1/info")["sessions"]
+    for bad in (None, "sa_not_a_token"):
+        with pytest.raises(RemoteValueError) as e:
+            servoarena.evaluate(lambda o, i: np.zeros(6), "Sphere-FreeCamera-v1", url=server_url, token=bad,
+                                controller_name="x", episodes=1)
+        assert (e.value.status, e.value.code) == (401, "unauthorized")
+    calls = []
+
+    def broken(obs, info):
+        calls.append(1)
+        if len(calls) > 3:
+            raise KeyError("the policy broke")
+        return np.zeros(6)
+
+    with pytest.raises(KeyError):
+        servoarena.evaluate(broken, "Sphere-FreeCamera-v1", url=server_url, token=token, controller_name="broken",
+                            episodes=2)
+    assert runs(server_url) == before
+    # The abandoned evaluation was deleted, not left open.
+    assert Client(server_url).request("GET", "/v1/info")["sessions"] == open_before

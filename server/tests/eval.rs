@@ -1,0 +1,620 @@
+//! The benchmark end to end: `servoarena eval` and `token` against a real SQLite file, scored
+//! evaluation sessions over real HTTP (tokens, misuse, equality with the in-process runner), a
+//! policy behind a URL, SIGKILL in the middle of an eval, and the leaderboard routes.
+
+mod common;
+
+use common::{Client, Server};
+use rusqlite::Connection;
+use serde_json::{Value, json};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_servoarena");
+
+fn temp_db(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("servoarena-eval-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join("servoarena.db")
+}
+
+/// `servoarena <args> --db <db>`: its stdout, after checking it succeeded.
+fn cli(db: &Path, args: &[&str]) -> String {
+    let out = Command::new(BIN).args(args).arg("--db").arg(db).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The JSON lines of `eval --json`.
+fn eval_json(db: &Path, args: &[&str]) -> Vec<Value> {
+    let mut all = vec!["eval", "--json"];
+    all.extend_from_slice(args);
+    cli(db, &all)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn token(db: &Path, name: &str) -> String {
+    let out: Value = serde_json::from_str(&cli(db, &["token", "create", "--name", name])).unwrap();
+    out["token"].as_str().unwrap().to_string()
+}
+
+/// Every run in the file is whole: as many episode rows as it declares, none orphaned.
+fn check_consistent(db: &Path) -> usize {
+    let c = Connection::open(db).unwrap();
+    let ok: String = c.query_row("PRAGMA integrity_check", [], |r| r.get(0)).unwrap();
+    assert_eq!(ok, "ok");
+    let partial: i64 = c
+        .query_row(
+            "SELECT COUNT(*) FROM runs r WHERE r.episodes != (SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id)",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(partial, 0, "a run without all its episodes is visible");
+    let orphans: i64 = c
+        .query_row(
+            "SELECT COUNT(*) FROM episodes WHERE run_id NOT IN (SELECT id FROM runs)",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(orphans, 0);
+    c.query_row("SELECT COUNT(*) FROM runs", [], |r| r.get::<_, i64>(0))
+        .unwrap() as usize
+}
+
+#[test]
+fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
+    let db = temp_db("twice");
+    let args = [
+        "--env",
+        "ThreePoints-Arm-v1",
+        "--controller",
+        "s_sp",
+        "--episodes",
+        "12",
+    ];
+    let a = eval_json(&db, &args);
+    let b = eval_json(&db, &args);
+    assert_eq!((a.len(), b.len()), (1, 1));
+    assert_eq!(a[0]["aggregate"], b[0]["aggregate"]);
+    assert_eq!(a[0]["episodes"], b[0]["episodes"]);
+    assert_eq!((a[0]["run_id"].as_i64(), b[0]["run_id"].as_i64()), (Some(1), Some(2)));
+    assert!(a[0]["aggregate"]["success_rate"].as_f64().unwrap() > 0.9);
+    // The hidden suite is other episodes, drawn from the database's secret.
+    let h = eval_json(&db, &[&args[..4], &["--episodes", "12", "--suite", "hidden"]].concat());
+    assert_ne!(h[0]["episodes"], a[0]["episodes"]);
+    assert_eq!(check_consistent(&db), 3);
+    let c = Connection::open(&db).unwrap();
+    let (seeds, version): (String, i64) = c
+        .query_row(
+            "SELECT seeds, (SELECT user_version FROM pragma_user_version) FROM runs WHERE id = 1",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    let seeds: Vec<u64> = serde_json::from_str(&seeds).unwrap();
+    assert_eq!(seeds, (1_000_000..1_000_012).collect::<Vec<u64>>());
+    assert_eq!(version, 1, "one migration applied");
+    // The table names every run.
+    let table = cli(
+        &db,
+        &[
+            "eval",
+            "--env",
+            "Sphere-FreeCamera-v1",
+            "--controller",
+            "s",
+            "--episodes",
+            "5",
+        ],
+    );
+    assert!(table.lines().next().unwrap().starts_with("env"), "{table}");
+    assert!(
+        table.contains("Sphere-FreeCamera-v1") && table.contains(" 4"),
+        "{table}"
+    );
+    // Bad requests are refused before anything runs.
+    for bad in [
+        &["eval", "--env", "Nope-v1", "--controller", "s"][..],
+        &["eval", "--env", "Sphere-FreeCamera-v1", "--controller", "nope"],
+        &[
+            "eval",
+            "--env",
+            "Sphere-FreeCamera-v1",
+            "--controller",
+            "s",
+            "--episodes",
+            "0",
+        ],
+        &["eval", "--env", "Sphere-FreeCamera-v1"],
+    ] {
+        let out = Command::new(BIN).args(bad).arg("--db").arg(&db).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("error"), "{bad:?}");
+    }
+    assert_eq!(check_consistent(&db), 4);
+}
+
+#[test]
+fn sigkill_in_the_middle_of_an_eval_leaves_no_partial_run() {
+    let db = temp_db("sigkill");
+    cli(
+        &db,
+        &[
+            "eval",
+            "--env",
+            "ThreePoints-FreeCamera-v1",
+            "--controller",
+            "s_sp",
+            "--episodes",
+            "5",
+        ],
+    );
+    let mut seen = 1;
+    for (i, wait_ms) in [150u64, 400, 900, 1500, 2500].into_iter().enumerate() {
+        let mut child = Command::new(BIN)
+            .args([
+                "eval",
+                "--json",
+                "--all-baselines",
+                "--env",
+                "CCTarget-ArmDynamic-v1",
+                "--db",
+            ])
+            .arg(&db)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(wait_ms));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let mut printed = String::new();
+        child.stdout.take().unwrap().read_to_string(&mut printed).unwrap();
+        let runs = check_consistent(&db);
+        // Every run it reported is there, and nothing else.
+        let reported = printed.lines().filter(|l| l.starts_with('{')).count();
+        assert!(
+            runs == seen + reported || runs == seen + reported + 1,
+            "kill {i}: {runs} {seen} {reported}"
+        );
+        seen = runs;
+    }
+}
+
+fn start_evaluation(c: &Client, auth: Option<&str>, body: &Value) -> (u16, Value) {
+    c.post_auth("/v1/evaluations", auth, body)
+}
+
+/// Plays every episode of an evaluation with zero actions; the final step's body.
+fn play_zero(c: &Client, id: &str, episodes: usize) -> Value {
+    let mut last = Value::Null;
+    for k in 0..episodes {
+        let (s, r) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+        assert_eq!(s, 200, "{r}");
+        assert_eq!(r["episode"], k);
+        loop {
+            let (s, r) = c.post(&format!("/v1/evaluations/{id}/step"), &json!({ "action": zeros(6) }));
+            assert_eq!(s, 200, "{r}");
+            if r["terminated"] == true || r["truncated"] == true {
+                assert_eq!(r["metrics"]["episode"], k);
+                last = r;
+                break;
+            }
+            assert!(r["metrics"].is_null());
+        }
+    }
+    last
+}
+
+#[test]
+fn tokens_guard_scored_evaluations_and_the_session_scores_like_the_cli() {
+    let db = temp_db("tokens");
+    let good = token(&db, "alice");
+    let other = token(&db, "bob");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let body = json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "zero over http", "episodes": 2 });
+    for auth in [
+        None,
+        Some("Bearer sa_wrong"),
+        Some(format!("Basic {good}").as_str()),
+        Some("Bearer "),
+    ] {
+        let (s, r) = start_evaluation(&c, auth, &body);
+        assert_eq!((s, r["code"].as_str()), (401, Some("unauthorized")), "{auth:?}: {r}");
+    }
+    assert_eq!(
+        c.header("/v1/evaluations/00000000000000000000000000000000", "www-authenticate"),
+        None,
+        "only a 401 asks for credentials"
+    );
+    let (s, created) = start_evaluation(&c, Some(&format!("Bearer {good}")), &body);
+    assert_eq!(s, 201, "{created}");
+    let id = created["evaluation_id"].as_str().unwrap().to_string();
+    let last = play_zero(&c, &id, 2);
+    let run_id = last["run_id"].as_i64().expect("the last step stores the run");
+    let (_, status) = c.get(&format!("/v1/evaluations/{id}"));
+    assert_eq!(
+        (status["status"].as_str(), status["run_id"].as_i64()),
+        (Some("complete"), Some(run_id))
+    );
+    // The same metrics as the built-in zero controller evaluated in-process.
+    let cli_run = eval_json(
+        &db,
+        &[
+            "--env",
+            "Sphere-FreeCamera-v1",
+            "--controller",
+            "zero",
+            "--episodes",
+            "2",
+        ],
+    );
+    let (_, run) = c.get(&format!("/v1/runs/{run_id}"));
+    assert_eq!(run["run"]["aggregate"], cli_run[0]["aggregate"]);
+    for (a, b) in run["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(cli_run[0]["episodes"].as_array().unwrap())
+    {
+        let mut a = a.clone();
+        assert_eq!(
+            a.as_object_mut().unwrap().remove("seed"),
+            Some(json!(a["episode"].as_u64().unwrap() + 1_000_000))
+        );
+        assert_eq!(&a, b);
+    }
+    assert_eq!(run["run"]["controller"], "zero over http");
+    assert_eq!(run["run"]["controller_kind"], "external");
+    // Its episodes replay from the stored actions to the scored end.
+    let (s, replay) = c.get(&format!("/v1/runs/{run_id}/episodes/1"));
+    assert_eq!(s, 200, "{replay}");
+    let steps = replay["steps"].as_array().unwrap();
+    assert_eq!(steps.len() as u64, run["episodes"][1]["steps"].as_u64().unwrap() + 1);
+    let e2 = steps.last().unwrap()["e2"].as_f64().unwrap();
+    assert_eq!(e2.sqrt(), run["episodes"][1]["final_feature_error"].as_f64().unwrap());
+    // A revoked token stops working; the other one still works.
+    cli(&db, &["token", "revoke", "alice"]);
+    let (s, _) = start_evaluation(&c, Some(&format!("Bearer {good}")), &body);
+    assert_eq!(s, 401);
+    let (s, r) = start_evaluation(&c, Some(&format!("Bearer {other}")), &body);
+    assert_eq!(s, 201, "{r}");
+    let list = cli(&db, &["token", "list"]);
+    assert!(!list.contains("sa_"), "tokens are never listed: {list}");
+    assert_eq!(list.lines().count(), 2);
+    // Refused starts stored nothing: the HTTP run and the CLI run only.
+    assert_eq!(check_consistent(&db), 2);
+    let (_, info) = c.get("/v1/info");
+    assert_eq!(info["leaderboard_runs"], 2);
+}
+
+#[test]
+fn an_evaluation_refuses_misuse_and_changes_nothing() {
+    let db = temp_db("misuse");
+    let t = format!("Bearer {}", token(&db, "t"));
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let body = |v: Value| {
+        let mut b = json!({ "env_id": "ThreePoints-FreeCamera-v1", "controller_name": "me" });
+        b.as_object_mut().unwrap().extend(v.as_object().unwrap().clone());
+        b
+    };
+    for (extra, status, code) in [
+        (json!({ "episodes": 0 }), 422, "bad_episodes"),
+        (json!({ "episodes": 101 }), 422, "bad_episodes"),
+        (json!({ "env_id": "Nope-v1" }), 404, "unknown_env"),
+        (json!({ "controller_name": "" }), 422, "bad_controller_name"),
+        (json!({ "suite": "secret" }), 422, "invalid_body"),
+        (json!({ "results": [1.0] }), 422, "invalid_body"),
+    ] {
+        let (s, r) = start_evaluation(&c, Some(&t), &body(extra.clone()));
+        assert_eq!((s, r["code"].as_str()), (status, Some(code)), "{extra}: {r}");
+    }
+    let (s, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1, "suite": "hidden" })));
+    assert_eq!(s, 201, "{created}");
+    let id = created["evaluation_id"].as_str().unwrap();
+    let path = |p: &str| format!("/v1/evaluations/{id}{p}");
+    let (s, r) = c.post(&path("/step"), &json!({ "action": zeros(6) }));
+    assert_eq!((s, r["code"].as_str()), (409, Some("not_reset")));
+    let (s, first) = c.post(&path("/reset"), &json!({}));
+    assert_eq!(s, 200);
+    assert!(first["seed"].is_null(), "hidden seeds stay on the server");
+    let (s, r) = c.post(&path("/reset"), &json!({}));
+    assert_eq!((s, r["code"].as_str()), (409, Some("episode_running")));
+    for bad in [
+        json!({ "action": zeros(5) }),
+        json!({ "action": ["nan", 0, 0, 0, 0, 0] }),
+        json!({ "act": [] }),
+    ] {
+        let (s, r) = c.post(&path("/step"), &bad);
+        assert_eq!(s, 422, "{bad}: {r}");
+    }
+    // Nothing moved: the first good step is step 1.
+    let (s, r) = c.post(&path("/step"), &json!({ "action": zeros(6) }));
+    assert_eq!((s, r["info"]["step"].as_u64()), (200, Some(1)));
+    // Other kinds of route do not take an evaluation id.
+    let (s, r) = c.post(&format!("/v1/sessions/{id}/step"), &json!({ "action": zeros(6) }));
+    assert_eq!((s, r["code"].as_str()), (404, Some("unknown_session")));
+    let (s, r) = c.get("/v1/evaluations/0123456789abcdef0123456789abcdef");
+    assert_eq!((s, r["code"].as_str()), (404, Some("unknown_session")));
+    // Abandoned: nothing stored.
+    let (s, _) = c.delete(&path(""));
+    assert_eq!(s, 204);
+    let (s, _) = c.post(&path("/reset"), &json!({}));
+    assert_eq!(s, 410);
+    assert_eq!(check_consistent(&db), 0);
+    // A complete evaluation has no next episode.
+    let (_, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1 })));
+    let id = created["evaluation_id"].as_str().unwrap().to_string();
+    let (_, reset) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    assert_eq!(reset["seed"], 1_000_000);
+    play_zero_rest(&c, &id);
+    let (s, r) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    assert_eq!((s, r["code"].as_str()), (409, Some("evaluation_complete")));
+    assert_eq!(check_consistent(&db), 1);
+}
+
+/// Steps the running episode to its end with zero actions.
+fn play_zero_rest(c: &Client, id: &str) {
+    loop {
+        let (s, r) = c.post(&format!("/v1/evaluations/{id}/step"), &json!({ "action": zeros(6) }));
+        assert_eq!(s, 200, "{r}");
+        if r["terminated"] == true || r["truncated"] == true {
+            return;
+        }
+    }
+}
+
+#[test]
+fn sigkill_of_the_server_mid_evaluation_stores_nothing() {
+    let db = temp_db("server-kill");
+    let t = format!("Bearer {}", token(&db, "t"));
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let (_, created) = start_evaluation(
+        &c,
+        Some(&t),
+        &json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "x", "episodes": 2 }),
+    );
+    let id = created["evaluation_id"].as_str().unwrap().to_string();
+    c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    play_zero_rest(&c, &id);
+    drop(server); // SIGKILL after one of two episodes
+    assert_eq!(check_consistent(&db), 0);
+}
+
+/// A policy server on loopback that answers zero actions and counts new episodes.
+fn zero_policy() -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/act", listener.local_addr().unwrap());
+    let starts = std::sync::Arc::new(AtomicUsize::new(0));
+    let counter = starts.clone();
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(stream) = stream else { continue };
+            let counter = counter.clone();
+            std::thread::spawn(move || {
+                stream.set_nodelay(true).unwrap();
+                let mut reader = BufReader::new(stream.try_clone().unwrap());
+                let mut writer = stream;
+                loop {
+                    let mut length = 0;
+                    loop {
+                        let mut line = String::new();
+                        if reader.read_line(&mut line).unwrap_or(0) == 0 {
+                            return;
+                        }
+                        if line == "\r\n" {
+                            break;
+                        }
+                        if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+                            length = v.trim().parse().unwrap();
+                        }
+                    }
+                    let mut body = vec![0; length];
+                    reader.read_exact(&mut body).unwrap();
+                    let req: Value = serde_json::from_slice(&body).unwrap();
+                    assert_eq!(
+                        req["observation"].as_array().unwrap().len(),
+                        16,
+                        "(s, s*) of four points"
+                    );
+                    if req["new_episode"] == true {
+                        counter.fetch_add(1, Ordering::SeqCst);
+                    }
+                    let answer = r#"{"action":[0,0,0,0,0,0]}"#;
+                    // One write: head and body in one segment (no Nagle wait).
+                    let response = format!(
+                        "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{answer}",
+                        answer.len()
+                    );
+                    writer.write_all(response.as_bytes()).unwrap();
+                }
+            });
+        }
+    });
+    (url, starts)
+}
+
+#[test]
+fn a_policy_behind_a_url_scores_like_the_same_builtin() {
+    let db = temp_db("url");
+    let (url, starts) = zero_policy();
+    let args = |c: &str| -> Vec<String> {
+        [
+            "--env",
+            "FourPoints-FreeCamera-v1",
+            "--controller",
+            c,
+            "--episodes",
+            "3",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let remote = eval_json(&db, &args(&url).iter().map(String::as_str).collect::<Vec<_>>());
+    let local = eval_json(&db, &args("zero").iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(remote[0]["episodes"], local[0]["episodes"]);
+    assert_eq!(
+        starts.load(std::sync::atomic::Ordering::SeqCst),
+        3,
+        "one new episode per episode"
+    );
+    let c = Connection::open(&db).unwrap();
+    let (kind, actions): (String, i64) = c
+        .query_row(
+            "SELECT controller_kind, (SELECT COUNT(*) FROM episodes WHERE run_id = 1 AND actions IS NOT NULL) FROM runs WHERE id = 1",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(
+        (kind.as_str(), actions),
+        ("external", 3),
+        "an external run keeps its actions for replay"
+    );
+    // A policy that is not there fails the episode, and the run records the controller error.
+    let gone = eval_json(
+        &db,
+        &[
+            "--env",
+            "FourPoints-FreeCamera-v1",
+            "--controller",
+            "http://127.0.0.1:9/act",
+            "--episodes",
+            "1",
+        ],
+    );
+    assert!(
+        gone[0]["episodes"][0]["controller_error"]
+            .as_str()
+            .unwrap()
+            .contains("127.0.0.1:9")
+    );
+}
+
+#[test]
+fn the_leaderboard_routes_serve_runs_replays_and_figures() {
+    let db = temp_db("routes");
+    cli(
+        &db,
+        &[
+            "eval",
+            "--env",
+            "ThreePoints-FreeCamera-v1",
+            "--controller",
+            "s_pp",
+            "--episodes",
+            "4",
+        ],
+    );
+    cli(
+        &db,
+        &[
+            "eval",
+            "--env",
+            "ThreePoints-FreeCamera-v1",
+            "--controller",
+            "s_sp",
+            "--episodes",
+            "4",
+        ],
+    );
+    cli(
+        &db,
+        &[
+            "eval",
+            "--env",
+            "ThreePoints-FreeCamera-v1",
+            "--controller",
+            "zero",
+            "--episodes",
+            "4",
+            "--suite",
+            "hidden",
+        ],
+    );
+    cli(
+        &db,
+        &["eval", "--env", "Sphere-Arm-v1", "--controller", "s", "--episodes", "2"],
+    );
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let (s, board) = c.get("/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1");
+    assert_eq!(s, 200);
+    let runs = board["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    let rates: Vec<f64> = runs
+        .iter()
+        .map(|r| r["aggregate"]["success_rate"].as_f64().unwrap())
+        .collect();
+    assert!(rates.windows(2).all(|w| w[0] >= w[1]), "best first: {rates:?}");
+    assert_eq!(runs[2]["controller"], "zero");
+    let (_, all) = c.get("/v1/leaderboard");
+    assert_eq!(all["runs"].as_array().unwrap().len(), 4);
+    let (s, r) = c.get("/v1/leaderboard?env_id=Nope-v1");
+    assert_eq!((s, r["code"].as_str()), (404, Some("unknown_env")));
+    for bad in [
+        "/v1/runs/99",
+        "/v1/runs/abc",
+        "/v1/runs/1/episodes/9",
+        "/v1/runs/1/episodes/-1",
+        "/v1/runs/1/episodes/0/x.png",
+    ] {
+        let (s, r) = c.get(bad);
+        assert_eq!(s, 404, "{bad}: {r}");
+    }
+    let (_, run) = c.get("/v1/runs/1");
+    assert_eq!(run["controller_config"]["kind"], "law");
+    assert_eq!(run["episodes"][3]["seed"], 1_000_003);
+    let (_, hidden) = c.get("/v1/runs/3");
+    assert!(
+        hidden["episodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|e| e["seed"].is_null())
+    );
+    let (s, r) = c.get("/v1/runs/3/episodes/0");
+    assert_eq!((s, r["code"].as_str()), (403, Some("hidden_suite")));
+    // A built-in run replays to the metrics it stored.
+    let (_, replay) = c.get("/v1/runs/4/episodes/1");
+    let last = replay["steps"].as_array().unwrap().last().unwrap().clone();
+    let (_, run4) = c.get("/v1/runs/4");
+    assert_eq!(
+        last["e2"].as_f64().unwrap().sqrt(),
+        run4["episodes"][1]["final_feature_error"].as_f64().unwrap()
+    );
+    for figure in ["error", "velocity", "trajectory"] {
+        let (s, kind, png) = c.get_bytes(&format!("/v1/runs/1/episodes/2/{figure}.png"));
+        assert_eq!((s, kind.as_str()), (200, "image/png"), "{figure}");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        let (w, h) = (
+            u32::from_be_bytes(png[16..20].try_into().unwrap()),
+            u32::from_be_bytes(png[20..24].try_into().unwrap()),
+        );
+        assert_eq!((w, h), (640, 420), "{figure}");
+        assert!(png.len() > 5_000, "{figure}: a drawn figure");
+    }
+    let (s, kind, page) = c.get_bytes("/");
+    assert_eq!(s, 200);
+    assert!(kind.starts_with("text/html"));
+    assert!(String::from_utf8(page).unwrap().contains("/v1/leaderboard"));
+}
+
+fn zeros(n: usize) -> Value {
+    json!(vec![0.0; n])
+}
