@@ -95,3 +95,19 @@ def test_no_token_a_bad_token_and_a_failing_policy_store_nothing(server_url, tok
     assert runs(server_url) == before
     # The abandoned evaluation was deleted, not left open.
     assert Client(server_url).request("GET", "/v1/info")["sessions"] == open_before
+
+
+def test_the_readme_evaluate_example_runs_as_written(server_url, token):
+    import os
+    import sys
+
+    from conftest import ROOT
+
+    text = open(os.path.join(ROOT, "README.md")).read()
+    start = text.index("```python\nimport numpy as np\nimport servoarena")
+    code = text[start + len("```python\n") : text.index("```", start + 10)]
+    assert '"http://127.0.0.1:8000"' in code and '"sa_..."' in code
+    code = code.replace('"http://127.0.0.1:8000"', repr(server_url)).replace('"sa_..."', repr(token))
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, timeout=300)
+    rate, run_id = out.stdout.split()
+    assert float(rate) == 0.0 and int(run_id) >= 1

@@ -1,7 +1,8 @@
 //! `servoarena bench-http`: round trips per second over one connection against a server this
 //! command starts on a loopback port — the echo endpoint (the floor: HTTP and JSON only) and
-//! FreeCamera steps, from a Rust client and from Python's http.client; a batch of 64 FreeCamera
-//! envs; and the resident memory with 1,000 idle sessions. Printed, never asserted.
+//! FreeCamera steps, from a Rust client and from Python's http.client; steps of a scored
+//! evaluation beside plain session steps; a batch of 64 FreeCamera envs; and the resident memory
+//! with 1,000 idle sessions. Printed, never asserted.
 
 use crate::http::{ServeConfig, serve_on};
 use serde_json::{Value, json};
@@ -30,6 +31,17 @@ fn rate(n: usize, t: Instant) -> f64 {
 }
 
 pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
+    // A database of its own, with a token for the scored evaluation.
+    let db_path = std::env::temp_dir().join(format!("servoarena-bench-http-{}.db", std::process::id()));
+    let token = crate::db::Db::open(&db_path)?.create_token("bench-http")?.1;
+    let result = measure(steps, &db_path, &token);
+    for suffix in ["", "-wal", "-shm"] {
+        std::fs::remove_file(format!("{}{suffix}", db_path.display())).ok();
+    }
+    result
+}
+
+fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dyn std::error::Error>> {
     let config = ServeConfig {
         bind: "127.0.0.1:0".parse()?,
         idle_ttl: Duration::from_secs(3600),
@@ -37,7 +49,7 @@ pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
         max_sessions: 2000,
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
-        db: ":memory:".into(),
+        db: db.to_path_buf(),
     };
     let addr = serve_on(config)?;
     let c = Client {
@@ -71,6 +83,44 @@ pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
     print(
         json!({ "client": "rust ureq", "endpoint": "step", "round_trips_per_s": step,
         "overhead_over_echo": echo / step - 1.0 }),
+    );
+    // A scored evaluation's steps against plain session steps, alternating, on the same env.
+    let created: Value = c
+        .agent
+        .post(format!("{}/v1/evaluations", c.base))
+        .header("authorization", format!("Bearer {token}"))
+        .send_json(json!({ "env_id": "ThreePoints-FreeCamera-v1", "controller_name": "bench-http" }))?
+        .body_mut()
+        .read_json()?;
+    let eid = created["evaluation_id"].as_str().ok_or("no evaluation id")?.to_string();
+    c.post(&format!("/v1/evaluations/{eid}/reset"), &json!({}))?;
+    c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 0 }))?;
+    let (mut eval_time, mut session_time, mut n) = (Duration::ZERO, Duration::ZERO, 0usize);
+    for _ in 0..steps {
+        let t = Instant::now();
+        let r = c.post(&format!("/v1/sessions/{sid}/step"), &action)?;
+        session_time += t.elapsed();
+        if r["terminated"] == true || r["truncated"] == true {
+            c.post(&format!("/v1/sessions/{sid}/reset"), &json!({}))?;
+        }
+        let t = Instant::now();
+        let r = c.post(&format!("/v1/evaluations/{eid}/step"), &action)?;
+        eval_time += t.elapsed();
+        n += 1;
+        if !r["run_id"].is_null() {
+            break;
+        }
+        if r["terminated"] == true || r["truncated"] == true {
+            c.post(&format!("/v1/evaluations/{eid}/reset"), &json!({}))?;
+        }
+    }
+    let (session, scored) = (
+        n as f64 / session_time.as_secs_f64(),
+        n as f64 / eval_time.as_secs_f64(),
+    );
+    print(
+        json!({ "client": "rust ureq", "endpoint": "evaluation step", "round_trips_per_s": scored,
+        "session_step_round_trips_per_s": session, "overhead_over_session_step": session / scored - 1.0 }),
     );
     // Python's http.client, when there is a python3.
     match std::process::Command::new("python3")

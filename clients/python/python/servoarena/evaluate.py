@@ -40,6 +40,7 @@ def evaluate(
         raise
     path = f"/v1/evaluations/{created['evaluation_id']}"
     high = np.asarray(created["action_space"]["high"], dtype=np.float64)
+    keep = False
     try:
         for _ in range(created["episodes"]):
             r = client.request("POST", f"{path}/reset")
@@ -56,13 +57,14 @@ def evaluate(
                     break
         run_id = client.request("GET", path)["run_id"]
         if run_id is None:
+            keep = True  # the server holds the results and retries the write on GET
             raise RuntimeError("the evaluation finished but the server could not store the run; retry GET " + path)
         return client.request("GET", f"/v1/runs/{run_id}")
-    except BaseException:
+    finally:
+        # Done or abandoned, the evaluation's session is closed (an abandoned one stores nothing).
         try:
-            client.request("DELETE", path)
+            if not keep:
+                client.request("DELETE", path)
         except RemoteError:
             pass
-        raise
-    finally:
         client.close()
