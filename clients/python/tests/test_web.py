@@ -71,6 +71,17 @@ def test_the_leaderboard_page_lists_the_baseline_runs(board, tmp_path):
     assert "1.00 [0.61, 1.00]" in dom, "success rates with their Wilson intervals"
 
 
+def test_the_leaderboard_sorts_by_a_column(board, tmp_path):
+    def order(sort):
+        dom = browse(f"{board}/#env={ENV}&sort={sort}", tmp_path)
+        return [c for c in re.findall(r'<tr class="run" data-run-id="\d+" data-controller="([^"]+)">', dom)]
+
+    # Runs 1, 2, 3 are s_sp, s_pp, pbvs; their mean paths order them s_pp > s_sp > pbvs.
+    assert order("controller") == ["pbvs", "s_pp", "s_sp"]
+    assert order("run") == ["s_sp", "s_pp", "pbvs"]
+    assert order("-path") == ["s_pp", "s_sp", "pbvs"]
+
+
 def test_a_run_page_shows_its_episodes_and_figures(board, tmp_path):
     dom = browse(f"{board}/#run=1", tmp_path, "run.png")
     assert f"Run 1: s_sp on {ENV} (public suite)" in dom
