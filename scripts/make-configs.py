@@ -52,3 +52,72 @@ for label, scale in [("R", 1.0), ("10R", 10.0), ("0.1R", 0.1), ("minus-R", -1.0)
         "threshold": 1e-4,
         "max_iterations": 10000,
     })
+
+# T-RO 2009 §VI-A3: calibration errors on the controller's camera (+35% px, -47% py, -25% u0,
+# +57% v0) converge; p^_x <= 0 diverges (here p^_x = -0.2 px).
+SPHERE = {
+    "target": {"kind": "sphere", "radius": 0.05},
+    "dt": 0.04,
+    "desired": {"t": [0, 0, 0.5], "tu": [0, 0, 0]},
+    "initial": {"t": [0.1, -0.05, -0.15], "tu": [0.1, -0.1, 0.2]},
+    "threshold": 1e-4,
+    "max_iterations": 10000,
+}
+for label, error in [
+    ("calibration-errors", {"px": 0.35, "py": -0.47, "u0": -0.25, "v0": 0.57}),
+    ("px-negative", {"px": -1.2, "py": 0.0, "u0": 0.0, "v0": 0.0}),
+]:
+    write(f"configs/tro2009/sphere-{label}.json", {
+        "name": f"tro2009-sphere-{label}",
+        **SPHERE,
+        "calibration_error": error,
+        "feature": {"kind": "s"},
+        "law": {"gain": {"kind": "constant", "lambda": 0.5}},
+    })
+
+# T-RO 2009 §VI-C (Fig. 14): a paracatadioptric camera (xi = 1), the initial image of the ball the
+# mirror image of the desired one through the image centre; s against s_p.
+for feature in ["s", "s_p"]:
+    write(f"configs/tro2009/paracatadioptric-{feature}.json", {
+        "name": f"tro2009-paracatadioptric-{feature}",
+        "target": {"kind": "sphere", "radius": 0.05},
+        "camera": {"px": 400, "py": 400, "u0": 320, "v0": 240, "xi": 1.0, "phi": 2.0},
+        "feature": {"kind": feature},
+        "law": {"gain": {"kind": "constant", "lambda": 0.5}},
+        "dt": 0.04,
+        "desired": {"t": [0.2, 0.1, 0.4], "tu": [0, 0, 0]},
+        "initial": {"t": [0.4, 0.2, 0.0], "tu": [0, 0, 0]},
+        "threshold": 1e-4,
+        "max_iterations": 5000,
+    })
+
+# T-RO 2009 §VI-D1 (Figs. 16-17): the CC target (a 9.5 cm ball with a tangent mark), s_cc against
+# s_n, from one start with a translation and a rotation.
+for feature in ["s_cc", "s_n"]:
+    f = {"kind": feature} if feature == "s_cc" else {"kind": feature, "marks": "tangent"}
+    write(f"configs/tro2009/cc-target-{feature}.json", {
+        "name": f"tro2009-cc-target-{feature}",
+        "target": {"kind": "cc_target", "radius": 0.095},
+        "feature": f,
+        "law": {"gain": {"kind": "constant", "lambda": 0.5}},
+        "dt": 0.04,
+        "desired": {"t": [0, 0, 1.0], "tu": [0, 0, 0]},
+        "initial": {"t": [0.1, -0.08, -0.2], "tu": [0.1, 0.08, 0.6]},
+        "threshold": 1e-4,
+        "max_iterations": 5000,
+    })
+
+# T-RO 2009 §VI-D2 (Fig. 18): the special sphere, s_n, R^ = 2R and calibration errors (-25% px,
+# +25% py, -47% u0, +20% v0).
+write("configs/tro2009/special-sphere-2R-calibration-errors.json", {
+    "name": "tro2009-special-sphere-2R-calibration-errors",
+    "target": {"kind": "special_sphere", "radius": 0.05},
+    "calibration_error": {"px": -0.25, "py": 0.25, "u0": -0.47, "v0": 0.20},
+    "feature": {"kind": "s_n", "marks": "surface"},
+    "law": {"radius_scale": 2.0, "gain": {"kind": "constant", "lambda": 0.5}},
+    "dt": 0.04,
+    "desired": {"t": [0, 0, 0.5], "tu": [0, 0, 0]},
+    "initial": {"t": [0.05, -0.04, -0.1], "tu": [0.1, -0.1, 0.4]},
+    "threshold": 1e-4,
+    "max_iterations": 5000,
+})

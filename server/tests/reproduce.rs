@@ -34,14 +34,14 @@ fn every_case_holds_with_json_png_figures_and_a_report() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert!(lines.len() >= 7);
+    assert!(lines.len() >= 15, "both papers' cases");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for line in &lines {
         let case = line["case"].as_str().unwrap();
         assert_eq!(line["holds"], true, "{line}");
         assert!(report.contains(&format!("## {case}")), "{case} missing from the report");
         let dir = out.join(case);
-        let mut pngs = 0;
+        let (mut pngs, mut sweep) = (0, false);
         for e in std::fs::read_dir(&dir).unwrap() {
             let p = e.unwrap().path();
             match p.extension().and_then(|x| x.to_str()) {
@@ -54,14 +54,26 @@ fn every_case_holds_with_json_png_figures_and_a_report() {
                 }
                 Some("json") => {
                     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
-                    assert!(r["iterations"].as_array().unwrap().len() > 10);
-                    assert!(r["summary"]["outcome"]["kind"].is_string());
+                    if p.file_name().unwrap() == "runs.json" {
+                        // A sweep: every drawn run's summary.
+                        sweep = true;
+                        let runs = r.as_array().unwrap();
+                        assert!(runs.len() >= 20, "{case}");
+                        assert!(
+                            runs.iter()
+                                .all(|x| x["summary"]["outcome"]["kind"].is_string() && x["label"].is_string())
+                        );
+                    } else {
+                        assert!(r["iterations"].as_array().unwrap().len() > 10);
+                        assert!(r["summary"]["outcome"]["kind"].is_string());
+                    }
                 }
                 _ => {}
             }
         }
-        // Errors and velocities per run, the trajectory and the image.
-        assert!(pngs >= 4, "{case}: {pngs} figures");
+        // Errors and velocities per run, the trajectory and the image; a sweep is a table.
+        assert!(sweep || pngs >= 4, "{case}: {pngs} figures");
+        assert!(!sweep || report.contains(&format!("## {case}")) && pngs == 0, "{case}");
     }
     // The paper's claims the checks stand for.
     assert!(report.contains("s_sp does not translate the camera; s_pp does"));
@@ -80,5 +92,43 @@ fn fast_skips_the_figures_and_an_unknown_case_is_an_error() {
     let bad = reproduce(&out, &["--case", "no-such-case"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown case"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn the_fast_run_checks_the_claims_the_papers_prove() {
+    let out = std::env::temp_dir().join(format!("servoarena-reproduce-claims-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = reproduce(&out, &["--fast"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let holds = |case: &str| {
+        String::from_utf8_lossy(&run.stdout)
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .find(|v| v["case"] == case)
+            .map(|v| (v["holds"] == true, v["measured"].as_str().unwrap().to_string()))
+            .unwrap_or_else(|| panic!("{case} did not run"))
+    };
+    // T-RO 2011: zero translation for rotations with s_sp, even with depth errors.
+    for case in [
+        "tro2011-rotation",
+        "tro2011-large-rotation",
+        "tro2011-large-rotation-depth-errors",
+    ] {
+        let (ok, measured) = holds(case);
+        assert!(ok, "{case}: {measured}");
+    }
+    // T-RO 2009: global convergence of s for every R^ > 0 (8 values, 6 starts each) ...
+    let (ok, measured) = holds("tro2009-radius-sweep");
+    assert!(ok && measured.matches("6/6").count() == 8, "{measured}");
+    // ... local convergence of s_n for R^ > 0 ...
+    let (ok, measured) = holds("tro2009-s_n-local");
+    assert!(ok && measured.matches("5/5").count() == 4, "{measured}");
+    // ... and s_p keeps the ball's image off the paracatadioptric image centre, where s crosses it.
+    let (ok, measured) = holds("tro2009-paracatadioptric");
+    assert!(ok, "{measured}");
+    // No figures in the fast run.
+    assert!(!out.join("tro2009-paracatadioptric/image.png").exists());
+    assert!(out.join("tro2009-table-1/runs.json").exists());
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -26,7 +26,8 @@ pub struct Iteration {
     pub cond_lv: Option<f64>,
     /// c*Tc before the command is applied.
     pub pose: PoseVector,
-    /// Pixel coordinates of the target's points (image trajectories).
+    /// Pixel coordinates of the target's points, then of the centre of gravity of the ball's image
+    /// when the target has a ball (image trajectories).
     pub pixels: Vec<[f64; 2]>,
 }
 
@@ -119,7 +120,8 @@ impl ServoLoop {
     /// Pixel coordinates of the target's points that the true camera can project.
     fn pixels(&self) -> Vec<[f64; 2]> {
         let c_t_o = self.camera.object_in_camera(&self.w_t_o);
-        self.target
+        let mut out: Vec<[f64; 2]> = self
+            .target
             .points
             .iter()
             .filter_map(|p| self.truth.project(&(c_t_o * Point3::from(*p)).coords))
@@ -127,7 +129,16 @@ impl ServoLoop {
                 let px = self.truth.to_pixel(&m);
                 [px.x, px.y]
             })
-            .collect()
+            .collect();
+        // The centre of gravity of the ball's image (T-RO 2009 Fig. 14(c) plots its track).
+        if let Some(b) = self.target.ball {
+            let o = (c_t_o * Point3::from(b.centre)).coords;
+            if let Ok(m) = self.truth.sphere_moments(&o, b.radius) {
+                let px = m.to_pixel(&self.truth);
+                out.push([px.gx, px.gy]);
+            }
+        }
+        out
     }
 }
 

@@ -3,10 +3,12 @@
 //! each result beside what the paper reports.
 
 mod cases;
+mod sweeps;
 use crate::plot;
 
-use cases::{CASES, Case};
-use servoarena_env::task::{Run, ServoConfig, simulate};
+use cases::{CASES, Case, Runs};
+use indicatif::{ProgressBar, ProgressStyle};
+use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -15,7 +17,7 @@ type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 /// One case run: its runs (label, result) and the check of its claim.
 struct Done<'a> {
     case: &'a Case,
-    runs: Vec<(&'static str, Run)>,
+    runs: Vec<(String, Run)>,
     check: cases::Check,
     figures: Vec<String>,
 }
@@ -30,23 +32,56 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
         return Err(format!("unknown case {:?}; cases: {}", only.unwrap_or(""), names.join(", ")).into());
     }
     std::fs::create_dir_all(out)?;
-    let mut done = Vec::new();
+    // Every case's configs first (the sweeps draw theirs), so that the bar knows the total.
+    let mut planned = Vec::new();
     for case in chosen {
+        let configs: Vec<(String, ServoConfig)> = match &case.runs {
+            Runs::Fixed(list) => list
+                .iter()
+                .map(|(label, json)| Ok((label.to_string(), ServoConfig::from_json(json)?)))
+                .collect::<Result<_>>()?,
+            Runs::Sweep(draw) => draw(),
+        };
+        planned.push((case, configs));
+    }
+    let bar = ProgressBar::new(planned.iter().map(|(_, c)| c.len() as u64).sum());
+    bar.set_style(ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {pos}/{len} simulations ({eta} left) {msg}",
+    )?);
+    let mut done = Vec::new();
+    for (case, configs) in planned {
+        bar.set_message(case.name);
         let dir = out.join(case.name);
         std::fs::create_dir_all(&dir)?;
         let mut results = Vec::new();
-        for (label, json) in case.runs {
-            let r = simulate(&ServoConfig::from_json(json)?)?;
-            std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?;
-            results.push(r);
+        for (label, config) in configs {
+            let r = simulate(&config)?;
+            bar.inc(1);
+            if let Runs::Fixed(_) = case.runs {
+                std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?;
+            }
+            results.push((label, r));
+        }
+        if let Runs::Sweep(_) = case.runs {
+            // One file of summaries: a sweep's runs are counted, not plotted one by one.
+            let summaries: Vec<_> = results
+                .iter()
+                .map(|(label, r)| serde_json::json!({ "label": label, "summary": r.summary }))
+                .collect();
+            std::fs::write(dir.join("runs.json"), serde_json::to_string(&summaries)?)?;
         }
         let check = (case.check)(&results);
-        let runs: Vec<(&'static str, Run)> = case.runs.iter().map(|(label, _)| *label).zip(results).collect();
-        let figures = if fast { Vec::new() } else { figures(&dir, case, &runs)? };
-        println!(
+        let runs = results;
+        let figures = match case.runs {
+            Runs::Fixed(_) if !fast => figures(&dir, case, &runs)?,
+            _ => Vec::new(),
+        };
+        bar.suspend(|| {
+            println!(
             "{}",
-            serde_json::json!({ "case": case.name, "claim": check.claim, "holds": check.holds, "measured": check.measured })
-        );
+                serde_json::json!({ "case": case.name, "claim": check.claim, "holds": check.holds, "measured": check.measured })
+            )
+        });
         done.push(Done {
             case,
             runs,
@@ -54,6 +89,7 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
             figures,
         });
     }
+    bar.finish_and_clear();
     std::fs::write(out.join("report.md"), report(&done))?;
     let failed: Vec<&str> = done.iter().filter(|d| !d.check.holds).map(|d| d.case.name).collect();
     if failed.is_empty() {
@@ -65,7 +101,7 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
 
 /// The case's figures: feature errors and camera velocities per run, the camera trajectories, the
 /// image trajectories, and cond(L_v) where the set has it.
-fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<String>> {
+fn figures(dir: &Path, case: &Case, runs: &[(String, Run)]) -> Result<Vec<String>> {
     let mut names = Vec::new();
     for (label, r) in runs {
         let k = r.iterations.first().map_or(0, |i| i.e.len());
@@ -108,8 +144,10 @@ fn figures(dir: &Path, case: &Case, runs: &[(&'static str, Run)]) -> Result<Vec<
             names.push(name);
         }
     }
+    // A run that ran away (R^ < 0) would squash the others: it is left out of the 3-D plot.
     let paths: Vec<(String, Vec<[f64; 3]>)> = runs
         .iter()
+        .filter(|(_, r)| !matches!(r.summary.outcome, Outcome::MaxIterations | Outcome::Diverged))
         .map(|(label, r)| (label.to_string(), r.iterations.iter().map(|i| i.pose.t).collect()))
         .collect();
     std::fs::write(
@@ -161,26 +199,33 @@ fn report(done: &[Done]) -> String {
             "\n## {}\n\n{}, {}. **Paper:** {}\n\n",
             d.case.name, d.case.paper, d.case.figure, d.case.reported
         );
-        md.push_str(
-            "| run | outcome | iterations | final ‖t‖ (m) | final θ (rad) | path (m) | max ‖v‖ (m/s) | cond(L_v) at start |\n\
-             |---|---|---|---|---|---|---|---|\n",
-        );
-        for (label, r) in &d.runs {
-            let s = &r.summary;
-            let outcome = serde_json::to_value(&s.outcome)
-                .ok()
-                .and_then(|v| v["kind"].as_str().map(String::from))
-                .unwrap_or_default();
-            let _ = writeln!(
-                md,
-                "| {label} | {outcome} | {} | {:.3} | {:.3} | {:.3} | {:.2e} | {} |",
-                s.iterations,
-                s.final_translation_error,
-                s.final_rotation_error,
-                s.path_length,
-                s.max_translation_speed,
-                s.initial_cond_lv.map_or("—".into(), |c| format!("{c:.1}"))
+        if let Runs::Sweep(_) = d.case.runs {
+            md.push_str("| runs | drawn | converged | mean path of the converged (m) |\n|---|---|---|---|\n");
+            for (group, n, ok, path) in cases::groups(&d.runs) {
+                let _ = writeln!(md, "| {group} | {n} | {ok} | {path:.3} |");
+            }
+        } else {
+            md.push_str(
+                "| run | outcome | iterations | final ‖t‖ (m) | final θ (rad) | path (m) | max ‖v‖ (m/s) | cond(L_v) at start |\n\
+                 |---|---|---|---|---|---|---|---|\n",
             );
+            for (label, r) in &d.runs {
+                let s = &r.summary;
+                let outcome = serde_json::to_value(&s.outcome)
+                    .ok()
+                    .and_then(|v| v["kind"].as_str().map(String::from))
+                    .unwrap_or_default();
+                let _ = writeln!(
+                    md,
+                    "| {label} | {outcome} | {} | {:.3} | {:.3} | {:.3} | {:.2e} | {} |",
+                    s.iterations,
+                    s.final_translation_error,
+                    s.final_rotation_error,
+                    s.path_length,
+                    s.max_translation_speed,
+                    s.initial_cond_lv.map_or("—".into(), |c| format!("{c:.1}"))
+                );
+            }
         }
         let _ = write!(
             md,
