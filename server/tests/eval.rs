@@ -509,48 +509,28 @@ fn a_policy_behind_a_url_scores_like_the_same_builtin() {
 #[test]
 fn the_leaderboard_routes_serve_runs_replays_and_figures() {
     let db = temp_db("routes");
-    cli(
-        &db,
-        &[
-            "eval",
-            "--env",
-            "ThreePoints-FreeCamera-v1",
-            "--controller",
-            "s_pp",
-            "--episodes",
-            "4",
-        ],
-    );
-    cli(
-        &db,
-        &[
-            "eval",
-            "--env",
-            "ThreePoints-FreeCamera-v1",
-            "--controller",
-            "s_sp",
-            "--episodes",
-            "4",
-        ],
-    );
-    cli(
-        &db,
-        &[
-            "eval",
-            "--env",
-            "ThreePoints-FreeCamera-v1",
-            "--controller",
-            "zero",
-            "--episodes",
-            "4",
-            "--suite",
-            "hidden",
-        ],
-    );
-    cli(
-        &db,
-        &["eval", "--env", "Sphere-Arm-v1", "--controller", "s", "--episodes", "2"],
-    );
+    for (env, controller, suite) in [
+        ("ThreePoints-FreeCamera-v1", "s_pp", "public"),
+        ("ThreePoints-FreeCamera-v1", "s_sp", "public"),
+        ("ThreePoints-FreeCamera-v1", "zero", "hidden"),
+        ("Sphere-Arm-v1", "s", "public"),
+    ] {
+        let episodes = if env.starts_with("Sphere") { "2" } else { "4" };
+        cli(
+            &db,
+            &[
+                "eval",
+                "--env",
+                env,
+                "--controller",
+                controller,
+                "--episodes",
+                episodes,
+                "--suite",
+                suite,
+            ],
+        );
+    }
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::new(&server);
     let (s, board) = c.get("/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1");

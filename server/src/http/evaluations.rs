@@ -7,7 +7,7 @@ use super::AppState;
 use super::error::{ApiError, JsonBody};
 use super::routes::{blocking, spec_with};
 use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
-use super::wire::{LosslessFloat, Space};
+use super::wire::{LosslessFloat, Space, StepResponse};
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
@@ -82,12 +82,9 @@ pub struct EvaluationStepRequest {
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct EvaluationStep {
-    pub obs: Vec<f32>,
-    pub reward: f64,
-    pub terminated: bool,
-    pub truncated: bool,
-    #[schema(value_type = Object)]
-    pub info: Info,
+    /// obs, reward, terminated, truncated, info: a session step's answer.
+    #[serde(flatten)]
+    pub step: StepResponse,
     pub episode: usize,
     /// Set when this step ended the episode: what it scored.
     pub metrics: Option<EpisodeMetrics>,
@@ -297,7 +294,6 @@ pub async fn step_evaluation(
     let session = s.sessions.get(parse_id(&evaluation_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, Kind::Evaluation)?;
-        g.steps += 1;
         let scored = g.evaluation();
         let e = &mut scored.evaluation;
         let n = e.env().action_bounds().len();
@@ -312,16 +308,14 @@ pub async fn step_evaluation(
             // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
             scored.run_id = store(&s, scored).ok();
         }
-        Ok(Json(EvaluationStep {
-            obs: step.obs.vector(),
-            reward: step.reward,
-            terminated: step.terminated,
-            truncated: step.truncated,
-            info: step.info,
+        let answer = EvaluationStep {
+            step: StepResponse::of(step),
             episode,
             metrics,
             run_id: scored.run_id,
-        }))
+        };
+        g.steps += 1;
+        Ok(Json(answer))
     })
     .await
 }

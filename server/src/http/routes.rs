@@ -191,13 +191,7 @@ pub async fn step(
         let action = super::wire::action(&req.action, env.action_bounds().len(), "action")?;
         let step = env.step(&action)?;
         g.steps += 1;
-        Ok(Json(StepResponse {
-            obs: step.obs.vector(),
-            reward: step.reward,
-            terminated: step.terminated,
-            truncated: step.truncated,
-            info: step.info,
-        }))
+        Ok(Json(StepResponse::of(step)))
     })
     .await
 }

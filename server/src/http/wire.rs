@@ -329,6 +329,18 @@ pub struct StepResponse {
     pub info: Info,
 }
 
+impl StepResponse {
+    pub fn of(step: servoarena_env::task::Step) -> Self {
+        Self {
+            obs: step.obs.vector(),
+            reward: step.reward,
+            terminated: step.terminated,
+            truncated: step.truncated,
+            info: step.info,
+        }
+    }
+}
+
 /// GET /v1/sessions/{id}.
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct SessionStatus {
