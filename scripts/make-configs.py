@@ -121,3 +121,47 @@ write("configs/tro2009/special-sphere-2R-calibration-errors.json", {
     "threshold": 1e-4,
     "max_iterations": 5000,
 })
+
+# T-RO 2011 §IV-B on the simulated arm (the UR5e-class arm, kinematic): the registry's triangle
+# (r = 0.1 m, points 0.5 m from the desired camera, image plane parallel to them), s_sp with
+# L^(P^_z = P*_z), P*_z estimated from the desired image and |P1 - P0| (eq. before Fig. 11); the
+# perspective camera (320, 240), (600, 600); then the fish-eye camera through the unified model
+# with L at the desired pose.
+import math
+deg = math.radians
+ARM_CASES = {
+    "rotation": ([0.0, 0.0, 0.0], [deg(5), deg(-7), deg(45)]),
+    "translation": ([-0.1, 0.05, -0.2], [0, 0, 0]),
+    "optical-axis": ([0.0, 0.0, -0.2], [0, 0, deg(45)]),
+    "rotation-translation": ([0.0, -0.05, -0.2], [deg(5), deg(-7), deg(15)]),
+}
+for case, (t, tu) in ARM_CASES.items():
+    write(f"configs/tro2011/arm-{case}.json", {
+        "name": f"tro2011-arm-{case}",
+        "target": {"kind": "three_points", "r": 0.1},
+        "feature": {"kind": "s_sp"},
+        "law": {"gain": {"kind": "constant", "lambda": 0.5}, "depth": {"kind": "desired_from_distance"},
+                "solver": "block_triangular"},
+        "dt": 0.04,
+        "desired": {"t": [0, 0, 0.47], "tu": [0, 0, 0]},
+        "initial": {"t": t, "tu": tu},
+        "threshold": 1e-4,
+        "max_iterations": 2000,
+        "arm": {},
+    })
+# The fish-eye (mirror-like parameter 1.71; (u0, v0) = (315.61, 243.05), (fu, fv) = (722.91,
+# 721.65): in the unified model xi = 1.71, phi = xi + 1, so that the focal p (phi - xi) is p).
+write("configs/tro2011/arm-fish-eye.json", {
+    "name": "tro2011-arm-fish-eye",
+    "target": {"kind": "three_points", "r": 0.1},
+    "camera": {"px": 722.91, "py": 721.65, "u0": 315.61, "v0": 243.05, "xi": 1.71, "phi": 2.71},
+    "feature": {"kind": "s_sp"},
+    "law": {"gain": {"kind": "constant", "lambda": 0.5}, "interaction": "desired",
+            "depth": {"kind": "desired"}, "solver": "block_triangular"},
+    "dt": 0.04,
+    "desired": {"t": [0, 0, 0.47], "tu": [0, 0, 0]},
+    "initial": {"t": [0.0, -0.05, -0.2], "tu": [deg(5), deg(-7), deg(15)]},
+    "threshold": 1e-4,
+    "max_iterations": 2000,
+    "arm": {},
+})

@@ -34,7 +34,7 @@ fn every_case_holds_with_json_png_figures_and_a_report() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert!(lines.len() >= 15, "both papers' cases");
+    assert!(lines.len() >= 20, "both papers' cases");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for line in &lines {
         let case = line["case"].as_str().unwrap();
@@ -109,7 +109,7 @@ fn the_fast_run_checks_the_claims_the_papers_prove() {
             .map(|v| (v["holds"] == true, v["measured"].as_str().unwrap().to_string()))
             .unwrap_or_else(|| panic!("{case} did not run"))
     };
-    // T-RO 2011: zero translation for rotations with s_sp, even with depth errors.
+    // T-RO 2011: zero translation for rotations with s_sp, even with depth errors, and on the arm.
     for case in [
         "tro2011-rotation",
         "tro2011-large-rotation",

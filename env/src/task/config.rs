@@ -4,6 +4,7 @@ use crate::camera::{Camera, Intrinsics, View};
 use crate::features::{Feature, FeatureSet};
 use crate::geometry::{Pose, PoseVector};
 use crate::law::{LawConfig, LawError, ServoLaw};
+use crate::plant::ArmConfig;
 use crate::target::{Target, TargetSpec};
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -37,6 +38,10 @@ pub struct ServoConfig {
     pub threshold: f64,
     #[serde(default = "default_max_iterations")]
     pub max_iterations: usize,
+    /// Servo on the simulated arm instead of the free-flying camera: the arm's config (`{}` for
+    /// the built-in UR5e-class arm); its control period is `dt`.
+    #[serde(default)]
+    pub arm: Option<ArmConfig>,
 }
 
 fn default_dt() -> f64 {

@@ -4,6 +4,7 @@ use super::config::{ConfigError, ServoConfig, depths};
 use crate::camera::{Camera, View};
 use crate::geometry::{Pose, PoseVector, theta_u};
 use crate::law::{Interaction, LawOutput, ServoLaw, condition_number};
+use crate::plant::ArmConfig;
 use crate::plant::FreeCamera;
 use crate::target::Target;
 use nalgebra::DMatrix;
@@ -143,8 +144,12 @@ impl ServoLoop {
 }
 
 /// Runs the config's law from its initial pose until convergence, loss of the target, failure of
-/// the law, divergence or the iteration cap.
+/// the law, divergence or the iteration cap: on the free-flying camera, or on the arm when the
+/// config has one.
 pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
+    if let Some(arm) = &config.arm {
+        return simulate_on_arm(config, arm);
+    }
     let mut servo = ServoLoop::new(config)?;
     let mut iterations = Vec::new();
     let mut path_length = 0.0;
@@ -181,23 +186,41 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
         servo.camera.step(&out.v);
         path_length += (servo.camera.w_t_c.translation.vector - before).norm();
     };
-    let cam = &servo.camera;
+    let summary = summarize(
+        config,
+        servo.law.feature.name(),
+        outcome,
+        &iterations,
+        path_length,
+        &servo.camera.w_t_c,
+    );
+    Ok(Run { iterations, summary })
+}
+
+/// The summary of a run that ended with `outcome` at c*Tc = `end`.
+fn summarize(
+    config: &ServoConfig,
+    feature: &str,
+    outcome: Outcome,
+    iterations: &[Iteration],
+    path_length: f64,
+    end: &Pose,
+) -> Summary {
     let first = iterations.first();
     let speed = |v: &[f64; 6]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    let summary = Summary {
+    Summary {
         name: config.name.clone(),
-        feature: servo.law.feature.name().to_string(),
+        feature: feature.to_string(),
         outcome,
         iterations: iterations.len().saturating_sub(1),
         final_e2: iterations.last().map_or(f64::NAN, |i| i.e2),
-        final_translation_error: cam.w_t_c.translation.vector.norm(),
-        final_rotation_error: theta_u(&cam.w_t_c.rotation).norm(),
+        final_translation_error: end.translation.vector.norm(),
+        final_rotation_error: theta_u(&end.rotation).norm(),
         path_length,
         initial_cond_l: first.map_or(f64::NAN, |i| i.cond_l),
         initial_cond_lv: first.and_then(|i| i.cond_lv),
         max_translation_speed: iterations.iter().map(|i| speed(&i.v)).fold(0.0, f64::max),
-    };
-    Ok(Run { iterations, summary })
+    }
 }
 
 /// The first command at the initial pose under each interaction choice.
@@ -256,4 +279,88 @@ pub fn first_commands(config: &ServoConfig) -> Result<FirstCommands, ConfigError
             mean: mean.v.into(),
         },
     })
+}
+
+/// The config's law on the Rapier arm, through the env's episode code: the target is placed at
+/// c*To from the arm's home camera (the desired pose), the camera is driven to c*Tc by IK, and
+/// each iteration sends the law's camera twist, which the arm maps to joint velocities (damped
+/// least squares) under its joint limits. Iterations are recorded as on the free camera, with
+/// c*Tc read from the arm.
+fn simulate_on_arm(config: &ServoConfig, arm: &ArmConfig) -> Result<Run, ConfigError> {
+    let invalid = |e: super::EnvError| ConfigError::Invalid(e.to_string());
+    let mut spec = super::make_spec("ThreePoints-Arm-v1").expect("a registered id");
+    spec.id = format!("{}-on-the-arm", config.name);
+    spec.target = config.target.clone();
+    spec.plant = super::PlantSpec::Arm(Box::new(ArmConfig {
+        control_period: config.dt,
+        ..arm.clone()
+    }));
+    spec.camera = config.camera;
+    spec.calibration_error = config.calibration_error;
+    spec.feature = config.feature.clone();
+    spec.desired = config.desired;
+    spec.threshold = config.threshold;
+    spec.max_steps = config.max_iterations;
+    spec.max_range = spec
+        .max_range
+        .max(2.0 * config.desired.to_pose().translation.vector.norm());
+    let mut env = super::Env::new(spec).map_err(invalid)?;
+    let target = config.target();
+    let law = config.law(&target)?;
+    let options = super::ResetOptions {
+        initial: Some(config.initial),
+        ..Default::default()
+    };
+    let (mut obs, _) = env.reset(Some(0), &options).map_err(invalid)?;
+    let desired = env.desired_camera_pose();
+    let c_star_t_c = |env: &super::Env| desired.inverse() * env.camera_pose().expect("an episode runs");
+    let mut iterations = Vec::new();
+    let mut path_length = 0.0;
+    let outcome = loop {
+        let k = iterations.len();
+        let out = match law.command(&obs.view, &obs.depths) {
+            Ok(o) => o,
+            Err(e) => break Outcome::LawFailed(e.to_string()),
+        };
+        let e2 = out.error.norm_squared();
+        let pose = c_star_t_c(&env);
+        iterations.push(Iteration {
+            k,
+            s: out.s.iter().copied().collect(),
+            e: out.error.iter().copied().collect(),
+            e2,
+            v: out.v.into(),
+            saturation: out.saturation,
+            lambda: out.lambda,
+            cond_l: condition_number(&out.l),
+            cond_lv: cond_lv(&out.l),
+            pose: PoseVector::from_pose(&pose),
+            pixels: obs
+                .view
+                .points
+                .iter()
+                .map(|m| {
+                    let px = obs.view.camera.to_pixel(m);
+                    [px.x, px.y]
+                })
+                .collect(),
+        });
+        if e2 < config.threshold {
+            break Outcome::Converged;
+        }
+        let step = env.step(out.v.as_slice()).map_err(invalid)?;
+        path_length += (c_star_t_c(&env).translation.vector - pose.translation.vector).norm();
+        obs = step.obs;
+        match step.info.reason {
+            Some(super::Reason::TargetLost(why)) => break Outcome::TargetLost(why),
+            Some(super::Reason::Collision(with)) => break Outcome::LawFailed(format!("the arm hit {with}")),
+            Some(super::Reason::Singular) => break Outcome::LawFailed("the arm's Jacobian is singular".into()),
+            Some(super::Reason::TimeLimit) => break Outcome::MaxIterations,
+            // Success on the env's side is the same test as ours, made at the next iteration.
+            Some(super::Reason::Success) | None => {}
+        }
+    };
+    let end = c_star_t_c(&env);
+    let summary = summarize(config, law.feature.name(), outcome, &iterations, path_length, &end);
+    Ok(Run { iterations, summary })
 }

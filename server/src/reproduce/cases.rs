@@ -46,6 +46,19 @@ fn converged(r: &Run) -> bool {
     matches!(r.summary.outcome, Outcome::Converged)
 }
 
+/// A run on the arm converged, near the desired pose.
+fn arm_converges(runs: &[(String, Run)], claim: &'static str) -> Check {
+    let sp = &runs[0].1.summary;
+    Check {
+        claim,
+        holds: converged(&runs[0].1) && sp.final_translation_error < 0.02,
+        measured: format!(
+            "{:?} in {} iterations, final ‖c*t_c‖ {:.4} m, path {:.3} m",
+            sp.outcome, sp.iterations, sp.final_translation_error, sp.path_length
+        ),
+    }
+}
+
 /// A config built into the binary.
 fn builtin(json: &str) -> ServoConfig {
     ServoConfig::from_json(json).expect("the built-in configs are valid")
@@ -358,6 +371,85 @@ pub const CASES: &[Case] = &[
             "cond(L_v) at the start is 279 here, the same as without depth errors: T-RO 2011 §III-B shows \
              that a uniform depth error scales L by 1/alpha, which leaves cond unchanged, so the paper's \
              'almost 200' cannot be the condition number of the same matrix.",
+        ),
+    },
+    Case {
+        name: "tro2011-arm-rotation",
+        paper: "T-RO 2011 §IV-B",
+        figure: "Fig. 11",
+        reported: "On a 6-DOF arm with the perspective camera and L^(P^_z = P*_z): a rotation of (5, -7, 45) deg; \
+                   the control converges, with very small translation velocities that the paper puts down to \
+                   hand-eye calibration errors.",
+        runs: Runs::Fixed(&[("s_sp", config!("tro2011/arm-rotation.json"))]),
+        check: |runs| {
+            let sp = &runs[0].1.summary;
+            Check {
+                claim: "s_sp converges on the arm, its translation command all but zero",
+                holds: converged(&runs[0].1) && sp.max_translation_speed < 1e-5,
+                measured: format!(
+                    "{:?} in {} iterations, max ‖v‖ = {:.1e} m/s",
+                    sp.outcome, sp.iterations, sp.max_translation_speed
+                ),
+            }
+        },
+        differs: Some(
+            "The hand-eye transform is exact here; the residual translation command (below 1e-6 m/s) comes from \
+             the arm's start, placed by inverse kinematics to within its tolerance of the pure rotation.",
+        ),
+    },
+    Case {
+        name: "tro2011-arm-translation",
+        paper: "T-RO 2011 §IV-B",
+        figure: "Fig. 12",
+        reported: "A translation c*t_c = (-0.1, 0.05, -0.2) m on the arm: the control converges; the image \
+                   trajectories are almost straight lines.",
+        runs: Runs::Fixed(&[("s_sp", config!("tro2011/arm-translation.json"))]),
+        check: |runs| arm_converges(runs, "s_sp converges on the arm from a pure translation"),
+        differs: None,
+    },
+    Case {
+        name: "tro2011-arm-optical-axis",
+        paper: "T-RO 2011 §IV-B",
+        figure: "Fig. 13",
+        reported: "45 deg about and 20 cm along the optical axis, on the arm: the control performs adequately.",
+        runs: Runs::Fixed(&[("s_sp", config!("tro2011/arm-optical-axis.json"))]),
+        check: |runs| {
+            arm_converges(
+                runs,
+                "s_sp converges on the arm from 45 deg about and 20 cm along the optical axis",
+            )
+        },
+        differs: None,
+    },
+    Case {
+        name: "tro2011-arm-rotation-translation",
+        paper: "T-RO 2011 §IV-B",
+        figure: "Fig. 14",
+        reported: "c*t_c = (0, -0.05, -0.2) m and (5, -7, 15) deg on the arm: the control converges \
+                   satisfactorily (Cartesian trajectory).",
+        runs: Runs::Fixed(&[("s_sp", config!("tro2011/arm-rotation-translation.json"))]),
+        check: |runs| arm_converges(runs, "s_sp converges on the arm from a rotation and a translation"),
+        differs: Some(
+            "It converges, but not as smoothly as the paper's Fig. 14: with P^_z = P*_z the depths are 0.2 m \
+             short at the start, and around iteration 10 the rotation block of eq. (20) overshoots (omega_y \
+             saturates and changes sign twice), so the camera path is 0.44 m against 0.20 m with the true \
+             depths. The free camera does the same from this start, so the arm is not the cause; s_pp with the \
+             same depth estimate does not converge in 2000 iterations.",
+        ),
+    },
+    Case {
+        name: "tro2011-arm-fish-eye",
+        paper: "T-RO 2011 §IV-B",
+        figure: "Fig. 15",
+        reported: "A fish-eye camera (mirror-like parameter 1.71, (u0, v0) = (315.61, 243.05), (fu, fv) = (722.91, \
+                   721.65)) through the unified model, with the interaction matrix at the desired pose, \
+                   L(s*_sp, P*_z): the control converges with a satisfactory behaviour (LAS).",
+        runs: Runs::Fixed(&[("s_sp", config!("tro2011/arm-fish-eye.json"))]),
+        check: |runs| arm_converges(runs, "s_sp with L* converges on the arm through the fish-eye camera"),
+        differs: Some(
+            "The paper does not give this experiment's displacement; it is the previous case's here. The fish-eye \
+             is the unified model with xi = 1.71 and phi = xi + 1 (so that the focal p (phi - xi) is the \
+             paper's), and three points of the triangle are used as in the paper.",
         ),
     },
     Case {
