@@ -32,6 +32,25 @@ pub struct Iteration {
     pub pixels: Vec<[f64; 2]>,
 }
 
+impl Iteration {
+    /// The iteration `k` of a law whose output at c*Tc = `pose` was `out`.
+    fn of(k: usize, out: &LawOutput, pose: &Pose, pixels: Vec<[f64; 2]>) -> Self {
+        Self {
+            k,
+            s: out.s.iter().copied().collect(),
+            e: out.error.iter().copied().collect(),
+            e2: out.error.norm_squared(),
+            v: out.v.into(),
+            saturation: out.saturation,
+            lambda: out.lambda,
+            cond_l: condition_number(&out.l),
+            cond_lv: cond_lv(&out.l),
+            pose: PoseVector::from_pose(pose),
+            pixels,
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
@@ -160,19 +179,7 @@ pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
             Err(outcome) => break outcome,
         };
         let e2 = out.error.norm_squared();
-        iterations.push(Iteration {
-            k,
-            s: out.s.iter().copied().collect(),
-            e: out.error.iter().copied().collect(),
-            e2,
-            v: out.v.into(),
-            saturation: out.saturation,
-            lambda: out.lambda,
-            cond_l: condition_number(&out.l),
-            cond_lv: cond_lv(&out.l),
-            pose: PoseVector::from_pose(&servo.camera.w_t_c),
-            pixels: servo.pixels(),
-        });
+        iterations.push(Iteration::of(k, &out, &servo.camera.w_t_c, servo.pixels()));
         if !e2.is_finite() || e2 > 1e12 {
             break Outcome::Diverged;
         }
@@ -324,27 +331,13 @@ fn simulate_on_arm(config: &ServoConfig, arm: &ArmConfig) -> Result<Run, ConfigE
         };
         let e2 = out.error.norm_squared();
         let pose = c_star_t_c(&env);
-        iterations.push(Iteration {
-            k,
-            s: out.s.iter().copied().collect(),
-            e: out.error.iter().copied().collect(),
-            e2,
-            v: out.v.into(),
-            saturation: out.saturation,
-            lambda: out.lambda,
-            cond_l: condition_number(&out.l),
-            cond_lv: cond_lv(&out.l),
-            pose: PoseVector::from_pose(&pose),
-            pixels: obs
-                .view
-                .points
-                .iter()
-                .map(|m| {
-                    let px = obs.view.camera.to_pixel(m);
-                    [px.x, px.y]
-                })
-                .collect(),
-        });
+        let pixels = obs
+            .view
+            .points
+            .iter()
+            .map(|m| obs.view.camera.to_pixel(m).into())
+            .collect();
+        iterations.push(Iteration::of(k, &out, &pose, pixels));
         if e2 < config.threshold {
             break Outcome::Converged;
         }
