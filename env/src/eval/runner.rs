@@ -31,7 +31,10 @@ pub fn evaluate(
         let mut controller = make();
         return jobs.into_iter().map(|j| one(&mut first, &mut controller, j)).collect();
     }
+    // Few, long splits: each builds its own env (an arm's loads its URDF) and controller.
+    let min_len = jobs.len().div_ceil(2 * rayon::current_num_threads()).max(1);
     jobs.into_par_iter()
+        .with_min_len(min_len)
         .map_init(
             || (Env::new(spec.clone()).expect("the spec built an env above"), make()),
             |(env, controller), j| one(env, controller, j),
