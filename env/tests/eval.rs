@@ -96,7 +96,7 @@ fn every_baseline_has_a_name_that_parses_back_and_runs() {
     for id in env_ids() {
         let spec = make_spec(&id).unwrap();
         let all = all_baselines(&spec);
-        assert!(all.len() >= 3 || id.starts_with("Sphere-"), "{id}");
+        assert!(all.len() >= 3, "{id}");
         assert_eq!(
             all[0],
             Builtin::parse("default", &spec).unwrap(),
