@@ -4,11 +4,11 @@
 use nalgebra::{Point3, Vector3};
 mod info;
 
-use info::{add_finals, info_dict, vector_infos};
+use info::{add_finals, array, hex, info_dict, rows, vector_infos};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::geometry::Pose;
 use servoarena_env::task::{
@@ -61,6 +61,8 @@ struct NativeEnv {
     env: Env,
     /// What `step` multiplies an action by: the action bounds for a normalised action space.
     scale: Option<Vec<f64>>,
+    /// The spec hash as info gives it, made once.
+    spec_hash: Py<PyString>,
 }
 
 /// An action from Python: a float32 or float64 array, or a sequence of numbers, times `scale`.
@@ -91,10 +93,13 @@ fn action_of(action: &Bound<'_, PyAny>, scale: Option<&[f64]>) -> PyResult<Vec<f
 impl NativeEnv {
     #[new]
     #[pyo3(signature = (env_id, config_json=None))]
-    fn new(env_id: &str, config_json: Option<&str>) -> PyResult<Self> {
+    fn new(py: Python<'_>, env_id: &str, config_json: Option<&str>) -> PyResult<Self> {
+        let env = Env::new(spec_of(env_id, config_json)?).map_err(err)?;
+        let spec_hash = hex(py, env.spec_hash()).unbind();
         Ok(Self {
-            env: Env::new(spec_of(env_id, config_json)?).map_err(err)?,
+            env,
             scale: None,
+            spec_hash,
         })
     }
 
@@ -109,7 +114,7 @@ impl NativeEnv {
 
     /// The current episode's last observation vector (None before the first reset).
     fn last_observation<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f32>>> {
-        self.env.last_observation().map(|o| PyArray1::from_vec(py, o.vector()))
+        self.env.last_observation().map(|o| array(py, &o.vector()))
     }
 
     /// What `render` draws, as JSON: the target's image in true pixels now and at the desired
@@ -223,7 +228,7 @@ impl NativeEnv {
         let options = options_of(options_json)?;
         let env = &mut self.env;
         let (obs, info) = py.detach(|| env.reset(seed, &options)).map_err(err)?;
-        Ok((PyArray1::from_vec(py, obs.vector()), info_dict(py, &info)?))
+        Ok((array(py, &obs.vector()), info_dict(py, &info, self.spec_hash.bind(py))?))
     }
 
     /// Makes `step` take normalised actions: each component is multiplied by `scale` (the
@@ -247,11 +252,11 @@ impl NativeEnv {
         let env = &mut self.env;
         let s = py.detach(|| env.step(&a)).map_err(err)?;
         Ok((
-            PyArray1::from_vec(py, s.obs.vector()),
+            array(py, &s.obs.vector()),
             s.reward,
             s.terminated,
             s.truncated,
-            info_dict(py, &s.info)?,
+            info_dict(py, &s.info, self.spec_hash.bind(py))?,
         ))
     }
 }
@@ -263,6 +268,8 @@ struct NativeVectorEnv {
     envs: VectorEnv,
     /// What `step` multiplies each action by (the bounds, for normalised actions).
     scale: Option<Vec<f64>>,
+    /// The spec hash as info gives it, made once.
+    spec_hash: Py<PyString>,
 }
 
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
@@ -277,28 +284,11 @@ type VectorStepResult<'py> = (
     Bound<'py, PyDict>,
 );
 
-/// An n x m float32 array of the members' observations, written in place.
-fn rows<'a, 'py>(
-    py: Python<'py>,
-    rows: impl ExactSizeIterator<Item = &'a [f32]>,
-    m: usize,
-) -> Bound<'py, PyArray2<f32>> {
-    let n = rows.len();
-    let out = PyArray2::<f32>::zeros(py, [n, m], false);
-    {
-        let mut rw = out.readwrite();
-        for (mut row, obs) in rw.as_array_mut().rows_mut().into_iter().zip(rows) {
-            row.assign(&numpy::ndarray::ArrayView1::from(obs));
-        }
-    }
-    out
-}
-
 #[pymethods]
 impl NativeVectorEnv {
     #[new]
     #[pyo3(signature = (env_id, n, autoreset_mode="next_step", config_json=None))]
-    fn new(env_id: &str, n: usize, autoreset_mode: &str, config_json: Option<&str>) -> PyResult<Self> {
+    fn new(py: Python<'_>, env_id: &str, n: usize, autoreset_mode: &str, config_json: Option<&str>) -> PyResult<Self> {
         if n == 0 {
             return Err(PyValueError::new_err("n must be at least 1"));
         }
@@ -307,7 +297,12 @@ impl NativeVectorEnv {
         let mut envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
         // A Python loop steps back to back: keep a worker awake between steps.
         envs.keep_warm(true);
-        Ok(Self { envs, scale: None })
+        let spec_hash = hex(py, envs.envs()[0].spec_hash()).unbind();
+        Ok(Self {
+            envs,
+            scale: None,
+            spec_hash,
+        })
     }
 
     /// (obs n x m, infos: a dict per member, None where the mask left it).
@@ -330,7 +325,7 @@ impl NativeVectorEnv {
             .map_err(vector_err)?;
         let m = self.envs.envs()[0].observation_bounds().0.len();
         let infos: Vec<Option<&Info>> = out.iter().map(|(_, i)| i.as_ref()).collect();
-        let infos = vector_infos(py, &infos)?;
+        let infos = vector_infos(py, &infos, self.spec_hash.bind(py))?;
         Ok((rows(py, out.iter().map(|(o, _)| o.as_slice()), m), infos))
     }
 
@@ -388,14 +383,15 @@ impl NativeVectorEnv {
         let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
         let m = self.envs.envs()[0].observation_bounds().0.len();
         let infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
-        let infos = vector_infos(py, &infos)?;
+        let spec_hash = self.spec_hash.bind(py);
+        let infos = vector_infos(py, &infos, spec_hash)?;
         let finals: Vec<Option<(&Vec<f32>, &Info)>> = members
             .iter()
             .map(|s| s.final_obs.as_ref().zip(s.final_info.as_ref()))
             .collect();
-        add_finals(py, &infos, &finals)?;
-        let column = |f: fn(&MemberStep) -> f64| PyArray1::from_vec(py, members.iter().map(f).collect());
-        let flags = |f: fn(&MemberStep) -> bool| PyArray1::from_vec(py, members.iter().map(f).collect());
+        add_finals(py, &infos, &finals, spec_hash)?;
+        let column = |f: fn(&MemberStep) -> f64| array(py, &members.iter().map(f).collect::<Vec<_>>());
+        let flags = |f: fn(&MemberStep) -> bool| array(py, &members.iter().map(f).collect::<Vec<_>>());
         Ok((
             rows(py, members.iter().map(|s| s.obs.as_slice()), m),
             column(|s| s.reward),

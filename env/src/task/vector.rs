@@ -4,8 +4,9 @@
 use super::episode::{Env, EnvError, Info, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -65,12 +66,74 @@ pub struct VectorEnv {
     ended: Vec<bool>,
     /// Members per rayon task: a free-camera step is too short to be worth a task of its own.
     min_len: usize,
-    /// Keep a pool worker awake between steps (`keep_warm`).
+    /// Step on the warm crew (`keep_warm`) rather than rayon's global pool.
     keep_warm: bool,
-    /// Counts steps, so that a worker kept awake knows when the next one began.
-    epoch: Arc<AtomicU64>,
-    /// Whether a worker kept awake is running.
-    spinning: Arc<AtomicBool>,
+}
+
+/// The threads that step the members of warm vector envs beside the calling thread: a rayon
+/// pool of one thread fewer than the cores, shared by every warm vector env of the process.
+/// Its own pool, so that a step wakes no thread that has nothing to do (on two cores a third
+/// runnable thread takes a core from the step).
+struct Crew {
+    pool: rayon::ThreadPool,
+    /// Counts the steps taken on the crew, so that a worker kept awake knows one began.
+    epoch: AtomicU64,
+    /// Whether a worker is kept awake.
+    spinning: AtomicBool,
+}
+
+/// The crew, built on first use; None on one core (the caller then steps every member).
+fn crew() -> Option<&'static Crew> {
+    static CREW: OnceLock<Option<Crew>> = OnceLock::new();
+    CREW.get_or_init(|| {
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cores.checked_sub(1).filter(|n| *n > 0)?)
+            .thread_name(|i| format!("servoarena-crew-{i}"))
+            .build()
+            .ok()?;
+        Some(Crew {
+            pool,
+            epoch: AtomicU64::new(0),
+            spinning: AtomicBool::new(false),
+        })
+    })
+    .as_ref()
+}
+
+impl Crew {
+    /// Keeps one worker awake for a short while (0.3 ms) after a step, running the next step's
+    /// chunks as they come, so that a step does not wait for a worker to wake up (tens of
+    /// microseconds on a VM, as long as an arm step).
+    fn keep_awake(&'static self) {
+        if self.spinning.swap(true, Ordering::AcqRel) {
+            return;
+        }
+        self.pool.spawn(move || {
+            let mut last = self.epoch.load(Ordering::Relaxed);
+            let mut since = Instant::now();
+            loop {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::hint::spin_loop();
+                }
+                let now = self.epoch.load(Ordering::Relaxed);
+                if now != last {
+                    (last, since) = (now, Instant::now());
+                } else if since.elapsed() > Duration::from_micros(300) {
+                    break;
+                }
+            }
+            self.spinning.store(false, Ordering::Release);
+        });
+    }
+}
+
+/// A rayon scope whose spawns go to the crew, or to the global pool without one.
+fn in_place_scope<'scope, R>(crew: Option<&Crew>, op: impl FnOnce(&rayon::Scope<'scope>) -> R) -> R {
+    match crew {
+        Some(c) => c.pool.in_place_scope(op),
+        None => rayon::in_place_scope(op),
+    }
 }
 
 impl VectorEnv {
@@ -86,43 +149,14 @@ impl VectorEnv {
             ended: vec![false; n],
             min_len,
             keep_warm: false,
-            epoch: Arc::new(AtomicU64::new(0)),
-            spinning: Arc::new(AtomicBool::new(false)),
         })
     }
 
-    /// After each step, keep one pool worker awake for a short while (0.3 ms), running any pool
-    /// work that comes, so that the next step does not wait for a worker to wake up (tens of
-    /// microseconds, as long as an arm step). For a caller that steps back to back, as an
-    /// in-process training loop does; the server leaves it off (its requests are farther apart
-    /// and a spinning worker would delay other sessions' batches).
+    /// Steps on the warm crew: a worker stays awake between steps. For a caller that steps
+    /// back to back, as an in-process training loop does; the server leaves it off (its
+    /// requests are farther apart, and a spinning worker would delay other sessions' batches).
     pub fn keep_warm(&mut self, on: bool) {
         self.keep_warm = on;
-    }
-
-    /// Starts a worker that runs pool work as it comes (a step's chunks) and spins in between,
-    /// until no step began for 0.3 ms; one at a time per vector env.
-    fn warm_pool(&self) {
-        if self.spinning.swap(true, Ordering::AcqRel) {
-            return;
-        }
-        let (epoch, spinning) = (self.epoch.clone(), self.spinning.clone());
-        rayon::spawn(move || {
-            let mut last = epoch.load(Ordering::Relaxed);
-            let mut since = std::time::Instant::now();
-            loop {
-                if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                    std::hint::spin_loop();
-                }
-                let now = epoch.load(Ordering::Relaxed);
-                if now != last {
-                    (last, since) = (now, std::time::Instant::now());
-                } else if since.elapsed() > std::time::Duration::from_micros(300) {
-                    break;
-                }
-            }
-            spinning.store(false, Ordering::Release);
-        });
     }
 
     pub fn len(&self) -> usize {
@@ -229,10 +263,14 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
-        self.epoch.fetch_add(1, Ordering::Relaxed);
-        // One chunk per core; the calling thread steps the first chunk itself while the pool
+        let crew = if self.keep_warm { crew() } else { None };
+        // One chunk per thread; the calling thread steps the first chunk itself while the pool
         // takes the others, so that a step waits for at most one wake-up of a worker.
-        let chunk = self.min_len.max(n.div_ceil(rayon::current_num_threads()));
+        let threads = match crew {
+            Some(c) => c.pool.current_num_threads() + 1,
+            None => rayon::current_num_threads(),
+        };
+        let chunk = self.min_len.max(n.div_ceil(threads));
         let mut outs: Vec<Slot> = (0..n).map(|_| None).collect();
         let ended = &self.ended;
         let mut parts = self
@@ -248,7 +286,10 @@ impl VectorEnv {
         };
         let first = parts.next();
         let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
-        rayon::in_place_scope(|scope| {
+        if let Some(c) = crew {
+            c.epoch.fetch_add(1, Ordering::Relaxed);
+        }
+        in_place_scope(crew, |scope| {
             for part in parts {
                 let pending = &pending;
                 scope.spawn(move |_| {
@@ -267,8 +308,8 @@ impl VectorEnv {
                 std::hint::spin_loop();
             }
         });
-        if self.keep_warm && chunk < n {
-            self.warm_pool();
+        if let Some(c) = crew.filter(|_| chunk < n) {
+            c.keep_awake();
         }
         let outs = outs.into_iter().map(|o| o.expect("every member was stepped"));
         let mut steps = Vec::with_capacity(n);

@@ -1,24 +1,49 @@
-//! `servoarena bench-envs`: single-threaded env steps per second in-process, per plant, and the
-//! heap an env instance holds. Printed, never asserted (DESIGN §5). `scripts/bench-arm.sh` runs
-//! it beside gymnasium's MuJoCo Reacher-v5 and prints the ratios.
+//! `servoarena bench-envs`: single-threaded env steps per second in-process, per plant, the heap
+//! an env instance holds, and a 4-env vector env on the arm (members in parallel). Printed, never
+//! asserted (DESIGN §5). `scripts/bench-arm.sh` runs it beside gymnasium's MuJoCo Reacher-v5
+//! and prints the ratios.
 
 use crate::alloc_count::live_bytes;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use servoarena_env::task::{Controller, Env, LawController, ResetOptions, Task, make_spec};
+use servoarena_env::task::{Autoreset, Controller, Env, LawController, ResetOptions, Task, VectorEnv, make_spec};
 use std::time::Instant;
 
 #[derive(Serialize)]
 struct Figure {
     env: String,
-    /// `random` (pre-generated actions) or `law` (the env's built-in law in the loop).
+    /// `random` (pre-generated actions), `law` (the env's built-in law in the loop) or
+    /// `vector4` (random actions, 4 envs stepped together).
     actions: &'static str,
     steps: usize,
     episodes: usize,
     steps_per_s: f64,
     /// Heap held by one env after a reset.
     bytes_per_env: usize,
+}
+
+/// Random actions (as `random_actions`), `n` members per step of a vector env (next_step
+/// autoreset, a worker kept warm as in-process Python does): env steps counted.
+fn vector(env: &Env, n: usize, steps: usize) -> Result<(f64, usize), Box<dyn std::error::Error>> {
+    let mut v = VectorEnv::new(env.spec().clone(), n, Autoreset::NextStep)?;
+    v.keep_warm(true);
+    let bounds = env.action_bounds();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let actions: Vec<Vec<Vec<f64>>> = (0..steps / n)
+        .map(|_| {
+            (0..n)
+                .map(|_| bounds.iter().map(|b| rng.random_range(-0.1..0.1) * b).collect())
+                .collect()
+        })
+        .collect();
+    v.reset(&v.seeds(None, Some(0))?, &ResetOptions::default(), None)?;
+    let mut episodes = n;
+    let t = Instant::now();
+    for a in &actions {
+        episodes += v.step(a)?.iter().filter(|s| s.terminated || s.truncated).count();
+    }
+    Ok((t.elapsed().as_secs_f64(), episodes))
 }
 
 /// Random actions: uniform in +-10% of the bounds, so that episodes last (at full bounds the
@@ -79,10 +104,14 @@ pub fn run(steps: usize, json: bool, only: Option<&str>) -> Result<(), Box<dyn s
         let mut env = Env::new(make_spec(id)?)?;
         env.reset(Some(0), &ResetOptions::default())?;
         let bytes = live_bytes().saturating_sub(before);
-        for (kind, (secs, episodes)) in [
+        let mut figures = vec![
             ("random", random_actions(&mut env, steps)?),
             ("law", law(&mut env, steps)?),
-        ] {
+        ];
+        if !id.contains("FreeCamera") {
+            figures.push(("vector4", vector(&env, 4, steps)?));
+        }
+        for (kind, (secs, episodes)) in figures {
             let f = Figure {
                 env: id.to_string(),
                 actions: kind,
