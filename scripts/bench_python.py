@@ -6,6 +6,10 @@ are taken in rounds that interleave every env and the peer, and each is the best
 (as timeit does): this machine drifts by up to 2x between runs. Prints one JSON line per figure:
 the peer, each servoarena plant in-process, the Python-boundary cost per step (the same actions
 stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env.
+
+The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
+(Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
+measured on ``servoarena.make``'s env, without wrappers: it is the binding's own cost.
 """
 
 import argparse
@@ -44,11 +48,16 @@ def peer(steps, seed):
 
 
 def ours(env_id, steps, seed):
-    """(steps/s through Python, steps/s of the same actions inside Rust)."""
+    """(steps/s through gymnasium.make, steps/s through servoarena.make, steps/s of the same
+    actions inside Rust)."""
+    wrapped = gymnasium.make(f"servoarena/{env_id}")
     env = servoarena.make(env_id)
     rng = np.random.default_rng(seed)
     # Small twists keep most episodes running, as a learning agent's early actions would.
     actions = (0.2 * rng.uniform(-1, 1, size=(steps, env.action_space.shape[0]))).astype(np.float32)
+    loop(wrapped, actions[:500], seed)
+    gym = steps / loop(wrapped, actions, seed)
+    wrapped.close()
     loop(env, actions[:500], seed)
     python = steps / loop(env, actions, seed)
     env.reset(seed=seed)
@@ -57,12 +66,12 @@ def ours(env_id, steps, seed):
     env.reset(seed=seed)
     rust = steps / env.native.time_actions(physical)
     env.close()
-    return python, rust
+    return gym, python, rust
 
 
 def vector(env_id, n, steps, seed):
     """Env steps per second of an n-env in-process vector env (next_step autoreset)."""
-    env = servoarena.make_vec(env_id, n)
+    env = gymnasium.make_vec(f"servoarena/{env_id}", n)
     rng = np.random.default_rng(seed)
     actions = (0.2 * rng.uniform(-1, 1, size=(steps // n, n, env.single_action_space.shape[0]))).astype(np.float32)
     env.reset(seed=seed)
@@ -92,7 +101,8 @@ def main():
         keep("peer", peer(args.steps, args.seed))
         for env_id in PLANTS:
             steps = args.steps * (10 if "FreeCamera" in env_id else 2)
-            python, rust = ours(env_id, steps, args.seed)
+            gym, python, rust = ours(env_id, steps, args.seed)
+            keep((env_id, "gymnasium"), gym)
             keep((env_id, "python"), python)
             keep((env_id, "rust"), rust)
         for env_id in VECTOR:
@@ -100,11 +110,12 @@ def main():
     reacher = best["peer"]
     print(json.dumps({"peer": "Reacher-v5", "steps_per_s": round(reacher)}))
     for env_id in PLANTS:
-        python, rust = best[(env_id, "python")], best[(env_id, "rust")]
+        gym, python, rust = best[(env_id, "gymnasium")], best[(env_id, "python")], best[(env_id, "rust")]
         print(json.dumps({
             "env": env_id,
+            "gymnasium_make_steps_per_s": round(gym),
+            "x_reacher": round(gym / reacher, 2),
             "python_steps_per_s": round(python),
-            "x_reacher": round(python / reacher, 2),
             "rust_steps_per_s": round(rust),
             "boundary_us_per_step": round(1e6 / python - 1e6 / rust, 2),
         }))

@@ -1,11 +1,11 @@
 //! The arm plant: the URDF against the published DH table, the camera Jacobian against finite
 //! differences, exact tracking in kinematic mode, limits in both modes, collisions, user URDFs.
 
-use nalgebra::{DVector, Matrix4, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix4, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servoarena_env::geometry::{Pose, log_twist};
-use servoarena_env::plant::arm::{ArmError, UR5E_HOME, UrdfSource};
+use servoarena_env::plant::arm::{ArmError, TaskJacobian, UR5E_HOME, UrdfSource};
 use servoarena_env::plant::{Arm, ArmCommand, ArmConfig, ArmModel, Dynamics};
 use std::sync::Arc;
 
@@ -112,6 +112,43 @@ fn camera_jacobian_equals_finite_differences_on_random_configurations() {
         }
         arm.set_configuration(&q);
     }
+}
+
+/// Yoshikawa's manipulability and cond(J) against their definitions through the SVD: on the
+/// arm's square J (where the manipulability is also |det J|), and on a short and a redundant J.
+#[test]
+fn manipulability_and_condition_match_the_singular_values() {
+    let check = |j: &DMatrix<f64>| {
+        let (w, cond) = TaskJacobian { j: j.clone() }.manipulability_and_condition();
+        let sv = j.clone().singular_values();
+        let (max, min) = (sv.max(), sv.min());
+        let product: f64 = sv.iter().product();
+        assert!((w - product).abs() <= 1e-9 * (1.0 + product), "w {w} vs {product}");
+        assert!(
+            (cond - max / min).abs() <= 1e-6 * max / min,
+            "cond {cond} vs {}",
+            max / min
+        );
+        (w, cond)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut arm = arm(Dynamics::Kinematic, &UR5E_HOME);
+    for _ in 0..100 {
+        arm.set_configuration(&random_q(&mut rng));
+        let j = arm.jacobian().j.clone();
+        let (w, _) = check(&j);
+        let det = j.determinant().abs();
+        assert!((w - det).abs() <= 1e-9 * (1.0 + det), "w {w} vs |det J| {det}");
+    }
+    for cols in [5, 7] {
+        check(&DMatrix::from_fn(6, cols, |_, _| rng.random_range(-1.0..1.0)));
+    }
+    // A singular J: infinite condition, zero manipulability.
+    let mut j = DMatrix::from_fn(6, 6, |_, _| rng.random_range(-1.0..1.0));
+    let c0 = j.column(0).clone_owned();
+    j.set_column(1, &c0);
+    let (w, cond) = TaskJacobian { j }.manipulability_and_condition();
+    assert!(w < 1e-6 && cond > 1e6, "w {w} cond {cond}");
 }
 
 #[test]

@@ -313,11 +313,7 @@ impl Arm {
     }
 
     fn multibody_mut(&mut self) -> &mut Multibody {
-        self.world
-            .multibody_joints
-            .get_mut(self.mb)
-            .expect("the arm's multibody")
-            .0
+        multibody_mut(&mut self.world, self.mb)
     }
 
     /// Puts the joints at `q` at rest and updates the link poses (resets and IK).
@@ -340,7 +336,7 @@ impl Arm {
     /// Forward kinematics and Jacobians at the current coordinates; rigid bodies follow.
     fn refresh(&mut self) {
         self.refresh_poses();
-        self.jacobian = self.jacobian_at(None);
+        self.jacobian = self.jacobian_of_pose();
     }
 
     fn refresh_poses(&mut self) {
@@ -352,15 +348,6 @@ impl Arm {
         let (m, _) = multibody_joints.get_mut(self.mb).expect("the arm's multibody");
         m.forward_kinematics(bodies, false);
         m.update_rigid_bodies(bodies, false);
-    }
-
-    /// Rapier's joint angles of the controlled joints (f32).
-    fn coordinates(&self) -> Vec<f32> {
-        let m = self.multibody();
-        self.links
-            .iter()
-            .map(|&l| m.link(l).expect("link").joint().coords()[3])
-            .collect()
     }
 
     fn configure_motors(&mut self) {
@@ -404,22 +391,33 @@ impl Arm {
     /// The Jacobian at the current configuration displaced by `dq` (the state is not touched):
     /// Rapier's forward kinematics of the camera's branch, whose linear rows are at the link's
     /// centre of mass, moved to the camera point.
-    fn jacobian_at(&self, dq: Option<&[f64]>) -> TaskJacobian {
+    fn jacobian_at(&self, dq: &[f64]) -> TaskJacobian {
         let m = self.multibody();
-        let disp = dq.map(|dq| {
-            let mut d = vec![0.0f32; m.ndofs()];
-            for (&a, x) in self.dofs.iter().zip(dq) {
-                d[a] = *x as f32;
-            }
-            d
-        });
+        let mut disp = vec![0.0f32; m.ndofs()];
+        for (&a, x) in self.dofs.iter().zip(dq) {
+            disp[a] = *x as f32;
+        }
         let mut body = nalgebra::Matrix6xX::<f32>::zeros(m.ndofs());
-        let link = m.forward_kinematics_single_link(&self.world.bodies, self.ee, disp.as_deref(), Some(&mut body));
-        let link = pose_from_rapier(&link);
+        let link = m.forward_kinematics_single_link(&self.world.bodies, self.ee, Some(&disp), Some(&mut body));
+        self.camera_jacobian(&body, &link)
+    }
+
+    /// The Jacobian at the current configuration from what Rapier's last forward kinematics of
+    /// the whole multibody left (every caller runs one after the coordinates change): the same
+    /// numbers as `jacobian_at` with no displacement, without recomputing the branch.
+    fn jacobian_of_pose(&self) -> TaskJacobian {
+        let m = self.multibody();
+        let link = m.link(self.ee).expect("ee link");
+        self.camera_jacobian(m.body_jacobian(self.ee), link.local_to_world())
+    }
+
+    /// The camera-point Jacobian from the camera link's body Jacobian and pose.
+    fn camera_jacobian(&self, body: &nalgebra::Matrix6xX<f32>, link: &rapier3d::math::Pose) -> TaskJacobian {
+        let link = pose_from_rapier(link);
         let c = self.ee_com;
         let com = link * nalgebra::Point3::new(c.x as f64, c.y as f64, c.z as f64);
         let w_t_c = link * self.model.ee_offset * self.hand_eye;
-        TaskJacobian::from_com_jacobian(&body, &self.dofs, &com.coords, &w_t_c)
+        TaskJacobian::from_com_jacobian(body, &self.dofs, &com.coords, &w_t_c)
     }
 
     /// Joint velocities for a command: the camera twist through damped least squares, then one
@@ -434,7 +432,7 @@ impl Arm {
             ArmCommand::CameraTwist(v) => {
                 let mu = self.config.dls_damping;
                 let half: Vec<f64> = self.jacobian().dls(v, mu).iter().map(|x| x * t / 2.0).collect();
-                self.jacobian_at(Some(&half)).dls(v, mu).iter().copied().collect()
+                self.jacobian_at(&half).dls(v, mu).iter().copied().collect()
             }
             ArmCommand::JointVelocities(qd) => qd.iter().copied().collect(),
         };
@@ -516,41 +514,39 @@ impl Arm {
     /// Gravity is not compensated: at rest the arm sags a few milliradians, as Rapier's implicit
     /// drive holds it (0.007 rad at the shoulder at home with the defaults).
     fn step_dynamics(&mut self, q_dot: &[f64]) {
-        let (links, dofs) = (self.links.clone(), self.dofs.clone());
-        let limits = self.model.limits.clone();
         let (k, d) = (self.config.motor_stiffness as f32, self.config.motor_damping as f32);
         let n = self.config.substeps();
         let h = self.config.control_period / n as f64;
+        let model = self.model.clone();
+        let limits = &model.limits;
+        let joints = self.links.len();
+        let mut before = Vec::with_capacity(joints);
+        let mut fix = Vec::new();
         for _ in 0..n {
-            for (r, v) in self.q_ref.iter_mut().zip(q_dot) {
+            let m = multibody_mut(&mut self.world, self.mb);
+            before.clear();
+            for ((&l, v), r) in self.links.iter().zip(q_dot).zip(&mut self.q_ref) {
                 *r += v * h;
+                let joint = &mut m.link_mut(l).expect("link").joint;
+                before.push(joint.coords()[3]);
+                joint.data.set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
             }
-            let q_ref = self.q_ref.clone();
-            let m = self.multibody_mut();
-            for ((&l, v), r) in links.iter().zip(q_dot).zip(&q_ref) {
-                m.link_mut(l)
-                    .expect("link")
-                    .joint
-                    .data
-                    .set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
-            }
-            let before = self.coordinates();
             self.world.step();
             // The drives' velocity limit holds on the motion itself: a joint that moved farther
             // than its rating allows in this step is put back at the limit of that motion.
-            let after = self.coordinates();
-            let m = self.multibody_mut();
-            let mut fix = vec![0.0f32; m.ndofs()];
+            let m = multibody_mut(&mut self.world, self.mb);
+            fix.clear();
+            fix.resize(m.ndofs(), 0.0f32);
             let mut clamped = false;
-            for (((&a, l), b), x) in dofs.iter().zip(&limits).zip(&before).zip(&after) {
-                let max = (l.velocity * h) as f32;
-                let moved = x - b;
+            for (((&l, &a), lim), b) in self.links.iter().zip(&self.dofs).zip(limits).zip(&before) {
+                let max = (lim.velocity * h) as f32;
+                let moved = angle(m, l) - b;
                 if moved.abs() > max {
                     fix[a] = moved.clamp(-max, max) - moved;
                     clamped = true;
                 }
                 let mut v = m.generalized_velocity_mut();
-                v[a] = v[a].clamp(-l.velocity as f32, l.velocity as f32);
+                v[a] = v[a].clamp(-lim.velocity as f32, lim.velocity as f32);
             }
             if clamped {
                 m.apply_displacements(&fix);
@@ -558,13 +554,16 @@ impl Arm {
             }
         }
         // The pipeline's last act was the forward kinematics of the new coordinates.
-        self.jacobian = self.jacobian_at(None);
+        self.jacobian = self.jacobian_of_pose();
         // q_dot is the motion over the period: Rapier keeps the velocity without its
         // position-correction part, which is not how fast the joint moved.
-        let q: Vec<f64> = self.coordinates().iter().map(|x| *x as f64).collect();
         let t = self.config.control_period;
-        self.q_dot = q.iter().zip(&self.q).map(|(new, old)| (new - old) / t).collect();
-        self.q = q;
+        let m = self.world.multibody_joints.get(self.mb).expect("the arm's multibody").0;
+        for ((q, q_dot), &l) in self.q.iter_mut().zip(&mut self.q_dot).zip(&self.links) {
+            let new = angle(m, l) as f64;
+            *q_dot = (new - *q) / t;
+            *q = new;
+        }
     }
 
     /// The first obstacle a moving link intersects, if any.
@@ -572,4 +571,15 @@ impl Arm {
         let m = self.multibody();
         collision::first_contact(&self.world.colliders, m, &self.arm_colliders, &self.obstacles)
     }
+}
+
+/// Rapier's angle of the revolute joint of link `l` (f32).
+fn angle(m: &Multibody, l: usize) -> f32 {
+    m.link(l).expect("link").joint().coords()[3]
+}
+
+/// The arm's multibody in its world (a borrow of the world alone, so that the arm's other
+/// fields stay readable beside it).
+fn multibody_mut(world: &mut PhysicsWorld, mb: MultibodyJointHandle) -> &mut Multibody {
+    world.multibody_joints.get_mut(mb).expect("the arm's multibody").0
 }
