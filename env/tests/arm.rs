@@ -115,9 +115,10 @@ fn camera_jacobian_equals_finite_differences_on_random_configurations() {
 }
 
 /// Yoshikawa's manipulability and cond(J) against their definitions through the SVD: on the
-/// arm's square J (where the manipulability is also |det J|), and on a short and a redundant J.
+/// arm's square J (where the manipulability is also |det J|), and on a short and a redundant J;
+/// damped least squares against its normal equations.
 #[test]
-fn manipulability_and_condition_match_the_singular_values() {
+fn manipulability_condition_and_dls_match_their_definitions() {
     let check = |j: &DMatrix<f64>| {
         let (w, cond) = TaskJacobian { j: j.clone() }.manipulability_and_condition();
         let sv = j.clone().singular_values();
@@ -142,6 +143,17 @@ fn manipulability_and_condition_match_the_singular_values() {
     }
     for cols in [5, 7] {
         check(&DMatrix::from_fn(6, cols, |_, _| rng.random_range(-1.0..1.0)));
+    }
+    // Damped least squares solves its normal equations (J^T J + mu^2 I) q_dot = J^T v, on the
+    // fixed-size path (six joints) and the general one.
+    for cols in [5, 6, 7] {
+        let j = DMatrix::from_fn(6, cols, |_, _| rng.random_range(-1.0..1.0));
+        let v = Vector6::from_fn(|_, _| rng.random_range(-1.0..1.0));
+        let mu = 0.05;
+        let q_dot = TaskJacobian { j: j.clone() }.dls(&v, mu);
+        let lhs = (j.transpose() * &j + DMatrix::identity(cols, cols) * mu * mu) * &q_dot;
+        let rhs = j.transpose() * DVector::from_column_slice(v.as_slice());
+        assert!((lhs - &rhs).norm() <= 1e-9 * (1.0 + rhs.norm()), "{cols} joints");
     }
     // A singular J: infinite condition, zero manipulability.
     let mut j = DMatrix::from_fn(6, 6, |_, _| rng.random_range(-1.0..1.0));

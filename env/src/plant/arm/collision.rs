@@ -51,15 +51,17 @@ pub(super) fn first_contact(
     arm: &[(ColliderHandle, usize)],
     obstacles: &[(ColliderHandle, String)],
 ) -> Option<String> {
+    // The obstacles do not move: their boxes once per call.
+    let boxes: Vec<_> = obstacles.iter().map(|(o, _)| colliders[*o].compute_aabb()).collect();
     for &(c, link) in arm {
         let collider = &colliders[c];
         let local = collider.position_wrt_parent().copied().unwrap_or_default();
         let pose = *multibody.link(link)?.local_to_world() * local;
         let aabb = collider.shape().compute_aabb(&pose);
-        for (o, name) in obstacles {
+        for ((o, name), obstacle_box) in obstacles.iter().zip(&boxes) {
             let obstacle = &colliders[*o];
             // Bounding boxes first: most pairs are far apart.
-            if !aabb.intersects(&obstacle.compute_aabb()) {
+            if !aabb.intersects(obstacle_box) {
                 continue;
             }
             if query::intersection_test(&pose, collider.shape(), obstacle.position(), obstacle.shape())

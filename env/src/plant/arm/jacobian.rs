@@ -64,9 +64,19 @@ impl TaskJacobian {
         for i in 0..g.nrows() {
             g[(i, i)] += mu * mu;
         }
+        let n = self.j.ncols();
+        if n == 6 {
+            // Six joints: nalgebra's fixed-size types, the same algorithm and numbers without
+            // the heap (this runs twice per arm step).
+            let j = Matrix6::from_column_slice(self.j.as_slice());
+            return match Matrix6::from_column_slice(g.as_slice()).cholesky() {
+                Some(c) => DVector::from_column_slice(c.solve(&(j.transpose() * v)).as_slice()),
+                None => DVector::zeros(n),
+            };
+        }
         let v = DVector::from_column_slice(v.as_slice());
         let Some(c) = g.cholesky() else {
-            return DVector::zeros(self.j.ncols());
+            return DVector::zeros(n);
         };
         if small {
             c.solve(&(self.j.transpose() * v))
