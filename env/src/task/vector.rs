@@ -265,7 +265,10 @@ impl VectorEnv {
         let mode = self.mode;
         let crew = if self.keep_warm { crew() } else { None };
         // One chunk per thread; the calling thread steps the first chunk itself while the pool
-        // takes the others, so that a step waits for at most one wake-up of a worker.
+        // takes the others, so that a step waits for at most one wake-up of a worker. Fixed
+        // chunks keep each member on one thread from step to step, its state in that core's
+        // cache (members claimed one at a time measured slower: 1.51x the single env against
+        // 1.63x-1.73x, four ArmDynamic envs on two cores).
         let threads = match crew {
             Some(c) => c.pool.current_num_threads() + 1,
             None => rayon::current_num_threads(),
