@@ -35,12 +35,19 @@ import json, os
 peer = json.loads(os.environ["PEER_JSON"])
 peer2 = json.loads(os.environ["PEER2_JSON"])
 peer["steps_per_s"] = (peer["steps_per_s"] + peer2["steps_per_s"]) / 2
+single = {}
 for line in os.environ["OURS"].splitlines():
     try:
         row = json.loads(line)
     except ValueError:
         continue
     if isinstance(row, dict) and "env" in row and "steps_per_s" in row:
+        if row.get("actions") == "vector4":
+            # Four envs on the machine's cores: against the same env alone, not the peer.
+            ratio = row["steps_per_s"] / single[row["env"]]
+            print(f'{row["env"]} (vector4): {row["steps_per_s"]:.0f} env steps/s = {ratio:.2f}x the single env')
+            continue
+        single[row["env"]] = row["steps_per_s"] if row.get("actions") == "random" else single.get(row["env"], 0)
         ratio = row["steps_per_s"] / peer["steps_per_s"]
         print(f'{row["env"]} ({row.get("actions", "")}): {row["steps_per_s"]:.0f} steps/s = {ratio:.2f}x '
               f'{peer["peer"]} ({peer["steps_per_s"]:.0f})')
