@@ -2,11 +2,13 @@
 //! JSON, the arm's vectors as numpy arrays), and a vector env's dict in gymnasium's batched
 //! layout (`VectorEnv._add_info`: an array per key over the members, a `_key` mask beside it).
 //!
-//! This runs once per step, so it creates no object it can avoid: keys are interned, arrays
-//! are numpy's own (no Rust-owned base object), and the constant spec hash is made once.
+//! This runs once per step, so it creates no object it can avoid: keys are interned, every dict
+//! is a copy of a template that holds its keys already, arrays are numpy's own (no Rust-owned
+//! base object), and the constant spec hash is made once.
 
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 use pyo3::{IntoPyObjectExt, intern};
 use servoarena_env::plant::ArmReport;
@@ -27,9 +29,49 @@ pub fn array<'py, T: Element + Copy>(py: Python<'py>, values: &[T]) -> Bound<'py
     PyArray1::from_slice(py, values)
 }
 
+/// A fresh dict with `keys` (values None) copied from a template made once: the copy shares
+/// the template's key table, so that setting the keys afterwards neither grows the table nor
+/// inserts (a dict filled key by key grows twice on the way to the vector info's 18 keys).
+/// With `masks`, each key is followed by its `_key` (the vector info's layout). The caller sets
+/// every key.
+fn keyed<'py>(
+    py: Python<'py>,
+    template: &'static PyOnceLock<Py<PyDict>>,
+    keys: &[&str],
+    masks: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    template
+        .get_or_try_init(py, || {
+            let d = PyDict::new(py);
+            for k in keys {
+                d.set_item(PyString::intern(py, k), py.None())?;
+                if masks {
+                    d.set_item(PyString::intern(py, &format!("_{k}")), py.None())?;
+                }
+            }
+            Ok::<_, PyErr>(d.unbind())
+        })?
+        .bind(py)
+        .copy()
+}
+
+/// The info's keys, in the order they are set.
+const KEYS: [&str; 9] = [
+    "step",
+    "e2",
+    "reason",
+    "reason_detail",
+    "is_success",
+    "action_clipped",
+    "arm",
+    "state_hash",
+    "spec_hash",
+];
+
 /// One env's info; `spec_hash` is the env's (constant) hash string.
 pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyString>) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+    let d = keyed(py, &TEMPLATE, &KEYS, false)?;
     d.set_item(intern!(py, "step"), info.step)?;
     d.set_item(intern!(py, "e2"), info.e2)?;
     d.set_item(intern!(py, "reason"), info.reason.as_ref().map(|r| r.code()))?;
@@ -48,8 +90,21 @@ pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyStr
     Ok(d)
 }
 
+/// The arm's keys, in the order they are set.
+const ARM_KEYS: [&str; 8] = [
+    "q",
+    "q_dot",
+    "q_dot_command",
+    "joint_limits",
+    "saturation",
+    "manipulability",
+    "cond_j",
+    "collision",
+];
+
 fn arm_dict<'py>(py: Python<'py>, a: &ArmReport) -> PyResult<Bound<'py, PyDict>> {
-    let arm = PyDict::new(py);
+    static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+    let arm = keyed(py, &TEMPLATE, &ARM_KEYS, false)?;
     arm.set_item(intern!(py, "q"), array(py, &a.q))?;
     arm.set_item(intern!(py, "q_dot"), array(py, &a.q_dot))?;
     arm.set_item(intern!(py, "q_dot_command"), array(py, &a.q_dot_command))?;
@@ -133,10 +188,11 @@ pub fn vector_infos<'py>(
     members: &[Option<&Info>],
     spec_hash: &Bound<'py, PyString>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
     let Some(first) = members.iter().flatten().next() else {
-        return Ok(d);
+        return Ok(PyDict::new(py));
     };
+    static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+    let d = keyed(py, &TEMPLATE, &KEYS, true)?;
     let mask = &column(py, members, false, |_| true);
     put!(d, "step", column(py, members, 0i64, |i| i.step as i64), mask);
     put!(d, "e2", column(py, members, 0.0, |i| i.e2), mask);
@@ -165,7 +221,8 @@ pub fn vector_infos<'py>(
     );
     if first.arm.is_some() {
         let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
-        let arm = PyDict::new(py);
+        static ARM: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+        let arm = keyed(py, &ARM, &ARM_KEYS, true)?;
         let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
         put!(arm, "q", matrix(py, &rows(|a| &a.q)), mask);
         put!(arm, "q_dot", matrix(py, &rows(|a| &a.q_dot)), mask);
