@@ -1,0 +1,102 @@
+//! The vector env steps its members in parallel on two schedules: rayon's global pool (the
+//! server's batches) and the warm crew (in-process Python). Both must give, member for member,
+//! what the same envs stepped one by one give.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use servoarena_env::task::{Autoreset, Env, ResetOptions, VectorEnv, make_spec};
+
+/// (obs, reward, terminated, truncated, state hash) of every member at every step.
+type Trace = Vec<Vec<(Vec<f32>, u64, bool, bool, u64)>>;
+
+fn actions(n: usize, steps: usize) -> Vec<Vec<Vec<f64>>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    (0..steps)
+        .map(|_| {
+            (0..n)
+                // Large enough that members lose the target and end at different steps.
+                .map(|_| (0..6).map(|_| rng.random_range(-0.4..0.4)).collect())
+                .collect()
+        })
+        .collect()
+}
+
+fn vector_trace(id: &str, n: usize, mode: Autoreset, warm: bool, actions: &[Vec<Vec<f64>>]) -> Trace {
+    let mut v = VectorEnv::new(make_spec(id).unwrap(), n, mode).unwrap();
+    v.keep_warm(warm);
+    v.reset(&v.seeds(None, Some(40)).unwrap(), &ResetOptions::default(), None)
+        .unwrap();
+    actions
+        .iter()
+        .map(|a| {
+            v.step(a)
+                .unwrap()
+                .into_iter()
+                .map(|m| (m.obs, m.reward.to_bits(), m.terminated, m.truncated, m.info.state_hash))
+                .collect()
+        })
+        .collect()
+}
+
+/// The same members stepped one by one under next_step autoreset.
+fn single_trace(id: &str, n: usize, actions: &[Vec<Vec<f64>>]) -> Trace {
+    let mut envs: Vec<Env> = (0..n).map(|_| Env::new(make_spec(id).unwrap()).unwrap()).collect();
+    for (i, e) in envs.iter_mut().enumerate() {
+        e.reset(Some(40 + i as u64), &ResetOptions::default()).unwrap();
+    }
+    let mut ended = vec![false; n];
+    actions
+        .iter()
+        .map(|a| {
+            envs.iter_mut()
+                .zip(a)
+                .zip(&mut ended)
+                .map(|((e, a), ended)| {
+                    if *ended {
+                        *ended = false;
+                        let (o, info) = e.reset(None, &ResetOptions::default()).unwrap();
+                        return (o.vector(), 0f64.to_bits(), false, false, info.state_hash);
+                    }
+                    let s = e.step(a).unwrap();
+                    *ended = s.terminated || s.truncated;
+                    (
+                        s.obs.vector(),
+                        s.reward.to_bits(),
+                        s.terminated,
+                        s.truncated,
+                        s.info.state_hash,
+                    )
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn warm_and_pooled_vector_steps_equal_the_members_stepped_one_by_one() {
+    for id in [
+        "ThreePoints-ArmDynamic-v1",
+        "Sphere-Arm-v1",
+        "ThreePoints-FreeCamera-v1",
+    ] {
+        let n = 5;
+        let a = actions(n, 150);
+        let single = single_trace(id, n, &a);
+        let ends = single.iter().flatten().filter(|m| m.2 || m.3).count();
+        assert!(
+            ends >= 2,
+            "{id}: the actions end {ends} episodes; the test wants autoresets"
+        );
+        for warm in [false, true] {
+            assert!(
+                vector_trace(id, n, Autoreset::NextStep, warm, &a) == single,
+                "{id} warm={warm}: differs from the members stepped one by one"
+            );
+        }
+        // same_step does the resets inside the step: the two schedules still agree.
+        assert!(
+            vector_trace(id, n, Autoreset::SameStep, true, &a) == vector_trace(id, n, Autoreset::SameStep, false, &a),
+            "{id}: same_step differs between the crew and the pool"
+        );
+    }
+}
