@@ -17,12 +17,21 @@ fn hex(h: u64) -> String {
 fn every_env_over_http_equals_the_in_process_run() {
     let server = Server::start(&[]);
     let c = Client::new(&server);
+    // What render draws, over HTTP: the in-process env's frame, number for number.
+    let frame = |sid: &str, env: &Env| {
+        let (status, f) = c.get(&format!("/v1/sessions/{sid}/frame"));
+        assert_eq!(status, 200, "{f}");
+        assert_eq!(f, serde_json::to_value(env.frame().unwrap()).unwrap());
+    };
     for id in env_ids() {
         let sid = c.session(&id);
         let mut env = Env::new(make_spec(&id).unwrap()).unwrap();
+        let (status, f) = c.get(&format!("/v1/sessions/{sid}/frame"));
+        assert_eq!((status, f["code"].as_str()), (409, Some("not_reset")), "{id}: {f}");
         let (mut local, info) = env.reset(Some(42), &ResetOptions::default()).unwrap();
         let (status, remote) = c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 42 }));
         assert_eq!(status, 200, "{id}: {remote}");
+        frame(&sid, &env);
         assert_eq!(obs(&remote), local.vector(), "{id}: reset");
         assert_eq!(remote["info"]["state_hash"], hex(info.state_hash));
         let mut law = LawController::default_for(env.spec().feature.clone());
@@ -49,6 +58,7 @@ fn every_env_over_http_equals_the_in_process_run() {
                 break;
             }
         }
+        frame(&sid, &env);
         assert_eq!(c.delete(&format!("/v1/sessions/{sid}")).0, 204);
         assert!(steps > 10, "{id}");
     }
@@ -83,7 +93,12 @@ fn info_envs_and_openapi_describe_the_api() {
     let (status, api) = c.get("/v1/openapi.json");
     assert_eq!(status, 200);
     assert!(api["openapi"].as_str().unwrap().starts_with("3.1"));
-    for path in ["/v1/sessions", "/v1/sessions/{session_id}/step", "/v1/envs/{env_id}"] {
+    for path in [
+        "/v1/sessions",
+        "/v1/sessions/{session_id}/step",
+        "/v1/sessions/{session_id}/frame",
+        "/v1/envs/{env_id}",
+    ] {
         assert!(api["paths"][path].is_object(), "{path} documented");
     }
     assert_eq!(c.get("/healthz").0, 200);

@@ -1,7 +1,6 @@
 //! The native half of the `servoarena` Python package: the Rust env behind a small pyo3 class.
 //! Physics runs with the GIL released; observations come back as fresh float32 arrays.
 
-use nalgebra::{Point3, Vector3};
 mod info;
 
 use info::{add_finals, array, hex, info_dict, rows, vector_infos};
@@ -10,7 +9,6 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use servoarena_env::eval::Builtin;
-use servoarena_env::geometry::Pose;
 use servoarena_env::task::{
     Autoreset, Controller, Env, EnvError, EnvSpec, Info, MemberStep, ResetOptions, Task, VectorEnv, VectorError,
     env_ids as ids, make_spec,
@@ -117,69 +115,13 @@ impl NativeEnv {
         self.env.last_observation().map(|o| array(py, &o.vector()))
     }
 
-    /// What `render` draws, as JSON: the target's image in true pixels now and at the desired
-    /// pose (points, the ball's ellipse moments), and the scene (camera poses as 4 x 4 row-major
-    /// wTc, the target in the world, the arm's link origins, the table's height).
+    /// What `render` draws, as JSON (`Env::frame`, as GET /v1/sessions/{id}/frame gives it).
     fn frame_json(&self) -> PyResult<String> {
-        let env = &self.env;
-        let (Some(w_t_c), Some(w_t_o)) = (env.camera_pose(), env.target_pose()) else {
-            return Err(PyRuntimeError::new_err("call reset before render"));
-        };
-        let cam = env.spec().camera;
-        let target = env.target();
-        let image = |w_t_c: &Pose| {
-            let c_t_o = w_t_c.inverse() * w_t_o;
-            let points: Vec<Option<[f64; 2]>> = target
-                .points
-                .iter()
-                .map(|p| {
-                    let pc = c_t_o * Point3::from(Vector3::from(*p));
-                    cam.project(&pc.coords).map(|m| {
-                        let px = cam.to_pixel(&m);
-                        [px.x, px.y]
-                    })
-                })
-                .collect();
-            let ball = target.ball.and_then(|b| {
-                let o = (c_t_o * Point3::from(Vector3::from(b.centre))).coords;
-                cam.sphere_moments(&o, b.radius).ok().map(|m| {
-                    let m = m.to_pixel(&cam);
-                    [m.gx, m.gy, m.n20, m.n11, m.n02]
-                })
-            });
-            serde_json::json!({ "points": points, "ball": ball })
-        };
-        let matrix = |p: &Pose| p.to_homogeneous().transpose().as_slice().to_vec();
-        let world_points: Vec<[f64; 3]> = target
-            .points
-            .iter()
-            .map(|p| {
-                let w = w_t_o * Point3::from(Vector3::from(*p));
-                [w.x, w.y, w.z]
-            })
-            .collect();
-        let ball = target.ball.map(|b| {
-            let c = w_t_o * Point3::from(Vector3::from(b.centre));
-            serde_json::json!({ "centre": [c.x, c.y, c.z], "radius": b.radius })
-        });
-        let table = match &env.spec().plant {
-            servoarena_env::task::PlantSpec::Arm(a) => a.table_top,
-            _ => None,
-        };
-        let desired = env.desired_camera_pose();
-        Ok(serde_json::json!({
-            "width": cam.width,
-            "height": cam.height,
-            "now": image(&w_t_c),
-            "desired": image(&desired),
-            "camera": matrix(&w_t_c),
-            "desired_camera": matrix(&desired),
-            "target_points": world_points,
-            "ball": ball,
-            "links": env.arm_links(),
-            "table_top": table,
-        })
-        .to_string())
+        let frame = self
+            .env
+            .frame()
+            .ok_or_else(|| PyRuntimeError::new_err("call reset before render"))?;
+        serde_json::to_string(&frame).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 
     /// Seconds to step through `actions` (n x k, physical units) inside Rust, resetting (without

@@ -26,10 +26,40 @@ def open_sessions(url):
 def test_gymnasium_check_env_passes_remotely_with_warnings_as_errors(server_url, env_id):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = servoarena.remote(server_url, env_id)
-        # Rendering is in-process only: a remote env declares no render mode.
-        check_env(env, skip_render_check=True)
+        # Through gymnasium.make, so that the checker can remake it in its other render modes.
+        env = gymnasium.make(f"servoarena/{env_id}", url=server_url, render_mode="rgb_array")
+        check_env(env.unwrapped)
         env.close()
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-Arm-v1", "CCTarget-FreeCamera-v1", "SpecialSphere-ArmDynamic-v1"])
+def test_remote_frames_equal_the_in_process_frames_pixel_for_pixel(server_url, env_id):
+    """render() draws from GET /v1/sessions/{id}/frame remotely and from the native env
+    in-process: the same numbers, so the same pixels, in both views, along an episode."""
+    local = servoarena.make(env_id, render_mode="rgb_array")
+    remote = servoarena.remote(server_url, env_id, render_mode="rgb_array")
+    assert remote.metadata["render_fps"] == local.metadata["render_fps"]
+    obs, _ = local.reset(seed=3)
+    remote.reset(seed=3)
+    policy = servoarena.baseline("default", local)
+    for k in range(12):
+        for view in ("camera", "scene"):
+            local.render_view = remote.render_view = view
+            a, b = local.render(), remote.render()
+            assert a.shape == b.shape and np.array_equal(a, b), f"{env_id} step {k} {view}"
+        action = policy(obs)
+        obs, *_ = local.step(action)
+        remote.step(action)
+    local.close()
+    remote.close()
+
+
+def test_a_frame_before_reset_is_a_structured_conflict(server_url):
+    env = servoarena.remote(server_url, "Sphere-FreeCamera-v1", render_mode="rgb_array")
+    with pytest.raises(RemoteStateError) as e:
+        env.render()
+    assert e.value.status == 409
+    env.close()
 
 
 def test_registered_ids_make_remote_envs_through_gymnasium(server_url):

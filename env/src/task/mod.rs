@@ -5,6 +5,7 @@
 mod config;
 mod controller;
 mod episode;
+mod frame;
 mod registry;
 mod reward;
 mod run;
@@ -16,6 +17,7 @@ pub use config::depths;
 pub use config::{ConfigError, ServoConfig};
 pub use controller::{Controller, LawController, Task, Zero};
 pub use episode::{Env, EnvError, Info, Observation, Reason, ResetOptions, Step};
+pub use frame::{Ball, Frame, Image};
 pub use registry::{env_ids, make_spec};
 pub use reward::reward;
 pub use run::{Driven, EpisodeRun, EpisodeSummary, Event, TraceStep, drive, run_episode};

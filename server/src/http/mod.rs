@@ -111,6 +111,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         .routes(routes!(routes::session, routes::delete_session))
         .routes(routes!(routes::reset))
         .routes(routes!(routes::step))
+        .routes(routes!(routes::frame))
         .routes(routes!(routes::echo))
         .merge(
             OpenApiRouter::new()

@@ -7,7 +7,7 @@ use super::wire::*;
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
-use servoarena_env::task::{Env, EnvSpec, make_spec};
+use servoarena_env::task::{Env, EnvError, EnvSpec, Frame, make_spec};
 use std::sync::Arc;
 
 type Shared = State<Arc<AppState>>;
@@ -113,6 +113,7 @@ pub async fn create_session(
         observation_space: Space::observation(&env),
         action_space: Space::action(&env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
+        dt_s: env.spec().dt(),
     };
     let id = s.sessions.insert(Session::single(env, env_id))?;
     Ok((
@@ -192,6 +193,22 @@ pub async fn step(
         let step = env.step(&action)?;
         g.steps += 1;
         Ok(Json(StepResponse::of(step)))
+    })
+    .await
+}
+
+/// What a rendered frame of the session shows, as numbers: the target's image now and at the
+/// desired pose (true pixels) and the scene (camera poses, target, arm, table). The Python
+/// package draws its rgb_array from it, in-process and remote alike.
+#[utoipa::path(get, path = "/v1/sessions/{session_id}/frame", params(("session_id" = String, Path)),
+    responses((status = 200, body = Frame), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError)))]
+pub async fn frame(State(s): Shared, Path(session_id): Path<String>) -> Result<Json<Frame>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Single)?;
+        let frame = g.env().frame().ok_or(EnvError::NotReset)?;
+        Ok(Json(frame))
     })
     .await
 }

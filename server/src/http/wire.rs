@@ -289,6 +289,8 @@ pub struct SessionCreated {
     pub action_space: Space,
     /// Seconds without a request before the session expires.
     pub idle_ttl_s: f64,
+    /// The control period (s): one step.
+    pub dt_s: f64,
 }
 
 /// POST /v1/sessions/{id}/reset.

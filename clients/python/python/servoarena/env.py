@@ -17,12 +17,17 @@ class _NativeBackend:
         # Bound straight to the native method: no Python frame between step and Rust.
         self.step = self.native.step
         self.spec = json.loads(self.native.spec_json())
+        self.dt = self.native.dt()
         self.spec_hash = self.native.spec_hash
         self.observation_bounds = self.native.observation_bounds
         self.action_bounds = self.native.action_bounds
 
     def reset(self, seed, options):
         return self.native.reset(seed, json.dumps(options) if options else None)
+
+    def frame(self):
+        """What render draws, as the server's GET /v1/sessions/{id}/frame gives it."""
+        return json.loads(self.native.frame_json())
 
     def close(self):
         pass
@@ -70,9 +75,8 @@ class ServoArenaEnv(gymnasium.Env):
         # The env spec as JSON (the registered one with ``config`` applied).
         self.spec_json = self._backend.spec
         self.render_mode, self.render_view = render_mode, render_view
-        if url is None:
-            # A rendered episode plays at the env's control rate.
-            self.metadata = {**self.metadata, "render_fps": round(1.0 / self._backend.native.dt())}
+        # A rendered episode plays at the env's control rate.
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._backend.dt)}
         low, high = self._backend.observation_bounds()
         self.observation_space = observation_space(low, high)
         self._bounds = np.array(self._backend.action_bounds(), dtype=np.float64)
@@ -114,7 +118,7 @@ class ServoArenaEnv(gymnasium.Env):
             return None
         from .render import render
 
-        return render(self.native, self.render_view)
+        return render(self._backend.frame(), self.render_view)
 
     def close(self):
         """Ends the env (deletes the server's session); calling it again does nothing."""

@@ -113,6 +113,8 @@ class _Remote:
         created = self.client.request("POST", path, body)
         self.id = created.get("session_id") or created["batch_id"]
         self.spec = created.get("spec")
+        # The control period (s): a session's creation answer carries it.
+        self.dt = created.get("dt_s")
         self._spec_hash = created["spec_hash"]
         self._obs_bounds = _bounds(created["observation_space"])
         self._action_bounds = [float(x) for x in created["action_space"]["high"]]
@@ -154,6 +156,10 @@ class HttpSession(_Remote):
     def step(self, action):
         r = self.client.request("POST", f"{self._path}/step", {"action": [float(a) for a in action]})
         return _obs(r["obs"]), float(r["reward"]), bool(r["terminated"]), bool(r["truncated"]), _info(r["info"])
+
+    def frame(self):
+        """What render draws (GET /v1/sessions/{id}/frame)."""
+        return self.client.request("GET", f"{self._path}/frame")
 
 
 class HttpBatch(_Remote):

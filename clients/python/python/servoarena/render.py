@@ -1,8 +1,7 @@
-"""rgb_array frames of an in-process env, drawn with numpy from the geometry the native env
-gives (``NativeEnv.frame_json``): the camera image (the target's points and marks, the ball's
-contour, the desired image in green) and a scene view (the arm, the camera frusta, the target)."""
-
-import json
+"""rgb_array frames, drawn with numpy from the geometry the env gives (``NativeEnv.frame_json``
+in-process, GET /v1/sessions/{id}/frame remotely: the same numbers): the camera image (the
+target's points and marks, the ball's contour, the desired image in green) and a scene view (the
+arm, the camera frusta, the target)."""
 
 import numpy as np
 
@@ -139,6 +138,5 @@ def scene_image(frame, size=480):
     return c.pixels
 
 
-def render(native, view):
-    frame = json.loads(native.frame_json())
+def render(frame, view):
     return camera_image(frame) if view == "camera" else scene_image(frame)
