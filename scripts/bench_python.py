@@ -88,7 +88,7 @@ def vector(env_id, n, steps, seed):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=10000, help="steps of the peer per round")
-    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--rounds", type=int, default=7)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
