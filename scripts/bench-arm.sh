@@ -42,10 +42,11 @@ for line in os.environ["OURS"].splitlines():
     except ValueError:
         continue
     if isinstance(row, dict) and "env" in row and "steps_per_s" in row:
-        if row.get("actions") == "vector4":
-            # Four envs on the machine's cores: against the same env alone, not the peer.
+        if row.get("actions") in ("vector4", "pair"):
+            # Four envs on the machine's cores, and two envs on two threads (the most the
+            # cores give): against the same env alone, not the peer.
             ratio = row["steps_per_s"] / single[row["env"]]
-            print(f'{row["env"]} (vector4): {row["steps_per_s"]:.0f} env steps/s = {ratio:.2f}x the single env')
+            print(f'{row["env"]} ({row["actions"]}): {row["steps_per_s"]:.0f} env steps/s = {ratio:.2f}x the single env')
             continue
         single[row["env"]] = row["steps_per_s"] if row.get("actions") == "random" else single.get(row["env"], 0)
         ratio = row["steps_per_s"] / peer["steps_per_s"]

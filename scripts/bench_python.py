@@ -5,7 +5,8 @@ Every env steps through pre-generated actions, resetting where an episode ends. 
 are taken in rounds that interleave every env and the peer, and each is the best of its rounds
 (as timeit does): this machine drifts by up to 2x between runs. Prints one JSON line per figure:
 the peer, each servoarena plant in-process, the Python-boundary cost per step (the same actions
-stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env.
+stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env, with
+the same figures inside Rust (what the members' parallel step gives before Python's share).
 
 The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
 (Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
@@ -70,7 +71,8 @@ def ours(env_id, steps, seed):
 
 
 def vector(env_id, n, steps, seed):
-    """Env steps per second of an n-env in-process vector env (next_step autoreset)."""
+    """(env steps/s of an n-env in-process vector env through Python, env steps/s of the same
+    actions stepped inside Rust), next_step autoreset."""
     env = gymnasium.make_vec(f"servoarena/{env_id}", n)
     rng = np.random.default_rng(seed)
     actions = (0.2 * rng.uniform(-1, 1, size=(steps // n, n, env.single_action_space.shape[0]))).astype(np.float32)
@@ -80,9 +82,14 @@ def vector(env_id, n, steps, seed):
     start = time.perf_counter()
     for a in actions:
         env.step(a)
-    rate = len(actions) * n / (time.perf_counter() - start)
+    python = len(actions) * n / (time.perf_counter() - start)
+    native = env.unwrapped._backend.native
+    physical = actions.astype(np.float64) * env.unwrapped._bounds
+    env.reset(seed=seed)
+    native.time_actions(physical[:50])
+    rust = len(actions) * n / native.time_actions(physical)
     env.close()
-    return rate
+    return python, rust
 
 
 def main():
@@ -106,7 +113,9 @@ def main():
             keep((env_id, "python"), python)
             keep((env_id, "rust"), rust)
         for env_id in VECTOR:
-            keep((env_id, "vector"), vector(env_id, 4, 4 * args.steps, args.seed))
+            python, rust = vector(env_id, 4, 4 * args.steps, args.seed)
+            keep((env_id, "vector"), python)
+            keep((env_id, "vector_rust"), rust)
     reacher = best["peer"]
     print(json.dumps({"peer": "Reacher-v5", "steps_per_s": round(reacher)}))
     for env_id in PLANTS:
@@ -120,11 +129,14 @@ def main():
             "boundary_us_per_step": round(1e6 / python - 1e6 / rust, 2),
         }))
     for env_id in VECTOR:
-        four, single = best[(env_id, "vector")], best[(env_id, "python")]
+        four, single, rust = best[(env_id, "vector")], best[(env_id, "python")], best[(env_id, "vector_rust")]
         print(json.dumps({
             "env": env_id,
             "vector_4_env_steps_per_s": round(four),
             "x_single": round(four / single, 2),
+            "rust_vector_4_env_steps_per_s": round(rust),
+            "rust_x_single": round(rust / best[(env_id, "rust")], 2),
+            "boundary_us_per_vector_step": round(4e6 / four - 4e6 / rust, 2),
         }))
 
 

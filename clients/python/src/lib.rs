@@ -4,7 +4,7 @@
 mod info;
 
 use info::{add_finals, array, hex, info_dict, rows, vector_infos};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -296,6 +296,26 @@ impl NativeVectorEnv {
         }
         self.scale = scale;
         Ok(())
+    }
+
+    /// Seconds to step through `actions` (steps x n x k, physical units) inside Rust: the same
+    /// work as a Python loop of `step`, minus the Python boundary, for the benchmark that
+    /// measures what the boundary costs a vector step.
+    fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f64>) -> PyResult<f64> {
+        let a = actions.as_array();
+        let steps: Vec<Vec<Vec<f64>>> = a
+            .outer_iter()
+            .map(|s| s.rows().into_iter().map(|r| r.to_vec()).collect())
+            .collect();
+        let envs = &mut self.envs;
+        py.detach(|| {
+            let start = std::time::Instant::now();
+            for s in &steps {
+                envs.step(s)?;
+            }
+            Ok(start.elapsed().as_secs_f64())
+        })
+        .map_err(vector_err)
     }
 
     /// One step of every member; actions n x k (float32 or float64), physical units unless a

@@ -106,7 +106,7 @@ pub fn check_against_finite_differences(
                 ok = false;
                 break;
             };
-            fds.push(feature.error(&sp, &sm) / (2.0 * h));
+            fds.push(feature.error(sp.as_slice(), sm.as_slice()) / (2.0 * h));
         }
         if !ok {
             continue;

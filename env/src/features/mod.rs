@@ -109,9 +109,15 @@ pub trait Feature: Send + Sync {
     /// (low, high) of each row of s over every view within `ranges`: the observation space.
     fn bounds(&self, ranges: &Ranges) -> (Vec<f64>, Vec<f64>);
     /// e = s - s*, overridden where a component is an angle that must wrap.
-    fn error(&self, s: &DVector<f64>, s_star: &DVector<f64>) -> DVector<f64> {
-        s - s_star
+    /// Slices, so that a stack hands each part its rows without copying them.
+    fn error(&self, s: &[f64], s_star: &[f64]) -> DVector<f64> {
+        difference(s, s_star)
     }
+}
+
+/// s - s*, component by component.
+pub(crate) fn difference(s: &[f64], s_star: &[f64]) -> DVector<f64> {
+    DVector::from_iterator(s.len(), s.iter().zip(s_star).map(|(a, b)| a - b))
 }
 
 /// The first `n` points of a view, or an error naming how many the feature needs.

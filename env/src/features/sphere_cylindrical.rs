@@ -43,8 +43,8 @@ impl Feature for SphereCylindrical {
     }
 
     /// e = s_p - s_p*, with the theta component wrapped into (-pi, pi].
-    fn error(&self, s: &DVector<f64>, s_star: &DVector<f64>) -> DVector<f64> {
-        let mut e = s - s_star;
+    fn error(&self, s: &[f64], s_star: &[f64]) -> DVector<f64> {
+        let mut e = super::difference(s, s_star);
         e[1] = wrap_angle(e[1]);
         e
     }
@@ -156,9 +156,9 @@ mod tests {
     fn theta_error_wraps_across_pi() {
         let a = DVector::from_column_slice(&[1.0, PI - 0.1, 5.0]);
         let b = DVector::from_column_slice(&[1.0, -PI + 0.1, 5.0]);
-        let e = SphereCylindrical.error(&a, &b);
+        let e = SphereCylindrical.error(a.as_slice(), b.as_slice());
         assert!((e[1] + 0.2).abs() < 1e-12, "{e:?}");
-        assert!((SphereCylindrical.error(&b, &a)[1] - 0.2).abs() < 1e-12);
+        assert!((SphereCylindrical.error(b.as_slice(), a.as_slice())[1] - 0.2).abs() < 1e-12);
         assert_eq!(wrap_angle(-PI), PI);
         assert_eq!(wrap_angle(PI), PI);
     }

@@ -38,12 +38,12 @@ impl Feature for Stack {
         Ok(Measured { s, l })
     }
 
-    fn error(&self, s: &DVector<f64>, s_star: &DVector<f64>) -> DVector<f64> {
+    fn error(&self, s: &[f64], s_star: &[f64]) -> DVector<f64> {
         let mut e = DVector::zeros(s.len());
         let mut row = 0;
         for part in &self.parts {
             let d = part.dim();
-            let pe = part.error(&s.rows(row, d).into_owned(), &s_star.rows(row, d).into_owned());
+            let pe = part.error(&s[row..row + d], &s_star[row..row + d]);
             e.rows_mut(row, d).copy_from(&pe);
             row += d;
         }

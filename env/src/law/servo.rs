@@ -180,7 +180,7 @@ impl ServoLaw {
         let m = self
             .feature
             .measure(view, &self.reference, &self.estimates(true_depths))?;
-        let error = self.feature.error(&m.s, &self.desired.s);
+        let error = self.feature.error(m.s.as_slice(), self.desired.s.as_slice());
         let l = match interaction {
             Interaction::Current => m.l,
             Interaction::Desired => self.desired.l.clone(),

@@ -465,7 +465,7 @@ impl Env {
             Plant::Free(_) => Vec::new(),
             Plant::Arm(a) => a.q().to_vec(),
         };
-        let e_norm = self.feature.error(&m.s, &ep.s_star).norm();
+        let e_norm = self.feature.error(m.s.as_slice(), ep.s_star.as_slice()).norm();
         let obs = Observation {
             s: m.s.data.into(),
             s_star: ep.s_star.as_slice().to_vec(),

@@ -13,8 +13,9 @@ use std::time::Instant;
 #[derive(Serialize)]
 struct Figure {
     env: String,
-    /// `random` (pre-generated actions), `law` (the env's built-in law in the loop) or
-    /// `vector4` (random actions, 4 envs stepped together).
+    /// `random` (pre-generated actions), `law` (the env's built-in law in the loop), `vector4`
+    /// (random actions, 4 envs stepped together) or `pair` (random actions, two threads each
+    /// stepping an env of its own: what two cores give at most, to read `vector4` against).
     actions: &'static str,
     steps: usize,
     episodes: usize,
@@ -44,6 +45,38 @@ fn vector(env: &Env, n: usize, steps: usize) -> Result<(f64, usize), Box<dyn std
         episodes += v.step(a)?.iter().filter(|s| s.terminated || s.truncated).count();
     }
     Ok((t.elapsed().as_secs_f64(), episodes))
+}
+
+/// Two threads, each stepping an env of its own through `random_actions`, started together:
+/// env steps counted over the slower thread's time. What the machine's cores give two
+/// independent envs, the ceiling against which `vector4` is read.
+fn pair(env: &Env, steps: usize) -> Result<(f64, usize), Box<dyn std::error::Error>> {
+    let mut envs = [Env::new(env.spec().clone())?, Env::new(env.spec().clone())?];
+    let start = std::sync::Barrier::new(2);
+    let runs: Vec<Result<(f64, usize), String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = envs
+            .iter_mut()
+            .map(|e| {
+                let start = &start;
+                scope.spawn(move || {
+                    start.wait();
+                    random_actions(e, steps / 2).map_err(|err| err.to_string())
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a bench thread panicked"))
+            .collect()
+    });
+    let mut slowest = 0.0f64;
+    let mut episodes = 0;
+    for r in runs {
+        let (secs, eps) = r?;
+        slowest = slowest.max(secs);
+        episodes += eps;
+    }
+    Ok((slowest, episodes))
 }
 
 /// Random actions: uniform in +-10% of the bounds, so that episodes last (at full bounds the
@@ -110,6 +143,7 @@ pub fn run(steps: usize, json: bool, only: Option<&str>) -> Result<(), Box<dyn s
         ];
         if !id.contains("FreeCamera") {
             figures.push(("vector4", vector(&env, 4, steps)?));
+            figures.push(("pair", pair(&env, steps)?));
         }
         for (kind, (secs, episodes)) in figures {
             let f = Figure {
