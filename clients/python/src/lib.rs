@@ -212,6 +212,8 @@ struct NativeVectorEnv {
     scale: Option<Vec<f64>>,
     /// The spec hash as info gives it, made once.
     spec_hash: Py<PyString>,
+    /// The length of an observation (the bounds behind it take a feature's ranges to compute).
+    obs_len: usize,
 }
 
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
@@ -240,10 +242,12 @@ impl NativeVectorEnv {
         // A Python loop steps back to back: keep a worker awake between steps.
         envs.keep_warm(true);
         let spec_hash = hex(py, envs.envs()[0].spec_hash()).unbind();
+        let obs_len = envs.envs()[0].observation_bounds().0.len();
         Ok(Self {
             envs,
             scale: None,
             spec_hash,
+            obs_len,
         })
     }
 
@@ -265,7 +269,7 @@ impl NativeVectorEnv {
                 envs.reset(&seeds, &options, mask.as_deref())
             })
             .map_err(vector_err)?;
-        let m = self.envs.envs()[0].observation_bounds().0.len();
+        let m = self.obs_len;
         let infos: Vec<Option<&Info>> = out.iter().map(|(_, i)| i.as_ref()).collect();
         let infos = vector_infos(py, &infos, self.spec_hash.bind(py))?;
         Ok((rows(py, out.iter().map(|(o, _)| o.as_slice()), m), infos))
@@ -321,7 +325,7 @@ impl NativeVectorEnv {
     /// One step of every member; actions n x k (float32 or float64), physical units unless a
     /// scale was set.
     fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<VectorStepResult<'py>> {
-        let given: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
+        let mut actions: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
             let x = x.readonly();
             x.as_array()
                 .rows()
@@ -334,16 +338,21 @@ impl NativeVectorEnv {
                 .map_err(|_| PyValueError::new_err("actions are an n x k float32 or float64 array"))?;
             x.as_array().rows().into_iter().map(|r| r.to_vec()).collect()
         };
-        let actions: Vec<Vec<f64>> = match &self.scale {
-            None => given,
-            Some(k) => given
-                .into_iter()
-                .map(|r| r.iter().zip(k).map(|(a, k)| a * k).collect())
-                .collect(),
-        };
+        if let Some(k) = &self.scale {
+            for a in &mut actions {
+                if a.len() != k.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "invalid actions: {} numbers per member expected, got {}",
+                        k.len(),
+                        a.len()
+                    )));
+                }
+                a.iter_mut().zip(k).for_each(|(x, k)| *x *= k);
+            }
+        }
         let envs = &mut self.envs;
         let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
-        let m = self.envs.envs()[0].observation_bounds().0.len();
+        let m = self.obs_len;
         let infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
         let spec_hash = self.spec_hash.bind(py);
         let infos = vector_infos(py, &infos, spec_hash)?;

@@ -101,6 +101,13 @@ def test_bad_vector_input_is_refused():
     v.reset(seed=0)
     with pytest.raises(ValueError):
         v.step(np.zeros((3, 6)))
+    # A member's action of the wrong length is refused, not cut to the bounds' length.
+    for width in (5, 7):
+        for dtype in (np.float32, np.float64):
+            with pytest.raises(ValueError, match="per member"):
+                v.step(np.zeros((2, width), dtype=dtype))
+    _, _, _, _, info = v.step(np.zeros((2, 6), dtype=np.float32))
+    assert list(info["step"]) == [1, 1]
     with pytest.raises(ValueError):
         v.reset(seed=[1])
     with pytest.raises(ValueError):
