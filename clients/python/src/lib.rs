@@ -75,16 +75,22 @@ fn action_of(action: &Bound<'_, PyAny>, scale: Option<&[f64]>) -> PyResult<Vec<f
             .map_err(|_| PyValueError::new_err("an action is a 1-D array or sequence of numbers"))?
     };
     if let Some(scale) = scale {
-        if a.len() != scale.len() {
-            return Err(PyValueError::new_err(format!(
-                "invalid action: {} numbers expected, got {}",
-                scale.len(),
-                a.len()
-            )));
-        }
-        a.iter_mut().zip(scale).for_each(|(x, k)| *x *= k);
+        scale_action(&mut a, scale)?;
     }
     Ok(a)
+}
+
+/// A normalised action times the bounds, refused when its length is not theirs.
+fn scale_action(a: &mut [f64], scale: &[f64]) -> PyResult<()> {
+    if a.len() != scale.len() {
+        return Err(PyValueError::new_err(format!(
+            "invalid action: {} numbers expected, got {}",
+            scale.len(),
+            a.len()
+        )));
+    }
+    a.iter_mut().zip(scale).for_each(|(x, k)| *x *= k);
+    Ok(())
 }
 
 #[pymethods]
@@ -340,14 +346,7 @@ impl NativeVectorEnv {
         };
         if let Some(k) = &self.scale {
             for a in &mut actions {
-                if a.len() != k.len() {
-                    return Err(PyValueError::new_err(format!(
-                        "invalid actions: {} numbers per member expected, got {}",
-                        k.len(),
-                        a.len()
-                    )));
-                }
-                a.iter_mut().zip(k).for_each(|(x, k)| *x *= k);
+                scale_action(a, k)?;
             }
         }
         let envs = &mut self.envs;

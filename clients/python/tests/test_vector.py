@@ -104,7 +104,7 @@ def test_bad_vector_input_is_refused():
     # A member's action of the wrong length is refused, not cut to the bounds' length.
     for width in (5, 7):
         for dtype in (np.float32, np.float64):
-            with pytest.raises(ValueError, match="per member"):
+            with pytest.raises(ValueError, match="6 numbers expected"):
                 v.step(np.zeros((2, width), dtype=dtype))
     _, _, _, _, info = v.step(np.zeros((2, 6), dtype=np.float32))
     assert list(info["step"]) == [1, 1]
