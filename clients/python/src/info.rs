@@ -142,17 +142,22 @@ fn column<'py, T: Element + Copy, I>(
     out
 }
 
-/// An object array over the members (None where a member has no info).
+/// An object array over the members (None where a member has no info), each object moved
+/// straight into its slot (no list of them first, no second reference to drop).
 fn objects<'py, I>(
     py: Python<'py>,
     members: &[Option<I>],
     f: impl Fn(&I) -> PyResult<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<Py<PyAny>>>> {
-    let v = members
-        .iter()
-        .map(|m| m.as_ref().map_or_else(|| Ok(py.None()), &f))
-        .collect::<PyResult<Vec<_>>>()?;
-    Ok(PyArray1::from_slice(py, &v))
+    // SAFETY: a fresh object array, which numpy fills with NULL; each slot is written once with
+    // an owned reference before the array is shown. If `f` fails, the slots not yet written
+    // stay NULL, which numpy's deallocation skips.
+    let out = unsafe { PyArray1::<Py<PyAny>>::new(py, [members.len()], false) };
+    for (i, m) in members.iter().enumerate() {
+        let x = m.as_ref().map_or_else(|| Ok(py.None()), &f)?;
+        unsafe { out.uget_raw([i]).write(x) };
+    }
+    Ok(out)
 }
 
 /// An n x k array of per-member vectors (zeros where a member has no info).
