@@ -308,6 +308,12 @@ impl NativeVectorEnv {
         Ok(())
     }
 
+    /// Whether a worker spins for 0.3 ms after each step, ready for the next one (on by
+    /// default); off, the members step on rayon's global pool, whose idle threads sleep.
+    fn set_keep_warm(&mut self, on: bool) {
+        self.envs.keep_warm(on);
+    }
+
     /// Seconds to step through `actions` (steps x n x k, physical units) inside Rust: the same
     /// work as a Python loop of `step`, minus the Python boundary, for the benchmark that
     /// measures what the boundary costs a vector step.

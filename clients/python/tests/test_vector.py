@@ -73,6 +73,29 @@ def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode
     ref.close()
 
 
+def test_keep_warm_off_steps_the_same():
+    # The two schedules (a spinning worker, rayon's sleeping pool) change timing, not results.
+    warm = servoarena.make_vec("Sphere-ArmDynamic-v1", 4, autoreset_mode="same_step", max_steps=7)
+    cold = servoarena.make_vec(
+        "Sphere-ArmDynamic-v1", 4, autoreset_mode="same_step", max_steps=7, keep_warm=False
+    )
+    a, ia = warm.reset(seed=3)
+    b, ib = cold.reset(seed=3)
+    assert a.tobytes() == b.tobytes() and same(ia, ib)
+    rng = np.random.default_rng(1)
+    ended = 0
+    for t in range(20):
+        actions = rng.uniform(-0.3, 0.3, size=warm.action_space.shape).astype(np.float32)
+        ra, rb = warm.step(actions), cold.step(actions)
+        for x, y in zip(ra, rb):
+            assert same(x, y), t
+        ended += int((ra[2] | ra[3]).sum())
+    # Every member ended (and was reset within its step) at least once under both schedules.
+    assert ended >= 4
+    warm.close()
+    cold.close()
+
+
 def test_next_step_gives_the_reset_step_with_reward_zero():
     v = servoarena.make_vec("Sphere-FreeCamera-v1", 2, max_steps=3)
     v.reset(seed=0)

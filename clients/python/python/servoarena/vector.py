@@ -40,9 +40,21 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     ``final_info`` are in the infos) or ``disabled`` (reset members with
     ``reset(options={"reset_mask": mask})``). ``url=None`` steps in-process; a URL uses the
     server's /v1/batches. Actions are normalised to [-1, 1] by default, as in ``ServoArenaEnv``.
+    In-process, ``keep_warm=True`` (default) keeps one worker spinning for 0.3 ms after each
+    step, so that back-to-back steps do not wait for a thread to wake; ``keep_warm=False``
+    spends no CPU between steps (for many vector envs sharing a machine), at some speed.
     """
 
-    def __init__(self, env_id, num_envs=1, autoreset_mode="next_step", url=None, normalize_actions=True, **config):
+    def __init__(
+        self,
+        env_id,
+        num_envs=1,
+        autoreset_mode="next_step",
+        url=None,
+        normalize_actions=True,
+        keep_warm=True,
+        **config,
+    ):
         if isinstance(autoreset_mode, AutoresetMode):
             mode = next(k for k, m in _MODES.items() if m == autoreset_mode)
         else:
@@ -63,6 +75,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         self.normalize_actions = normalize_actions
         if url is None:
             self._backend.native.set_action_scale(self._bounds.tolist() if normalize_actions else None)
+            self._backend.native.set_keep_warm(bool(keep_warm))
         self.single_observation_space = observation_space(low, high)
         self.single_action_space = action_space(self._bounds, normalize_actions)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
