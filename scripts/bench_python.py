@@ -24,6 +24,8 @@ import servoarena
 
 PLANTS = ["ThreePoints-FreeCamera-v1", "ThreePoints-Arm-v1", "ThreePoints-ArmDynamic-v1"]
 VECTOR = ["ThreePoints-ArmDynamic-v1", "ThreePoints-Arm-v1"]
+# Members of the vector env: four on this project's two cores, as the target says.
+MEMBERS = 4
 
 
 def loop(env, actions, seed):
@@ -113,7 +115,7 @@ def main():
             keep((env_id, "python"), python)
             keep((env_id, "rust"), rust)
         for env_id in VECTOR:
-            python, rust = vector(env_id, 4, 4 * args.steps, args.seed)
+            python, rust = vector(env_id, MEMBERS, MEMBERS * args.steps, args.seed)
             keep((env_id, "vector"), python)
             keep((env_id, "vector_rust"), rust)
     reacher = best["peer"]
@@ -132,11 +134,12 @@ def main():
         four, single, rust = best[(env_id, "vector")], best[(env_id, "python")], best[(env_id, "vector_rust")]
         print(json.dumps({
             "env": env_id,
-            "vector_4_env_steps_per_s": round(four),
+            "members": MEMBERS,
+            "vector_env_steps_per_s": round(four),
             "x_single": round(four / single, 2),
-            "rust_vector_4_env_steps_per_s": round(rust),
+            "rust_vector_env_steps_per_s": round(rust),
             "rust_x_single": round(rust / best[(env_id, "rust")], 2),
-            "boundary_us_per_vector_step": round(4e6 / four - 4e6 / rust, 2),
+            "boundary_us_per_vector_step": round(MEMBERS * (1e6 / four - 1e6 / rust), 2),
         }))
 
 

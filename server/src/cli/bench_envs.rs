@@ -53,14 +53,17 @@ fn vector(env: &Env, n: usize, steps: usize) -> Result<(f64, usize), Box<dyn std
 fn pair(env: &Env, steps: usize) -> Result<(f64, usize), Box<dyn std::error::Error>> {
     let mut envs = [Env::new(env.spec().clone())?, Env::new(env.spec().clone())?];
     let start = std::sync::Barrier::new(2);
+    // The two shares add up to `steps` exactly, as the figure counts.
+    let shares = [steps / 2, steps - steps / 2];
     let runs: Vec<Result<(f64, usize), String>> = std::thread::scope(|scope| {
         let handles: Vec<_> = envs
             .iter_mut()
-            .map(|e| {
+            .zip(shares)
+            .map(|(e, share)| {
                 let start = &start;
                 scope.spawn(move || {
                     start.wait();
-                    random_actions(e, steps / 2).map_err(|err| err.to_string())
+                    random_actions(e, share).map_err(|err| err.to_string())
                 })
             })
             .collect();
