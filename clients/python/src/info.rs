@@ -3,8 +3,9 @@
 //! layout (`VectorEnv._add_info`: an array per key over the members, a `_key` mask beside it).
 //!
 //! This runs once per step, so it creates no object it can avoid: keys are interned, every dict
-//! is a copy of a template that holds its keys already, arrays are numpy's own (no Rust-owned
-//! base object), and the constant spec hash is made once.
+//! is a copy of a template that holds its keys already (and a value that is None is left to it),
+//! arrays are numpy's own (no Rust-owned base object), and what a vector env's infos have in
+//! common from step to step is made once (`VectorInfos`).
 
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -72,18 +73,19 @@ const KEYS: [&str; 9] = [
 pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyString>) -> PyResult<Bound<'py, PyDict>> {
     static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
     let d = keyed(py, &TEMPLATE, &KEYS, false)?;
+    // The template's values are None: a key whose value is None is left as it is.
     d.set_item(intern!(py, "step"), info.step)?;
     d.set_item(intern!(py, "e2"), info.e2)?;
-    d.set_item(intern!(py, "reason"), info.reason.as_ref().map(|r| r.code()))?;
-    d.set_item(
-        intern!(py, "reason_detail"),
-        info.reason.as_ref().and_then(|r| r.detail()),
-    )?;
+    if let Some(r) = &info.reason {
+        d.set_item(intern!(py, "reason"), r.code())?;
+        if let Some(detail) = r.detail() {
+            d.set_item(intern!(py, "reason_detail"), detail)?;
+        }
+    }
     d.set_item(intern!(py, "is_success"), info.is_success)?;
     d.set_item(intern!(py, "action_clipped"), info.action_clipped)?;
-    match &info.arm {
-        None => d.set_item(intern!(py, "arm"), py.None())?,
-        Some(a) => d.set_item(intern!(py, "arm"), arm_dict(py, a)?)?,
+    if let Some(a) = &info.arm {
+        d.set_item(intern!(py, "arm"), arm_dict(py, a)?)?;
     }
     d.set_item(intern!(py, "state_hash"), hex(py, info.state_hash))?;
     d.set_item(intern!(py, "spec_hash"), spec_hash)?;
@@ -112,17 +114,21 @@ fn arm_dict<'py>(py: Python<'py>, a: &ArmReport) -> PyResult<Bound<'py, PyDict>>
     arm.set_item(intern!(py, "saturation"), a.saturation)?;
     arm.set_item(intern!(py, "manipulability"), a.manipulability)?;
     arm.set_item(intern!(py, "cond_j"), a.cond_j)?;
-    arm.set_item(intern!(py, "collision"), &a.collision)?;
+    if let Some(c) = &a.collision {
+        arm.set_item(intern!(py, "collision"), c)?;
+    }
     Ok(arm)
 }
 
-/// Sets `key` and its mask `_key` (both interned), as `_add_info` does. Every key of a level
-/// has the same mask (the members that have an info), so one array serves them all.
+/// Sets `key` and, given a mask, its `_key` (both interned), as `_add_info` does. Every key of a
+/// level has the same mask (the members that have an info), so one array serves them all.
 macro_rules! put {
     ($d:expr, $key:literal, $value:expr, $mask:expr) => {{
         let py = $d.py();
         $d.set_item(intern!(py, $key), $value)?;
-        $d.set_item(intern!(py, concat!("_", $key)), $mask)?;
+        if let Some(m) = $mask {
+            $d.set_item(intern!(py, concat!("_", $key)), m)?;
+        }
     }};
 }
 
@@ -186,101 +192,167 @@ pub fn rows<'a, 'py>(
     matrix(py, &rows)
 }
 
-/// A vector env's info: gymnasium's batched layout of the members' infos (None: a member without
-/// one, e.g. outside a reset mask). Equal to what `_add_info` makes of `info_dict`'s dicts.
-pub fn vector_infos<'py>(
-    py: Python<'py>,
-    members: &[Option<&Info>],
-    spec_hash: &Bound<'py, PyString>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let Some(first) = members.iter().flatten().next() else {
-        return Ok(PyDict::new(py));
-    };
-    static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-    let d = keyed(py, &TEMPLATE, &KEYS, true)?;
-    let mask = &column(py, members, false, |_| true);
-    put!(d, "step", column(py, members, 0i64, |i| i.step as i64), mask);
-    put!(d, "e2", column(py, members, 0.0, |i| i.e2), mask);
-    put!(
-        d,
-        "reason",
-        objects(py, members, |i| i.reason.as_ref().map(|r| r.code()).into_py_any(py))?,
-        mask
-    );
-    put!(
-        d,
-        "reason_detail",
-        objects(py, members, |i| i
-            .reason
-            .as_ref()
-            .and_then(|r| r.detail())
-            .into_py_any(py))?,
-        mask
-    );
-    put!(d, "is_success", column(py, members, false, |i| i.is_success), mask);
-    put!(
-        d,
-        "action_clipped",
-        column(py, members, false, |i| i.action_clipped),
-        mask
-    );
-    if first.arm.is_some() {
-        let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
-        static ARM: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-        let arm = keyed(py, &ARM, &ARM_KEYS, true)?;
-        let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
-        put!(arm, "q", matrix(py, &rows(|a| &a.q)), mask);
-        put!(arm, "q_dot", matrix(py, &rows(|a| &a.q_dot)), mask);
-        put!(arm, "q_dot_command", matrix(py, &rows(|a| &a.q_dot_command)), mask);
-        let limits: Vec<Option<&[bool]>> = arms.iter().map(|a| a.map(|a| a.joint_limits.as_slice())).collect();
-        put!(arm, "joint_limits", matrix(py, &limits), mask);
-        put!(arm, "saturation", column(py, &arms, 0.0, |a| a.saturation), mask);
-        put!(
-            arm,
-            "manipulability",
-            column(py, &arms, 0.0, |a| a.manipulability),
-            mask
-        );
-        put!(arm, "cond_j", column(py, &arms, 0.0, |a| a.cond_j), mask);
-        put!(
-            arm,
-            "collision",
-            objects(py, &arms, |a| a.collision.as_deref().into_py_any(py))?,
-            mask
-        );
-        put!(d, "arm", arm, mask);
-    } else {
-        put!(d, "arm", objects(py, members, |_| Ok(py.None()))?, mask);
-    }
-    put!(
-        d,
-        "state_hash",
-        objects(py, members, |i| Ok(hex(py, i.state_hash).into_any().unbind()))?,
-        mask
-    );
-    put!(
-        d,
-        "spec_hash",
-        objects(py, members, |_| Ok(spec_hash.clone().into_any().unbind()))?,
-        mask
-    );
-    Ok(d)
+/// Makes `a` read-only: it is shared by the infos of every step.
+fn frozen<'py, T>(a: Bound<'py, T>) -> PyResult<Py<T>> {
+    a.as_any().call_method1(intern!(a.py(), "setflags"), (false,))?;
+    Ok(a.unbind())
 }
 
-/// `same_step`'s extra keys: the ended members' last observations and infos.
-pub fn add_finals<'py>(
-    py: Python<'py>,
-    d: &Bound<'py, PyDict>,
-    finals: &[Option<(&Vec<f32>, &Info)>],
-    spec_hash: &Bound<'py, PyString>,
-) -> PyResult<()> {
-    if finals.iter().all(Option::is_none) {
-        return Ok(());
+/// A vector env's infos in gymnasium's batched layout (`VectorEnv._add_info` of `info_dict`'s
+/// dicts), with what is the same at every step made once. At a step every member has an info,
+/// so every mask is all true and the spec-hash column never changes: the templates hold them
+/// (a dict copy shares them), and an object column with no value in it (`reason`,
+/// `reason_detail`, `collision` while no member has one) is one array of None. A step then
+/// makes only the arrays whose values change, and sets only their keys. The shared arrays are
+/// read-only, so that writing into one is an error rather than a change to the next step's info.
+pub struct VectorInfos {
+    /// Every key with its `_key`: the masks all true, `spec_hash` set, the rest None.
+    full: Py<PyDict>,
+    /// The arm's keys, the same way.
+    full_arm: Py<PyDict>,
+    nones: Py<PyArray1<Py<PyAny>>>,
+    spec_hash: Py<PyString>,
+}
+
+impl VectorInfos {
+    /// For `n` members of an env whose spec hash (as info gives it) is `spec_hash`.
+    pub fn new(py: Python<'_>, n: usize, spec_hash: &Bound<'_, PyString>) -> PyResult<Self> {
+        let all = vec![Some(()); n];
+        let mask = frozen(column(py, &all, false, |_| true))?;
+        let nones = frozen(objects(py, &all, |_| Ok(py.None()))?)?;
+        let hashes = frozen(objects(py, &all, |_| Ok(spec_hash.clone().into_any().unbind()))?)?;
+        let filled = |keys: &[&str]| -> PyResult<Py<PyDict>> {
+            let d = PyDict::new(py);
+            for k in keys {
+                d.set_item(PyString::intern(py, k), py.None())?;
+                d.set_item(PyString::intern(py, &format!("_{k}")), &mask)?;
+            }
+            Ok(d.unbind())
+        };
+        let full = filled(&KEYS)?;
+        full.bind(py).set_item(intern!(py, "spec_hash"), hashes)?;
+        Ok(Self {
+            full,
+            full_arm: filled(&ARM_KEYS)?,
+            nones,
+            spec_hash: spec_hash.clone().unbind(),
+        })
     }
-    let mask = &column(py, finals, false, |_| true);
-    let obs = objects(py, finals, |(o, _)| array(py, o).into_py_any(py))?;
-    put!(d, "final_obs", obs, mask);
-    let infos: Vec<Option<&Info>> = finals.iter().map(|f| f.map(|(_, i)| i)).collect();
-    put!(d, "final_info", vector_infos(py, &infos, spec_hash)?, mask);
-    Ok(())
+
+    /// An object column of optional values: the shared array of None when no member has one.
+    fn optional<'py, I, T: IntoPyObject<'py>>(
+        &self,
+        py: Python<'py>,
+        members: &[Option<I>],
+        f: impl Fn(&I) -> Option<T>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if members.iter().flatten().all(|m| f(m).is_none()) {
+            return Ok(self.nones.bind(py).clone().into_any());
+        }
+        Ok(objects(py, members, |m| f(m).into_py_any(py))?.into_any())
+    }
+
+    /// The batched infos of the members (None: a member without one, e.g. outside a reset mask).
+    pub fn batch<'py>(&self, py: Python<'py>, members: &[Option<&Info>]) -> PyResult<Bound<'py, PyDict>> {
+        let Some(first) = members.iter().flatten().next() else {
+            return Ok(PyDict::new(py));
+        };
+        static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+        static ARM: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+        // With every member present the templates hold the masks; else each key gets this one.
+        let full = members.iter().all(Option::is_some);
+        let mask = (!full).then(|| column(py, members, false, |_| true));
+        let mask = mask.as_ref();
+        let d = if full {
+            self.full.bind(py).copy()?
+        } else {
+            keyed(py, &TEMPLATE, &KEYS, true)?
+        };
+        put!(d, "step", column(py, members, 0i64, |i| i.step as i64), mask);
+        put!(d, "e2", column(py, members, 0.0, |i| i.e2), mask);
+        put!(
+            d,
+            "reason",
+            self.optional(py, members, |i| i.reason.as_ref().map(|r| r.code()))?,
+            mask
+        );
+        put!(
+            d,
+            "reason_detail",
+            self.optional(py, members, |i| i.reason.as_ref().and_then(|r| r.detail()))?,
+            mask
+        );
+        put!(d, "is_success", column(py, members, false, |i| i.is_success), mask);
+        put!(
+            d,
+            "action_clipped",
+            column(py, members, false, |i| i.action_clipped),
+            mask
+        );
+        if first.arm.is_some() {
+            let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
+            let arm = if full {
+                self.full_arm.bind(py).copy()?
+            } else {
+                keyed(py, &ARM, &ARM_KEYS, true)?
+            };
+            let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
+            put!(arm, "q", matrix(py, &rows(|a| &a.q)), mask);
+            put!(arm, "q_dot", matrix(py, &rows(|a| &a.q_dot)), mask);
+            put!(arm, "q_dot_command", matrix(py, &rows(|a| &a.q_dot_command)), mask);
+            let limits: Vec<Option<&[bool]>> = arms.iter().map(|a| a.map(|a| a.joint_limits.as_slice())).collect();
+            put!(arm, "joint_limits", matrix(py, &limits), mask);
+            put!(arm, "saturation", column(py, &arms, 0.0, |a| a.saturation), mask);
+            put!(
+                arm,
+                "manipulability",
+                column(py, &arms, 0.0, |a| a.manipulability),
+                mask
+            );
+            put!(arm, "cond_j", column(py, &arms, 0.0, |a| a.cond_j), mask);
+            put!(
+                arm,
+                "collision",
+                self.optional(py, &arms, |a| a.collision.as_deref())?,
+                mask
+            );
+            put!(d, "arm", arm, mask);
+        } else {
+            put!(d, "arm", self.nones.bind(py), mask);
+        }
+        put!(
+            d,
+            "state_hash",
+            objects(py, members, |i| Ok(hex(py, i.state_hash).into_any().unbind()))?,
+            mask
+        );
+        if !full {
+            let spec_hash = self.spec_hash.bind(py);
+            put!(
+                d,
+                "spec_hash",
+                objects(py, members, |_| Ok(spec_hash.clone().into_any().unbind()))?,
+                mask
+            );
+        }
+        Ok(d)
+    }
+
+    /// `same_step`'s extra keys: the ended members' last observations and infos.
+    pub fn add_finals<'py>(
+        &self,
+        py: Python<'py>,
+        d: &Bound<'py, PyDict>,
+        finals: &[Option<(&Vec<f32>, &Info)>],
+    ) -> PyResult<()> {
+        if finals.iter().all(Option::is_none) {
+            return Ok(());
+        }
+        let mask = Some(column(py, finals, false, |_| true));
+        let obs = objects(py, finals, |(o, _)| array(py, o).into_py_any(py))?;
+        put!(d, "final_obs", obs, mask.as_ref());
+        let infos: Vec<Option<&Info>> = finals.iter().map(|f| f.map(|(_, i)| i)).collect();
+        put!(d, "final_info", self.batch(py, &infos)?, mask.as_ref());
+        Ok(())
+    }
 }

@@ -3,9 +3,10 @@
 
 mod info;
 
-use info::{add_finals, array, hex, info_dict, rows, vector_infos};
+use info::{VectorInfos, array, hex, info_dict, rows};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use servoarena_env::eval::Builtin;
@@ -216,8 +217,8 @@ struct NativeVectorEnv {
     envs: VectorEnv,
     /// What `step` multiplies each action by (the bounds, for normalised actions).
     scale: Option<Vec<f64>>,
-    /// The spec hash as info gives it, made once.
-    spec_hash: Py<PyString>,
+    /// What the members' infos share from step to step.
+    infos: VectorInfos,
     /// The length of an observation (the bounds behind it take a feature's ranges to compute).
     obs_len: usize,
 }
@@ -247,12 +248,12 @@ impl NativeVectorEnv {
         let mut envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
         // A Python loop steps back to back: keep a worker awake between steps.
         envs.keep_warm(true);
-        let spec_hash = hex(py, envs.envs()[0].spec_hash()).unbind();
+        let infos = VectorInfos::new(py, n, &hex(py, envs.envs()[0].spec_hash()))?;
         let obs_len = envs.envs()[0].observation_bounds().0.len();
         Ok(Self {
             envs,
             scale: None,
-            spec_hash,
+            infos,
             obs_len,
         })
     }
@@ -277,7 +278,7 @@ impl NativeVectorEnv {
             .map_err(vector_err)?;
         let m = self.obs_len;
         let infos: Vec<Option<&Info>> = out.iter().map(|(_, i)| i.as_ref()).collect();
-        let infos = vector_infos(py, &infos, self.spec_hash.bind(py))?;
+        let infos = self.infos.batch(py, &infos)?;
         Ok((rows(py, out.iter().map(|(o, _)| o.as_slice()), m), infos))
     }
 
@@ -309,7 +310,8 @@ impl NativeVectorEnv {
     }
 
     /// Whether a worker spins for 0.3 ms after each step, ready for the next one (on by
-    /// default); off, the members step on rayon's global pool, whose idle threads sleep.
+    /// default: the warm crew); off, the members step on rayon's global pool, whose idle
+    /// threads sleep.
     fn set_keep_warm(&mut self, on: bool) {
         self.envs.keep_warm(on);
     }
@@ -334,8 +336,8 @@ impl NativeVectorEnv {
         .map_err(vector_err)
     }
 
-    /// One step of every member; actions n x k (float32 or float64), physical units unless a
-    /// scale was set.
+    /// One step of every member; actions n x k (a float32 or float64 array, or anything numpy
+    /// reads as one), physical units unless a scale was set.
     fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<VectorStepResult<'py>> {
         let mut actions: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
             let x = x.readonly();
@@ -344,10 +346,16 @@ impl NativeVectorEnv {
                 .into_iter()
                 .map(|r| r.iter().map(|v| f64::from(*v)).collect())
                 .collect()
+        } else if let Ok(x) = actions.cast::<PyArray2<f64>>() {
+            x.readonly().as_array().rows().into_iter().map(|r| r.to_vec()).collect()
         } else {
-            let x: PyReadonlyArray2<'py, f64> = actions
-                .extract()
-                .map_err(|_| PyValueError::new_err("actions are an n x k float32 or float64 array"))?;
+            // Nested lists, another dtype: as numpy.asarray(actions, float64) reads them.
+            let refused = |_| PyValueError::new_err("actions are an n x k array of numbers");
+            let x = py
+                .import(intern!(py, "numpy"))?
+                .call_method1(intern!(py, "asarray"), (actions, intern!(py, "float64")))
+                .map_err(refused)?;
+            let x: PyReadonlyArray2<'py, f64> = x.extract().map_err(refused)?;
             x.as_array().rows().into_iter().map(|r| r.to_vec()).collect()
         };
         if let Some(k) = &self.scale {
@@ -359,13 +367,12 @@ impl NativeVectorEnv {
         let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
         let m = self.obs_len;
         let infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
-        let spec_hash = self.spec_hash.bind(py);
-        let infos = vector_infos(py, &infos, spec_hash)?;
+        let infos = self.infos.batch(py, &infos)?;
         let finals: Vec<Option<(&Vec<f32>, &Info)>> = members
             .iter()
             .map(|s| s.final_obs.as_ref().zip(s.final_info.as_ref()))
             .collect();
-        add_finals(py, &infos, &finals, spec_hash)?;
+        self.infos.add_finals(py, &infos, &finals)?;
         let column = |f: fn(&MemberStep) -> f64| array(py, &members.iter().map(f).collect::<Vec<_>>());
         let flags = |f: fn(&MemberStep) -> bool| array(py, &members.iter().map(f).collect::<Vec<_>>());
         Ok((

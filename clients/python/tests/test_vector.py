@@ -136,3 +136,47 @@ def test_bad_vector_input_is_refused():
     with pytest.raises(ValueError):
         servoarena.make_vec("Sphere-FreeCamera-v1", 2, autoreset_mode="sometimes")
     v.close()
+
+
+def _arrays(info, path=()):
+    for key, value in info.items():
+        if isinstance(value, dict):
+            yield from _arrays(value, path + (key,))
+        else:
+            yield path + (key,), value
+
+
+def test_step_infos_share_only_read_only_arrays():
+    # What is the same at every step (the all-true masks, the spec-hash column, a column of
+    # None) is one array shared by the steps' infos, read-only; every other array is fresh.
+    v = servoarena.make_vec("Sphere-Arm-v1", 2)
+    v.reset(seed=0)
+    a = np.zeros((2, 6), dtype=np.float32)
+    first, second = dict(_arrays(v.step(a)[4])), dict(_arrays(v.step(a)[4]))
+    assert first.keys() == second.keys()
+    shared = {p for p in first if first[p] is second[p]}
+    assert ("_e2",) in shared and ("spec_hash",) in shared and ("arm", "_q") in shared
+    assert ("e2",) not in shared and ("arm", "q") not in shared and ("state_hash",) not in shared
+    for p, x in first.items():
+        assert x.flags.writeable == (p not in shared), p
+    with pytest.raises(ValueError, match="read-only"):
+        first[("_e2",)][0] = False
+    assert second[("_e2",)].all()
+    v.close()
+
+
+def test_actions_as_lists_step_as_arrays():
+    envs = [servoarena.make_vec("Sphere-ArmDynamic-v1", 2) for _ in range(3)]
+    for v in envs:
+        v.reset(seed=5)
+    a = [[0.1, -0.2, 0.3, 0.0, 0.05, -0.1], [0.0, 0.2, -0.1, 0.1, 0.0, 0.0]]
+    steps = [envs[0].step(a), envs[1].step(np.array(a)), envs[2].step(np.array(a, dtype=np.float32))]
+    # float32 rounds the actions: only the two float64 readings must agree bit for bit.
+    assert all(same(x, y) for x, y in zip(steps[0], steps[1]))
+    assert steps[2][4]["step"].tolist() == [1, 1]
+    with pytest.raises(ValueError, match="n x k array"):
+        envs[0].step([0.1] * 6)
+    with pytest.raises(ValueError, match="n x k array"):
+        envs[0].step([["a"] * 6] * 2)
+    for v in envs:
+        v.close()

@@ -4,6 +4,7 @@
 
 mod config;
 mod controller;
+mod crew;
 mod episode;
 mod frame;
 mod registry;

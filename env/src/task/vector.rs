@@ -1,12 +1,11 @@
 //! n envs of one spec stepped together, with gymnasium's vector-env autoreset modes: the one
 //! implementation behind the server's /v1/batches and Python's in-process vector env.
 
+use super::crew;
 use super::episode::{Env, EnvError, Info, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
-use std::sync::OnceLock;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::{Mutex, PoisonError};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,72 +69,6 @@ pub struct VectorEnv {
     keep_warm: bool,
 }
 
-/// The threads that step the members of warm vector envs beside the calling thread: a rayon
-/// pool of one thread fewer than the cores, shared by every warm vector env of the process.
-/// Its own pool, so that a step wakes no thread that has nothing to do (on two cores a third
-/// runnable thread takes a core from the step).
-struct Crew {
-    pool: rayon::ThreadPool,
-    /// Counts the steps taken on the crew, so that a worker kept awake knows one began.
-    epoch: AtomicU64,
-    /// Whether a worker is kept awake.
-    spinning: AtomicBool,
-}
-
-/// The crew, built on first use; None on one core (the caller then steps every member).
-fn crew() -> Option<&'static Crew> {
-    static CREW: OnceLock<Option<Crew>> = OnceLock::new();
-    CREW.get_or_init(|| {
-        let cores = std::thread::available_parallelism().map_or(1, usize::from);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(cores.checked_sub(1).filter(|n| *n > 0)?)
-            .thread_name(|i| format!("servoarena-crew-{i}"))
-            .build()
-            .ok()?;
-        Some(Crew {
-            pool,
-            epoch: AtomicU64::new(0),
-            spinning: AtomicBool::new(false),
-        })
-    })
-    .as_ref()
-}
-
-impl Crew {
-    /// Keeps one worker awake for a short while (0.3 ms) after a step, running the next step's
-    /// chunks as they come, so that a step does not wait for a worker to wake up (tens of
-    /// microseconds on a VM, as long as an arm step).
-    fn keep_awake(&'static self) {
-        if self.spinning.swap(true, Ordering::AcqRel) {
-            return;
-        }
-        self.pool.spawn(move || {
-            let mut last = self.epoch.load(Ordering::Relaxed);
-            let mut since = Instant::now();
-            loop {
-                if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                    std::hint::spin_loop();
-                }
-                let now = self.epoch.load(Ordering::Relaxed);
-                if now != last {
-                    (last, since) = (now, Instant::now());
-                } else if since.elapsed() > Duration::from_micros(300) {
-                    break;
-                }
-            }
-            self.spinning.store(false, Ordering::Release);
-        });
-    }
-}
-
-/// A rayon scope whose spawns go to the crew, or to the global pool without one.
-fn in_place_scope<'scope, R>(crew: Option<&Crew>, op: impl FnOnce(&rayon::Scope<'scope>) -> R) -> R {
-    match crew {
-        Some(c) => c.pool.in_place_scope(op),
-        None => rayon::in_place_scope(op),
-    }
-}
-
 impl VectorEnv {
     pub fn new(spec: EnvSpec, n: usize, mode: Autoreset) -> Result<Self, EnvError> {
         let min_len = match spec.plant {
@@ -152,9 +85,10 @@ impl VectorEnv {
         })
     }
 
-    /// Steps on the warm crew: a worker stays awake between steps. For a caller that steps
-    /// back to back, as an in-process training loop does; the server leaves it off (its
-    /// requests are farther apart, and a spinning worker would delay other sessions' batches).
+    /// Steps on the warm crew (`crew.rs`): its workers stay awake between steps. For one caller
+    /// that steps back to back, as an in-process training loop does; the server leaves it off
+    /// (its requests are farther apart and come from many sessions at once, which rayon's pool
+    /// shares out, while the crew takes one caller's step at a time).
     pub fn keep_warm(&mut self, on: bool) {
         self.keep_warm = on;
     }
@@ -263,56 +197,42 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
-        let crew = if self.keep_warm { crew() } else { None };
-        // One chunk per thread; the calling thread steps the first chunk itself while the pool
-        // takes the others, so that a step waits for at most one wake-up of a worker. Fixed
-        // chunks keep each member on one thread from step to step, its state in that core's
-        // cache (members claimed one at a time measured slower: 1.51x the single env against
-        // 1.63x-1.73x, four ArmDynamic envs on two cores).
-        let threads = match crew {
-            Some(c) => c.pool.current_num_threads() + 1,
-            None => rayon::current_num_threads(),
+        // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
+        // member on one thread from step to step, its state in that core's cache (members
+        // claimed one at a time measured slower: 1.51x the single env against 1.63x-1.73x,
+        // four ArmDynamic envs on two cores).
+        let threads = if self.keep_warm {
+            crew::workers() + 1
+        } else {
+            rayon::current_num_threads()
         };
         let chunk = self.min_len.max(n.div_ceil(threads));
         let mut outs: Vec<Slot> = (0..n).map(|_| None).collect();
         let ended = &self.ended;
-        let mut parts = self
-            .envs
-            .chunks_mut(chunk)
-            .zip(outs.chunks_mut(chunk))
-            .enumerate()
-            .map(|(k, (envs, outs))| (k * chunk, envs, outs));
-        let run = |(start, envs, outs): (usize, &mut [Env], &mut [Slot])| {
+        let run = |start: usize, envs: &mut [Env], outs: &mut [Slot]| {
             for (j, (env, out)) in envs.iter_mut().zip(outs).enumerate() {
                 *out = Some(step_member(env, &actions[start + j], mode, ended[start + j]));
             }
         };
-        let first = parts.next();
-        let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
-        if let Some(c) = crew {
-            c.epoch.fetch_add(1, Ordering::Relaxed);
-        }
-        in_place_scope(crew, |scope| {
-            for part in parts {
-                let pending = &pending;
-                scope.spawn(move |_| {
-                    // Counted down even if the step panics, so that the wait below ends
-                    // and the scope passes the panic on.
-                    let _done = Done(pending);
-                    run(part);
-                });
-            }
-            if let Some(part) = first {
-                run(part);
-            }
-            // The other chunks take about as long as this one: spin rather than sleep, so that
-            // leaving the scope does not wait for a wake-up.
-            while pending.load(Ordering::Acquire) > 0 {
-                std::hint::spin_loop();
-            }
-        });
-        if let Some(c) = crew.filter(|_| chunk < n) {
-            c.keep_awake();
+        let parts = self.envs.chunks_mut(chunk).zip(outs.chunks_mut(chunk)).enumerate();
+        if self.keep_warm {
+            let parts: Vec<_> = parts.map(Mutex::new).collect();
+            crew::run(parts.len(), &|k| {
+                let mut part = parts[k].lock().unwrap_or_else(PoisonError::into_inner);
+                let (i, (envs, outs)) = &mut *part;
+                run(*i * chunk, envs, outs);
+            });
+        } else {
+            rayon::in_place_scope(|scope| {
+                let mut parts = parts;
+                let first = parts.next();
+                for (i, (envs, outs)) in parts {
+                    scope.spawn(move |_| run(i * chunk, envs, outs));
+                }
+                if let Some((i, (envs, outs))) = first {
+                    run(i * chunk, envs, outs);
+                }
+            });
         }
         let outs = outs.into_iter().map(|o| o.expect("every member was stepped"));
         let mut steps = Vec::with_capacity(n);
@@ -323,15 +243,6 @@ impl VectorEnv {
             steps.push(o);
         }
         Ok(steps)
-    }
-}
-
-/// Counts a chunk as finished when dropped.
-struct Done<'a>(&'a AtomicUsize);
-
-impl Drop for Done<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Release);
     }
 }
 

@@ -81,6 +81,10 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._closed = False
+        if url is None:
+            # Bound straight to the native method, which scales normalised actions and batches
+            # the infos itself: no Python frame between step and Rust.
+            self.step = self._backend.native.step
 
     def _infos(self, infos):
         """The native backend batches infos itself; the server's come per member."""
@@ -111,10 +115,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         return obs, self._infos(infos)
 
     def step(self, actions):
-        if self.url is None:
-            # The native vector env scales normalised actions and batches the infos itself.
-            a = actions if isinstance(actions, np.ndarray) and actions.ndim == 2 else np.asarray(actions, np.float64)
-            return self._backend.step(a)
+        """The server's batch step (in-process, ``__init__`` binds the native step instead)."""
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         if self.normalize_actions:
             a = a * self._bounds
