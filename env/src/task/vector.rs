@@ -5,6 +5,7 @@ use super::crew;
 use super::episode::{Env, EnvError, Info, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
@@ -223,14 +224,28 @@ impl VectorEnv {
                 run(*i * chunk, envs, outs);
             });
         } else {
+            let mut parts = parts;
+            let first = parts.next();
+            let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
             rayon::in_place_scope(|scope| {
-                let mut parts = parts;
-                let first = parts.next();
                 for (i, (envs, outs)) in parts {
-                    scope.spawn(move |_| run(i * chunk, envs, outs));
+                    let pending = &pending;
+                    scope.spawn(move |_| {
+                        // Counted down even if the step panics, so that the wait below ends
+                        // and the scope passes the panic on.
+                        let _done = Done(pending);
+                        run(i * chunk, envs, outs);
+                    });
                 }
                 if let Some((i, (envs, outs))) = first {
                     run(i * chunk, envs, outs);
+                }
+                // The other chunks take about as long as this one: spin rather than sleep on
+                // the scope's condvar, so that leaving the scope does not wait for a wake-up
+                // (without it, 4 arm envs with keep_warm off fell from 1.45x the single env to
+                // 0.91x-1.18x).
+                while pending.load(Ordering::Acquire) > 0 {
+                    std::hint::spin_loop();
                 }
             });
         }
@@ -243,6 +258,15 @@ impl VectorEnv {
             steps.push(o);
         }
         Ok(steps)
+    }
+}
+
+/// Counts a chunk as finished when dropped.
+struct Done<'a>(&'a AtomicUsize);
+
+impl Drop for Done<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Release);
     }
 }
 
