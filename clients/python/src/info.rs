@@ -7,13 +7,13 @@
 //! arrays are numpy's own (no Rust-owned base object), and what a vector env's infos have in
 //! common from step to step is made once (`VectorInfos`).
 
-use numpy::{Element, PyArray1, PyArray2, PyArrayMethods};
+use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 use pyo3::{IntoPyObjectExt, intern};
 use servoarena_env::plant::ArmReport;
-use servoarena_env::task::Info;
+use servoarena_env::task::{Info, MemberStep};
 
 /// 16 hex digits, as on the wire.
 pub fn hex<'py>(py: Python<'py>, x: u64) -> Bound<'py, PyString> {
@@ -132,53 +132,79 @@ macro_rules! put {
     }};
 }
 
-/// One array over the members: values where a member has an info, `default` elsewhere.
-fn column<'py, T: Element + Copy, I>(
-    py: Python<'py>,
-    members: &[Option<I>],
-    default: T,
-    f: impl Fn(&I) -> T,
-) -> Bound<'py, PyArray1<T>> {
-    let out = unsafe { PyArray1::<T>::new(py, [members.len()], false) };
-    // SAFETY: a fresh array that nothing else sees, written in full before it is shown.
-    let data = unsafe { out.as_slice_mut() }.expect("a fresh array is contiguous");
+/// A fresh array of `n` values, not yet written: its maker fills it in full (`fill`) before
+/// Python sees it.
+fn blank<T: Element>(py: Python<'_>, n: usize) -> Bound<'_, PyArray1<T>> {
+    // SAFETY: numpy allocates it; the values are written before it is shown (see above).
+    unsafe { PyArray1::<T>::new(py, [n], false) }
+}
+
+/// A fresh n x k array, not yet written (as `blank`; filled by `fill_rows`).
+fn blank_rows<T: Element>(py: Python<'_>, n: usize, k: usize) -> Bound<'_, PyArray2<T>> {
+    // SAFETY: as in `blank`.
+    unsafe { PyArray2::<T>::new(py, [n, k], false) }
+}
+
+/// Writes a blank array: `f` of each member's value, `default` where a member has none.
+fn fill<T: Element + Copy, I>(a: &Bound<'_, PyArray1<T>>, members: &[Option<I>], default: T, f: impl Fn(&I) -> T) {
+    // SAFETY: a blank array that nothing has read or shown yet.
+    let data = unsafe { a.as_slice_mut() }.expect("a fresh array is contiguous");
     for (x, m) in data.iter_mut().zip(members) {
         *x = m.as_ref().map_or(default, &f);
     }
-    out
 }
 
-/// An object array over the members (None where a member has no info), each object moved
-/// straight into its slot (no list of them first, no second reference to drop).
-fn objects<'py, I>(
-    py: Python<'py>,
-    members: &[Option<I>],
-    f: impl Fn(&I) -> PyResult<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyArray1<Py<PyAny>>>> {
-    // SAFETY: a fresh object array, which numpy fills with NULL; each slot is written once with
-    // an owned reference before the array is shown. If `f` fails, the slots not yet written
-    // stay NULL, which numpy's deallocation skips.
-    let out = unsafe { PyArray1::<Py<PyAny>>::new(py, [members.len()], false) };
-    for (i, m) in members.iter().enumerate() {
-        let x = m.as_ref().map_or_else(|| Ok(py.None()), &f)?;
-        unsafe { out.uget_raw([i]).write(x) };
-    }
-    Ok(out)
-}
-
-/// An n x k array of per-member vectors (zeros where a member has no info).
-fn matrix<'py, T: Element + Copy + Default>(py: Python<'py>, rows: &[Option<&[T]>]) -> Bound<'py, PyArray2<T>> {
-    let k = rows.iter().flatten().map(|r| r.len()).next().unwrap_or(0);
-    let out = unsafe { PyArray2::<T>::new(py, [rows.len(), k], false) };
-    // SAFETY: as in `column`.
-    let data = unsafe { out.as_slice_mut() }.expect("a fresh array is contiguous");
+/// Writes a blank n x k array: a member's row, zeros where a member has none.
+fn fill_rows<T: Element + Copy + Default>(a: &Bound<'_, PyArray2<T>>, rows: &[Option<&[T]>]) {
+    let k = a.shape()[1];
+    // SAFETY: as in `fill`.
+    let data = unsafe { a.as_slice_mut() }.expect("a fresh array is contiguous");
     for (chunk, r) in data.chunks_exact_mut(k.max(1)).zip(rows) {
         match r {
             Some(r) => chunk.copy_from_slice(r),
             None => chunk.fill(T::default()),
         }
     }
+}
+
+/// One array over the members: values where a member has one, `default` elsewhere.
+fn column<'py, T: Element + Copy, I>(
+    py: Python<'py>,
+    members: &[Option<I>],
+    default: T,
+    f: impl Fn(&I) -> T,
+) -> Bound<'py, PyArray1<T>> {
+    let out = blank(py, members.len());
+    fill(&out, members, default, f);
     out
+}
+
+/// Writes a fresh object array (numpy fills one with NULL): `f` of each member's value, None
+/// where a member has none, each object moved straight into its slot. If `f` fails, the slots
+/// not yet written stay NULL, which numpy's deallocation skips.
+fn fill_objects<I>(
+    a: &Bound<'_, PyArray1<Py<PyAny>>>,
+    members: &[Option<I>],
+    f: impl Fn(&I) -> PyResult<Py<PyAny>>,
+) -> PyResult<()> {
+    let py = a.py();
+    for (i, m) in members.iter().enumerate().take(a.len()) {
+        let x = m.as_ref().map_or_else(|| Ok(py.None()), &f)?;
+        // SAFETY: in bounds, and a NULL slot: an owned reference, written once.
+        unsafe { a.uget_raw([i]).write(x) };
+    }
+    Ok(())
+}
+
+/// A fresh object array over the members (None where a member has no value).
+fn objects<'py, I>(
+    py: Python<'py>,
+    members: &[Option<I>],
+    f: impl Fn(&I) -> PyResult<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyArray1<Py<PyAny>>>> {
+    let out = blank(py, members.len());
+    fill_objects(&out, members, f)?;
+    Ok(out)
 }
 
 /// An n x m float32 array of the members' observations.
@@ -188,8 +214,9 @@ pub fn rows<'a, 'py>(
     m: usize,
 ) -> Bound<'py, PyArray2<f32>> {
     let rows: Vec<Option<&[f32]>> = rows.map(Some).collect();
-    debug_assert!(rows.iter().flatten().all(|r| r.len() == m));
-    matrix(py, &rows)
+    let out = blank_rows(py, rows.len(), m);
+    fill_rows(&out, &rows);
+    out
 }
 
 /// Makes `a` read-only: it is shared by the infos of every step.
@@ -198,6 +225,15 @@ fn frozen<'py, T>(a: Bound<'py, T>) -> PyResult<Py<T>> {
     Ok(a.unbind())
 }
 
+/// What a vector step gives Python: (obs n x m, rewards, terminated, truncated, infos).
+pub type VectorStepResult<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
+);
+
 /// A vector env's infos in gymnasium's batched layout (`VectorEnv._add_info` of `info_dict`'s
 /// dicts), with what is the same at every step made once. At a step every member has an info,
 /// so every mask is all true and the spec-hash column never changes: the templates hold them
@@ -205,7 +241,14 @@ fn frozen<'py, T>(a: Bound<'py, T>) -> PyResult<Py<T>> {
 /// `reason_detail`, `collision` while no member has one) is one array of None. A step then
 /// makes only the arrays whose values change, and sets only their keys. The shared arrays are
 /// read-only, so that writing into one is an error rather than a change to the next step's info.
+///
+/// An info's arrays are made blank and put in their dicts first, and filled once the values
+/// exist (`Blank*`): a step makes them on the calling thread while the other cores step their
+/// members (`VectorEnv::step_while`), so that this share of Python's work overlaps the step.
 pub struct VectorInfos {
+    n: usize,
+    /// The arm's joint count (None on a free camera).
+    joints: Option<usize>,
     /// Every key with its `_key`: the masks all true, `spec_hash` set, the rest None.
     full: Py<PyDict>,
     /// The arm's keys, the same way.
@@ -214,9 +257,44 @@ pub struct VectorInfos {
     spec_hash: Py<PyString>,
 }
 
+/// A batched info's arrays, in their dicts, not yet written.
+pub struct BlankInfos {
+    d: Py<PyDict>,
+    /// The masks where some members have no info; None: the templates' all-true ones.
+    mask: Option<Py<PyArray1<bool>>>,
+    step: Py<PyArray1<i64>>,
+    e2: Py<PyArray1<f64>>,
+    is_success: Py<PyArray1<bool>>,
+    action_clipped: Py<PyArray1<bool>>,
+    state_hash: Py<PyArray1<Py<PyAny>>>,
+    arm: Option<BlankArm>,
+}
+
+/// The arm's part of `BlankInfos`.
+struct BlankArm {
+    d: Py<PyDict>,
+    q: Py<PyArray2<f64>>,
+    q_dot: Py<PyArray2<f64>>,
+    q_dot_command: Py<PyArray2<f64>>,
+    joint_limits: Py<PyArray2<bool>>,
+    saturation: Py<PyArray1<f64>>,
+    manipulability: Py<PyArray1<f64>>,
+    cond_j: Py<PyArray1<f64>>,
+}
+
+/// A vector step's arrays, not yet written.
+pub struct BlankStep {
+    obs: Py<PyArray2<f32>>,
+    rewards: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+    infos: BlankInfos,
+}
+
 impl VectorInfos {
-    /// For `n` members of an env whose spec hash (as info gives it) is `spec_hash`.
-    pub fn new(py: Python<'_>, n: usize, spec_hash: &Bound<'_, PyString>) -> PyResult<Self> {
+    /// For `n` members of an env whose spec hash (as info gives it) is `spec_hash`, with
+    /// `joints` arm joints (None on a free camera).
+    pub fn new(py: Python<'_>, n: usize, joints: Option<usize>, spec_hash: &Bound<'_, PyString>) -> PyResult<Self> {
         let all = vec![Some(()); n];
         let mask = frozen(column(py, &all, false, |_| true))?;
         let nones = frozen(objects(py, &all, |_| Ok(py.None()))?)?;
@@ -232,6 +310,8 @@ impl VectorInfos {
         let full = filled(&KEYS)?;
         full.bind(py).set_item(intern!(py, "spec_hash"), hashes)?;
         Ok(Self {
+            n,
+            joints,
             full,
             full_arm: filled(&ARM_KEYS)?,
             nones,
@@ -252,94 +332,90 @@ impl VectorInfos {
         Ok(objects(py, members, |m| f(m).into_py_any(py))?.into_any())
     }
 
-    /// The batched infos of the members (None: a member without one, e.g. outside a reset mask).
-    pub fn batch<'py>(&self, py: Python<'py>, members: &[Option<&Info>]) -> PyResult<Bound<'py, PyDict>> {
-        let Some(first) = members.iter().flatten().next() else {
-            return Ok(PyDict::new(py));
-        };
+    /// The arrays of a batched info, `mask` giving the members that have one (None: all).
+    fn blank_infos(&self, py: Python<'_>, mask: Option<Bound<'_, PyArray1<bool>>>) -> PyResult<BlankInfos> {
         static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
         static ARM: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-        // With every member present the templates hold the masks; else each key gets this one.
-        let full = members.iter().all(Option::is_some);
-        let mask = (!full).then(|| column(py, members, false, |_| true));
-        let mask = mask.as_ref();
-        let d = if full {
-            self.full.bind(py).copy()?
-        } else {
-            keyed(py, &TEMPLATE, &KEYS, true)?
+        let (n, m) = (self.n, mask.as_ref());
+        let d = match m {
+            None => self.full.bind(py).copy()?,
+            Some(_) => keyed(py, &TEMPLATE, &KEYS, true)?,
         };
-        put!(d, "step", column(py, members, 0i64, |i| i.step as i64), mask);
-        put!(d, "e2", column(py, members, 0.0, |i| i.e2), mask);
-        put!(
-            d,
-            "reason",
-            self.optional(py, members, |i| i.reason.as_ref().map(|r| r.code()))?,
-            mask
-        );
-        put!(
-            d,
-            "reason_detail",
-            self.optional(py, members, |i| i.reason.as_ref().and_then(|r| r.detail()))?,
-            mask
-        );
-        put!(d, "is_success", column(py, members, false, |i| i.is_success), mask);
-        put!(
-            d,
-            "action_clipped",
-            column(py, members, false, |i| i.action_clipped),
-            mask
-        );
-        if first.arm.is_some() {
-            let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
-            let arm = if full {
-                self.full_arm.bind(py).copy()?
-            } else {
-                keyed(py, &ARM, &ARM_KEYS, true)?
-            };
-            let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
-            put!(arm, "q", matrix(py, &rows(|a| &a.q)), mask);
-            put!(arm, "q_dot", matrix(py, &rows(|a| &a.q_dot)), mask);
-            put!(arm, "q_dot_command", matrix(py, &rows(|a| &a.q_dot_command)), mask);
-            let limits: Vec<Option<&[bool]>> = arms.iter().map(|a| a.map(|a| a.joint_limits.as_slice())).collect();
-            put!(arm, "joint_limits", matrix(py, &limits), mask);
-            put!(arm, "saturation", column(py, &arms, 0.0, |a| a.saturation), mask);
-            put!(
-                arm,
-                "manipulability",
-                column(py, &arms, 0.0, |a| a.manipulability),
-                mask
-            );
-            put!(arm, "cond_j", column(py, &arms, 0.0, |a| a.cond_j), mask);
-            put!(
-                arm,
-                "collision",
-                self.optional(py, &arms, |a| a.collision.as_deref())?,
-                mask
-            );
-            put!(d, "arm", arm, mask);
-        } else {
-            put!(d, "arm", self.nones.bind(py), mask);
+        let step = blank::<i64>(py, n);
+        let e2 = blank::<f64>(py, n);
+        let is_success = blank::<bool>(py, n);
+        let action_clipped = blank::<bool>(py, n);
+        let state_hash = blank::<Py<PyAny>>(py, n);
+        put!(d, "step", &step, m);
+        put!(d, "e2", &e2, m);
+        put!(d, "is_success", &is_success, m);
+        put!(d, "action_clipped", &action_clipped, m);
+        put!(d, "state_hash", &state_hash, m);
+        let arm = match self.joints {
+            Some(k) => {
+                let a = match m {
+                    None => self.full_arm.bind(py).copy()?,
+                    Some(_) => keyed(py, &ARM, &ARM_KEYS, true)?,
+                };
+                let arm = BlankArm {
+                    q: blank_rows(py, n, k).unbind(),
+                    q_dot: blank_rows(py, n, k).unbind(),
+                    q_dot_command: blank_rows(py, n, k).unbind(),
+                    joint_limits: blank_rows(py, n, k).unbind(),
+                    saturation: blank(py, n).unbind(),
+                    manipulability: blank(py, n).unbind(),
+                    cond_j: blank(py, n).unbind(),
+                    d: a.clone().unbind(),
+                };
+                put!(a, "q", &arm.q, m);
+                put!(a, "q_dot", &arm.q_dot, m);
+                put!(a, "q_dot_command", &arm.q_dot_command, m);
+                put!(a, "joint_limits", &arm.joint_limits, m);
+                put!(a, "saturation", &arm.saturation, m);
+                put!(a, "manipulability", &arm.manipulability, m);
+                put!(a, "cond_j", &arm.cond_j, m);
+                put!(d, "arm", &a, m);
+                Some(arm)
+            }
+            None => {
+                put!(d, "arm", self.nones.bind(py), m);
+                None
+            }
+        };
+        Ok(BlankInfos {
+            d: d.unbind(),
+            mask: mask.map(Bound::unbind),
+            step: step.unbind(),
+            e2: e2.unbind(),
+            is_success: is_success.unbind(),
+            action_clipped: action_clipped.unbind(),
+            state_hash: state_hash.unbind(),
+            arm,
+        })
+    }
+
+    /// The batched infos of the members (None: a member without one, e.g. outside a reset mask).
+    pub fn batch<'py>(&self, py: Python<'py>, members: &[Option<&Info>]) -> PyResult<Bound<'py, PyDict>> {
+        if members.iter().all(Option::is_none) {
+            return Ok(PyDict::new(py));
         }
-        put!(
-            d,
-            "state_hash",
-            objects(py, members, |i| Ok(hex(py, i.state_hash).into_any().unbind()))?,
-            mask
-        );
-        if !full {
-            let spec_hash = self.spec_hash.bind(py);
-            put!(
-                d,
-                "spec_hash",
-                objects(py, members, |_| Ok(spec_hash.clone().into_any().unbind()))?,
-                mask
-            );
-        }
-        Ok(d)
+        let mask = (!members.iter().all(Option::is_some)).then(|| column(py, members, false, |_| true));
+        self.blank_infos(py, mask)?.fill(py, self, members)
+    }
+
+    /// A step's arrays (observations of `m` numbers), to fill once the members have stepped.
+    pub fn blank_step(&self, py: Python<'_>, m: usize) -> PyResult<BlankStep> {
+        Ok(BlankStep {
+            obs: blank_rows(py, self.n, m).unbind(),
+            rewards: blank(py, self.n).unbind(),
+            terminated: blank(py, self.n).unbind(),
+            truncated: blank(py, self.n).unbind(),
+            infos: self.blank_infos(py, None)?,
+        })
     }
 
     /// `same_step`'s extra keys: the ended members' last observations and infos.
-    pub fn add_finals<'py>(
+    fn add_finals<'py>(
         &self,
         py: Python<'py>,
         d: &Bound<'py, PyDict>,
@@ -354,5 +430,95 @@ impl VectorInfos {
         let infos: Vec<Option<&Info>> = finals.iter().map(|f| f.map(|(_, i)| i)).collect();
         put!(d, "final_info", self.batch(py, &infos)?, mask.as_ref());
         Ok(())
+    }
+}
+
+impl BlankInfos {
+    /// Writes the members' values (`members`: as many as the arrays have rows).
+    fn fill<'py>(
+        self,
+        py: Python<'py>,
+        infos: &VectorInfos,
+        members: &[Option<&Info>],
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = self.d.into_bound(py);
+        let mask = self.mask.map(|m| m.into_bound(py));
+        let m = mask.as_ref();
+        fill(self.step.bind(py), members, 0i64, |i| i.step as i64);
+        fill(self.e2.bind(py), members, 0.0, |i| i.e2);
+        fill(self.is_success.bind(py), members, false, |i| i.is_success);
+        fill(self.action_clipped.bind(py), members, false, |i| i.action_clipped);
+        fill_objects(self.state_hash.bind(py), members, |i| {
+            Ok(hex(py, i.state_hash).into_any().unbind())
+        })?;
+        put!(
+            d,
+            "reason",
+            infos.optional(py, members, |i| i.reason.as_ref().map(|r| r.code()))?,
+            m
+        );
+        put!(
+            d,
+            "reason_detail",
+            infos.optional(py, members, |i| i.reason.as_ref().and_then(|r| r.detail()))?,
+            m
+        );
+        if let Some(arm) = self.arm {
+            let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
+            let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();
+            fill_rows(arm.q.bind(py), &rows(|a| &a.q));
+            fill_rows(arm.q_dot.bind(py), &rows(|a| &a.q_dot));
+            fill_rows(arm.q_dot_command.bind(py), &rows(|a| &a.q_dot_command));
+            let limits: Vec<Option<&[bool]>> = arms.iter().map(|a| a.map(|a| a.joint_limits.as_slice())).collect();
+            fill_rows(arm.joint_limits.bind(py), &limits);
+            fill(arm.saturation.bind(py), &arms, 0.0, |a| a.saturation);
+            fill(arm.manipulability.bind(py), &arms, 0.0, |a| a.manipulability);
+            fill(arm.cond_j.bind(py), &arms, 0.0, |a| a.cond_j);
+            put!(
+                arm.d.bind(py),
+                "collision",
+                infos.optional(py, &arms, |a| a.collision.as_deref())?,
+                m
+            );
+        }
+        if m.is_some() {
+            let spec_hash = infos.spec_hash.bind(py);
+            put!(
+                d,
+                "spec_hash",
+                objects(py, members, |_| Ok(spec_hash.clone().into_any().unbind()))?,
+                m
+            );
+        }
+        Ok(d)
+    }
+}
+
+impl BlankStep {
+    /// Writes the members' results: what the vector step gives Python.
+    pub fn fill<'py>(
+        self,
+        py: Python<'py>,
+        infos: &VectorInfos,
+        members: &[MemberStep],
+    ) -> PyResult<VectorStepResult<'py>> {
+        let all: Vec<Option<&MemberStep>> = members.iter().map(Some).collect();
+        let obs = self.obs.into_bound(py);
+        let rows: Vec<Option<&[f32]>> = members.iter().map(|s| Some(s.obs.as_slice())).collect();
+        fill_rows(&obs, &rows);
+        let rewards = self.rewards.into_bound(py);
+        fill(&rewards, &all, 0.0, |s| s.reward);
+        let terminated = self.terminated.into_bound(py);
+        fill(&terminated, &all, false, |s| s.terminated);
+        let truncated = self.truncated.into_bound(py);
+        fill(&truncated, &all, false, |s| s.truncated);
+        let member_infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
+        let d = self.infos.fill(py, infos, &member_infos)?;
+        let finals: Vec<Option<(&Vec<f32>, &Info)>> = members
+            .iter()
+            .map(|s| s.final_obs.as_ref().zip(s.final_info.as_ref()))
+            .collect();
+        infos.add_finals(py, &d, &finals)?;
+        Ok((obs, rewards, terminated, truncated, d))
     }
 }

@@ -3,7 +3,7 @@
 
 mod info;
 
-use info::{VectorInfos, array, hex, info_dict, rows};
+use info::{VectorInfos, VectorStepResult, array, hex, info_dict, rows};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
@@ -11,8 +11,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
-    Autoreset, Controller, Env, EnvError, EnvSpec, Info, MemberStep, ResetOptions, Task, VectorEnv, VectorError,
-    env_ids as ids, make_spec,
+    Autoreset, Controller, Env, EnvError, EnvSpec, Info, ResetOptions, Task, VectorEnv, VectorError, env_ids as ids,
+    make_spec,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -226,15 +226,6 @@ struct NativeVectorEnv {
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
 type VectorResetResult<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>);
 
-/// What a vector step gives Python: (obs n x m, rewards, terminated, truncated, infos).
-type VectorStepResult<'py> = (
-    Bound<'py, PyArray2<f32>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyDict>,
-);
-
 #[pymethods]
 impl NativeVectorEnv {
     #[new]
@@ -248,7 +239,8 @@ impl NativeVectorEnv {
         let mut envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
         // A Python loop steps back to back: keep a worker awake between steps.
         envs.keep_warm(true);
-        let infos = VectorInfos::new(py, n, &hex(py, envs.envs()[0].spec_hash()))?;
+        let first = &envs.envs()[0];
+        let infos = VectorInfos::new(py, n, first.arm_dof(), &hex(py, first.spec_hash()))?;
         let obs_len = envs.envs()[0].observation_bounds().0.len();
         Ok(Self {
             envs,
@@ -363,25 +355,15 @@ impl NativeVectorEnv {
                 scale_action(a, k)?;
             }
         }
-        let envs = &mut self.envs;
-        let members = py.detach(|| envs.step(&actions)).map_err(vector_err)?;
-        let m = self.obs_len;
-        let infos: Vec<Option<&Info>> = members.iter().map(|s| Some(&s.info)).collect();
-        let infos = self.infos.batch(py, &infos)?;
-        let finals: Vec<Option<(&Vec<f32>, &Info)>> = members
-            .iter()
-            .map(|s| s.final_obs.as_ref().zip(s.final_info.as_ref()))
-            .collect();
-        self.infos.add_finals(py, &infos, &finals)?;
-        let column = |f: fn(&MemberStep) -> f64| array(py, &members.iter().map(f).collect::<Vec<_>>());
-        let flags = |f: fn(&MemberStep) -> bool| array(py, &members.iter().map(f).collect::<Vec<_>>());
-        Ok((
-            rows(py, members.iter().map(|s| s.obs.as_slice()), m),
-            column(|s| s.reward),
-            flags(|s| s.terminated),
-            flags(|s| s.truncated),
-            infos,
-        ))
+        let (envs, infos, m) = (&mut self.envs, &self.infos, self.obs_len);
+        // The step's arrays are made while the other cores step their members.
+        let mut blank = None;
+        let members = py
+            .detach(|| envs.step_while(&actions, || blank = Some(Python::attach(|py| infos.blank_step(py, m)))))
+            .map_err(vector_err)?;
+        blank
+            .expect("made while the members stepped")?
+            .fill(py, infos, &members)
     }
 }
 

@@ -159,9 +159,10 @@ pub fn workers() -> usize {
 
 /// Runs `job(0)..job(parts - 1)` and returns when all have returned: part 0 on the calling
 /// thread, parts 1.. on the crew's workers at the same time (a part each; parts beyond the
-/// workers after part 0, here). With the crew busy (another caller's step), every part runs
+/// workers after part 0, here). `meanwhile` runs on the calling thread once the workers have
+/// their parts, before part 0. With the crew busy (another caller's step), everything runs
 /// here, in order. A panic in any part is raised here, after every part has ended.
-pub fn run(parts: usize, job: &Job<'_>) {
+pub fn run(parts: usize, job: &Job<'_>, meanwhile: impl FnOnce()) {
     let crew = crew();
     let claimed = parts > 1
         && !crew.workers.is_empty()
@@ -170,6 +171,7 @@ pub fn run(parts: usize, job: &Job<'_>) {
             .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
             .is_ok();
     if !claimed {
+        meanwhile();
         (0..parts).for_each(job);
         return;
     }
@@ -181,6 +183,7 @@ pub fn run(parts: usize, job: &Job<'_>) {
     for (i, w) in used.iter().enumerate() {
         w.post(erased, i + 1);
     }
+    meanwhile();
     job(0);
     (used.len() + 1..parts).for_each(job);
     drop(wait);
@@ -191,7 +194,8 @@ mod tests {
     use super::*;
     use std::sync::atomic::AtomicUsize;
 
-    /// Every part runs exactly once per call, also with two callers contending for the crew.
+    /// Every part, and `meanwhile`, runs exactly once per call, also with two callers
+    /// contending for the crew.
     #[test]
     fn every_part_runs_once_with_callers_contending() {
         let callers: Vec<_> = (0..2)
@@ -199,10 +203,18 @@ mod tests {
                 thread::spawn(|| {
                     for parts in (1..6).cycle().take(2_000) {
                         let counts: Vec<AtomicUsize> = (0..parts).map(|_| AtomicUsize::new(0)).collect();
-                        run(parts, &|k| {
-                            counts[k].fetch_add(1, Ordering::Relaxed);
-                        });
+                        let meanwhile = AtomicUsize::new(0);
+                        run(
+                            parts,
+                            &|k| {
+                                counts[k].fetch_add(1, Ordering::Relaxed);
+                            },
+                            || {
+                                meanwhile.fetch_add(1, Ordering::Relaxed);
+                            },
+                        );
                         assert!(counts.iter().all(|c| c.load(Ordering::Relaxed) == 1), "{parts} parts");
+                        assert_eq!(meanwhile.load(Ordering::Relaxed), 1);
                     }
                 })
             })
@@ -217,13 +229,17 @@ mod tests {
     fn a_part_panic_is_raised_after_every_part_ended() {
         let ended = AtomicUsize::new(0);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
-            run(2, &|k| {
-                if k == 1 && workers() > 0 {
-                    panic!("part one fails");
-                }
-                thread::sleep(Duration::from_millis(5));
-                ended.fetch_add(1, Ordering::Relaxed);
-            })
+            run(
+                2,
+                &|k| {
+                    if k == 1 && workers() > 0 {
+                        panic!("part one fails");
+                    }
+                    thread::sleep(Duration::from_millis(5));
+                    ended.fetch_add(1, Ordering::Relaxed);
+                },
+                || {},
+            )
         }));
         if workers() > 0 {
             let message = outcome.expect_err("the worker's panic is raised");
@@ -231,9 +247,13 @@ mod tests {
             assert_eq!(ended.load(Ordering::Relaxed), 1, "part 0 ran to its end first");
         }
         let ran = AtomicUsize::new(0);
-        run(2, &|_| {
-            ran.fetch_add(1, Ordering::Relaxed);
-        });
+        run(
+            2,
+            &|_| {
+                ran.fetch_add(1, Ordering::Relaxed);
+            },
+            || {},
+        );
         assert_eq!(ran.load(Ordering::Relaxed), 2);
     }
 }

@@ -512,6 +512,11 @@ impl Env {
         Some(crate::law::condition_number(&m.l))
     }
 
+    /// The arm's joint count, the length of the info's joint vectors (None on a free camera).
+    pub fn arm_dof(&self) -> Option<usize> {
+        self.arm_model.as_ref().map(|m| m.dof())
+    }
+
     /// The number of components of s.
     pub fn feature_dim(&self) -> usize {
         self.feature.dim()

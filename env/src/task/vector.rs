@@ -179,6 +179,18 @@ impl VectorEnv {
 
     /// gymnasium's vector step, the members in parallel. Checked in full before any member moves.
     pub fn step(&mut self, actions: &[Vec<f64>]) -> Result<Vec<MemberStep>, VectorError> {
+        self.step_while(actions, || {})
+    }
+
+    /// `step`, running `meanwhile` on the calling thread once the other threads have their
+    /// members and before it steps its own (not at all if the actions are refused): work that
+    /// does not need the members' results overlaps their step instead of following it. Python
+    /// makes the step's arrays there.
+    pub fn step_while(
+        &mut self,
+        actions: &[Vec<f64>],
+        meanwhile: impl FnOnce(),
+    ) -> Result<Vec<MemberStep>, VectorError> {
         let n = self.len();
         if actions.len() != n {
             return Err(VectorError::Length {
@@ -218,11 +230,12 @@ impl VectorEnv {
         let parts = self.envs.chunks_mut(chunk).zip(outs.chunks_mut(chunk)).enumerate();
         if self.keep_warm {
             let parts: Vec<_> = parts.map(Mutex::new).collect();
-            crew::run(parts.len(), &|k| {
+            let job = |k: usize| {
                 let mut part = parts[k].lock().unwrap_or_else(PoisonError::into_inner);
                 let (i, (envs, outs)) = &mut *part;
                 run(*i * chunk, envs, outs);
-            });
+            };
+            crew::run(parts.len(), &job, meanwhile);
         } else {
             let mut parts = parts;
             let first = parts.next();
@@ -237,6 +250,7 @@ impl VectorEnv {
                         run(i * chunk, envs, outs);
                     });
                 }
+                meanwhile();
                 if let Some((i, (envs, outs))) = first {
                     run(i * chunk, envs, outs);
                 }

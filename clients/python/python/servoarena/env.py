@@ -83,11 +83,10 @@ class ServoArenaEnv(gymnasium.Env):
         self.normalize_actions = normalize_actions
         self.action_space = action_space(self._bounds, normalize_actions)
         if url is None:
-            # The native env scales a normalised action itself: no numpy work per step here.
+            # The native env scales a normalised action itself, and `step` is its method: no
+            # numpy work and no Python frame per step here.
             self._backend.native.set_action_scale(self._bounds.tolist() if normalize_actions else None)
-            self._step = self._backend.step
-        else:
-            self._step = lambda action: self._backend.step(self.physical_action(action))
+            self.step = self._backend.step
         self._episodes = 0
         self._closed = False
 
@@ -110,7 +109,8 @@ class ServoArenaEnv(gymnasium.Env):
         return obs, info
 
     def step(self, action):
-        return self._step(action)
+        """The server's step (in-process, ``__init__`` binds the native step instead)."""
+        return self._backend.step(self.physical_action(action))
 
     def render(self):
         if self.render_mode is None:
