@@ -100,3 +100,21 @@ fn warm_and_pooled_vector_steps_equal_the_members_stepped_one_by_one() {
         );
     }
 }
+
+/// `step_while` runs its `meanwhile` once per step, on both schedules, and not at all when the
+/// actions are refused (nothing moved).
+#[test]
+fn meanwhile_runs_once_per_step_and_not_for_refused_actions() {
+    let mut v = VectorEnv::new(make_spec("ThreePoints-Arm-v1").unwrap(), 4, Autoreset::NextStep).unwrap();
+    v.reset(&v.seeds(None, Some(1)).unwrap(), &ResetOptions::default(), None)
+        .unwrap();
+    let mut calls = 0;
+    for (warm, step) in [(true, 1), (false, 2)] {
+        v.keep_warm(warm);
+        let steps = v.step_while(&vec![vec![0.0; 6]; 4], || calls += 1).unwrap();
+        // The refused step before this one moved no member.
+        assert!(steps.iter().all(|s| s.info.step == step), "{warm}");
+        assert!(v.step_while(&vec![vec![0.0; 5]; 4], || calls += 1).is_err());
+    }
+    assert_eq!(calls, 2);
+}
