@@ -255,9 +255,7 @@ impl VectorEnv {
                     run(i * chunk, envs, outs);
                 }
                 // The other chunks take about as long as this one: spin rather than sleep on
-                // the scope's condvar, so that leaving the scope does not wait for a wake-up
-                // (without it, 4 arm envs with keep_warm off fell from 1.45x the single env to
-                // 0.91x-1.18x).
+                // the scope's condvar, so that leaving the scope does not wait for a wake-up.
                 while pending.load(Ordering::Acquire) > 0 {
                     std::hint::spin_loop();
                 }
