@@ -180,3 +180,35 @@ def test_actions_as_lists_step_as_arrays():
         envs[0].step([["a"] * 6] * 2)
     for v in envs:
         v.close()
+
+
+def test_vector_steps_beside_a_busy_python_thread():
+    # The in-process step takes the GIL back while its members step (to make its arrays): a
+    # Python thread busy meanwhile may slow it, but neither blocks it nor changes its results.
+    import threading
+
+    def run():
+        v = servoarena.make_vec("Sphere-Arm-v1", 4, autoreset_mode="same_step", max_steps=5)
+        out = [v.reset(seed=2)]
+        rng = np.random.default_rng(4)
+        for _ in range(12):
+            out.append(v.step(rng.uniform(-0.5, 0.5, size=v.action_space.shape).astype(np.float32)))
+        v.close()
+        return out
+
+    stop = threading.Event()
+
+    def busy():
+        x = 0
+        while not stop.is_set():
+            x += 1
+
+    t = threading.Thread(target=busy)
+    t.start()
+    try:
+        beside = run()
+    finally:
+        stop.set()
+        t.join()
+    alone = run()
+    assert all(same(x, y) for a, b in zip(beside, alone) for x, y in zip(a, b))
