@@ -30,30 +30,24 @@ pub fn array<'py, T: Element + Copy>(py: Python<'py>, values: &[T]) -> Bound<'py
     PyArray1::from_slice(py, values)
 }
 
-/// A fresh dict with `keys` (values None) copied from a template made once: the copy shares
-/// the template's key table, so that setting the keys afterwards neither grows the table nor
-/// inserts (a dict filled key by key grows twice on the way to the vector info's 18 keys).
-/// With `masks`, each key is followed by its `_key` (the vector info's layout). The caller sets
-/// every key.
-fn keyed<'py>(
-    py: Python<'py>,
-    template: &'static PyOnceLock<Py<PyDict>>,
-    keys: &[&str],
-    masks: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    template
-        .get_or_try_init(py, || {
-            let d = PyDict::new(py);
-            for k in keys {
-                d.set_item(PyString::intern(py, k), py.None())?;
-                if masks {
-                    d.set_item(PyString::intern(py, &format!("_{k}")), py.None())?;
-                }
-            }
-            Ok::<_, PyErr>(d.unbind())
-        })?
-        .bind(py)
-        .copy()
+/// A dict holding `keys` with None values and, given a mask value, each key's `_key` right after
+/// it holding that value: what a step's dict is copied from, so that setting its keys afterwards
+/// neither grows the table nor inserts (a dict filled key by key grows twice on the way to the
+/// vector info's 18 keys).
+fn template(py: Python<'_>, keys: &[&str], mask: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyDict>> {
+    let d = PyDict::new(py);
+    for k in keys {
+        d.set_item(PyString::intern(py, k), py.None())?;
+        if let Some(m) = mask {
+            d.set_item(PyString::intern(py, &format!("_{k}")), m)?;
+        }
+    }
+    Ok(d.unbind())
+}
+
+/// A copy of the template of one env's info level, made once per process.
+fn keyed<'py>(py: Python<'py>, made: &'static PyOnceLock<Py<PyDict>>, keys: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    made.get_or_try_init(py, || template(py, keys, None))?.bind(py).copy()
 }
 
 /// The info's keys, in the order they are set.
@@ -72,7 +66,7 @@ const KEYS: [&str; 9] = [
 /// One env's info; `spec_hash` is the env's (constant) hash string.
 pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyString>) -> PyResult<Bound<'py, PyDict>> {
     static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-    let d = keyed(py, &TEMPLATE, &KEYS, false)?;
+    let d = keyed(py, &TEMPLATE, &KEYS)?;
     // The template's values are None: a key whose value is None is left as it is.
     d.set_item(intern!(py, "step"), info.step)?;
     d.set_item(intern!(py, "e2"), info.e2)?;
@@ -106,7 +100,7 @@ const ARM_KEYS: [&str; 8] = [
 
 fn arm_dict<'py>(py: Python<'py>, a: &ArmReport) -> PyResult<Bound<'py, PyDict>> {
     static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-    let arm = keyed(py, &TEMPLATE, &ARM_KEYS, false)?;
+    let arm = keyed(py, &TEMPLATE, &ARM_KEYS)?;
     arm.set_item(intern!(py, "q"), array(py, &a.q))?;
     arm.set_item(intern!(py, "q_dot"), array(py, &a.q_dot))?;
     arm.set_item(intern!(py, "q_dot_command"), array(py, &a.q_dot_command))?;
@@ -253,6 +247,9 @@ pub struct VectorInfos {
     full: Py<PyDict>,
     /// The arm's keys, the same way.
     full_arm: Py<PyDict>,
+    /// Every key with its `_key`, all None: for infos that some members lack.
+    some: Py<PyDict>,
+    some_arm: Py<PyDict>,
     nones: Py<PyArray1<Py<PyAny>>>,
     spec_hash: Py<PyString>,
 }
@@ -299,21 +296,16 @@ impl VectorInfos {
         let mask = frozen(column(py, &all, false, |_| true))?;
         let nones = frozen(objects(py, &all, |_| Ok(py.None()))?)?;
         let hashes = frozen(objects(py, &all, |_| Ok(spec_hash.clone().into_any().unbind()))?)?;
-        let filled = |keys: &[&str]| -> PyResult<Py<PyDict>> {
-            let d = PyDict::new(py);
-            for k in keys {
-                d.set_item(PyString::intern(py, k), py.None())?;
-                d.set_item(PyString::intern(py, &format!("_{k}")), &mask)?;
-            }
-            Ok(d.unbind())
-        };
-        let full = filled(&KEYS)?;
+        let (mask, none) = (mask.bind(py).as_any(), py.None().into_bound(py));
+        let full = template(py, &KEYS, Some(mask))?;
         full.bind(py).set_item(intern!(py, "spec_hash"), hashes)?;
         Ok(Self {
             n,
             joints,
             full,
-            full_arm: filled(&ARM_KEYS)?,
+            full_arm: template(py, &ARM_KEYS, Some(mask))?,
+            some: template(py, &KEYS, Some(&none))?,
+            some_arm: template(py, &ARM_KEYS, Some(&none))?,
             nones,
             spec_hash: spec_hash.clone().unbind(),
         })
@@ -334,12 +326,10 @@ impl VectorInfos {
 
     /// The arrays of a batched info, `mask` giving the members that have one (None: all).
     fn blank_infos(&self, py: Python<'_>, mask: Option<Bound<'_, PyArray1<bool>>>) -> PyResult<BlankInfos> {
-        static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-        static ARM: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
         let (n, m) = (self.n, mask.as_ref());
         let d = match m {
             None => self.full.bind(py).copy()?,
-            Some(_) => keyed(py, &TEMPLATE, &KEYS, true)?,
+            Some(_) => self.some.bind(py).copy()?,
         };
         let step = blank::<i64>(py, n);
         let e2 = blank::<f64>(py, n);
@@ -355,7 +345,7 @@ impl VectorInfos {
             Some(k) => {
                 let a = match m {
                     None => self.full_arm.bind(py).copy()?,
-                    Some(_) => keyed(py, &ARM, &ARM_KEYS, true)?,
+                    Some(_) => self.some_arm.bind(py).copy()?,
                 };
                 let arm = BlankArm {
                     q: blank_rows(py, n, k).unbind(),

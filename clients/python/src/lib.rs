@@ -241,7 +241,7 @@ impl NativeVectorEnv {
         envs.keep_warm(true);
         let first = &envs.envs()[0];
         let infos = VectorInfos::new(py, n, first.arm_dof(), &hex(py, first.spec_hash()))?;
-        let obs_len = envs.envs()[0].observation_bounds().0.len();
+        let obs_len = first.observation_bounds().0.len();
         Ok(Self {
             envs,
             scale: None,
