@@ -35,33 +35,46 @@ impl TaskJacobian {
         Self { j }
     }
 
-    /// The Gram matrix of the smaller side: J^T J (n x n) when n <= 6, else J J^T (6 x 6). Its
-    /// eigenvalues are the squared singular values of J that can be non-zero.
-    fn gram(&self) -> (DMatrix<f64>, bool) {
+    /// The Gram matrix of the smaller side: J^T J (n x n) when n <= 6, else J J^T (6 x 6), in
+    /// the top-left m x m of a 6 x 6 (m = min(n, 6); no heap). Its eigenvalues are the squared
+    /// singular values of J that can be non-zero.
+    fn gram(&self) -> (Matrix6<f64>, usize) {
         let n = self.j.ncols();
-        let small = n <= 6;
-        let m = if small { n } else { 6 };
-        let mut g = DMatrix::zeros(m, m);
-        for a in 0..m {
-            for b in a..m {
-                let x = if small {
-                    self.j.column(a).dot(&self.j.column(b))
-                } else {
-                    self.j.row(a).dot(&self.j.row(b))
-                };
-                g[(a, b)] = x;
-                g[(b, a)] = x;
+        let m = n.min(6);
+        let mut g = Matrix6::zeros();
+        let mut put = |a: usize, b: usize, x: f64| {
+            g[(a, b)] = x;
+            g[(b, a)] = x;
+        };
+        if n == 6 {
+            // The same dot products as the general case's columns, on fixed-size columns.
+            let j = Matrix6::from_column_slice(self.j.as_slice());
+            for a in 0..6 {
+                for b in a..6 {
+                    put(a, b, j.column(a).dot(&j.column(b)));
+                }
+            }
+        } else {
+            for a in 0..m {
+                for b in a..m {
+                    let x = if n < 6 {
+                        self.j.column(a).dot(&self.j.column(b))
+                    } else {
+                        self.j.row(a).dot(&self.j.row(b))
+                    };
+                    put(a, b, x);
+                }
             }
         }
-        (g, small)
+        (g, m)
     }
 
     /// Damped least squares, the joint velocities minimising ||J q_dot - v||^2 + mu^2 ||q_dot||^2
     /// (Nakamura-Hanafusa, Wampler): (J^T J + mu^2 I)^-1 J^T v, or J^T (J J^T + mu^2 I)^-1 v
     /// for a redundant arm. Zero when the system cannot be solved (mu = 0 at a singularity).
     pub fn dls(&self, v: &Vector6<f64>, mu: f64) -> DVector<f64> {
-        let (mut g, small) = self.gram();
-        for i in 0..g.nrows() {
+        let (mut g, m) = self.gram();
+        for i in 0..m {
             g[(i, i)] += mu * mu;
         }
         let n = self.j.ncols();
@@ -69,16 +82,17 @@ impl TaskJacobian {
             // Six joints: nalgebra's fixed-size types, the same algorithm and numbers without
             // the heap (this runs twice per arm step).
             let j = Matrix6::from_column_slice(self.j.as_slice());
-            return match Matrix6::from_column_slice(g.as_slice()).cholesky() {
+            return match g.cholesky() {
                 Some(c) => DVector::from_column_slice(c.solve(&(j.transpose() * v)).as_slice()),
                 None => DVector::zeros(n),
             };
         }
+        let g = DMatrix::from_fn(m, m, |a, b| g[(a, b)]);
         let v = DVector::from_column_slice(v.as_slice());
         let Some(c) = g.cholesky() else {
             return DVector::zeros(n);
         };
-        if small {
+        if n < 6 {
             c.solve(&(self.j.transpose() * v))
         } else {
             self.j.transpose() * c.solve(&v)
@@ -86,24 +100,182 @@ impl TaskJacobian {
     }
 
     /// Yoshikawa's manipulability sqrt(det(J J^T)) (sqrt(det(J^T J)) for an arm of fewer than
-    /// six joints), and the condition number sigma_max / sigma_min of J (infinite when singular).
+    /// six joints), and the condition number sigma_max / sigma_min of J (infinite when singular),
+    /// from the eigenvalues of the Gram matrix.
     pub fn manipulability_and_condition(&self) -> (f64, f64) {
-        let of = |ev: &[f64]| {
-            let (max, min) = ev
-                .iter()
-                .fold((0.0f64, f64::INFINITY), |(a, b), x| (a.max(*x), b.min(*x)));
-            let w = ev.iter().map(|x| x.max(0.0)).product::<f64>().sqrt();
-            (w, if min > 0.0 { (max / min).sqrt() } else { f64::INFINITY })
-        };
-        let g = self.gram().0;
-        // A six-joint arm's 6 x 6 Gram matrix goes through nalgebra's fixed-size eigensolver:
-        // the same algorithm and the same numbers, in a quarter fewer instructions (no heap).
-        if g.shape() == (6, 6) {
-            of(Matrix6::from_column_slice(g.as_slice())
-                .symmetric_eigenvalues()
-                .as_slice())
-        } else {
-            of(g.symmetric_eigenvalues().as_slice())
+        let (g, m) = self.gram();
+        let ev = symmetric_eigenvalues(g, m);
+        let ev = &ev[..m];
+        let (max, min) = ev
+            .iter()
+            .fold((0.0f64, f64::INFINITY), |(a, b), x| (a.max(*x), b.min(*x)));
+        let w = ev.iter().map(|x| x.max(0.0)).product::<f64>().sqrt();
+        (w, if min > 0.0 { (max / min).sqrt() } else { f64::INFINITY })
+    }
+}
+
+/// The eigenvalues of the symmetric matrix in the top-left m x m of `g` (m <= 6), in the first
+/// m entries: Householder reduction to tridiagonal form, then implicit symmetric QR steps with
+/// Wilkinson's shift (Golub and Van Loan, Matrix Computations, algorithms 8.3.1 and 8.3.2),
+/// values only, on plain arrays. It runs after every arm step: with it, cond(J) and the
+/// manipulability of the 6 x 6 Gram matrix take 7.3k instructions instead of nalgebra's 9.9k
+/// (callgrind). Entries that are not finite give NaN eigenvalues.
+fn symmetric_eigenvalues(g: Matrix6<f64>, m: usize) -> [f64; 6] {
+    let mut a: [[f64; 6]; 6] = g.into();
+    let (mut d, mut e) = ([0.0f64; 6], [0.0f64; 6]);
+    // Scaled to entries of at most 1, so that sqrt(x^2 + z^2) neither overflows nor underflows.
+    let mut scale = 0.0f64;
+    for row in &a[..m] {
+        for x in &row[..m] {
+            if !x.is_finite() {
+                return [f64::NAN; 6];
+            }
+            scale = scale.max(x.abs());
         }
+    }
+    if scale == 0.0 {
+        return d;
+    }
+    for row in &mut a[..m] {
+        for x in &mut row[..m] {
+            *x /= scale;
+        }
+    }
+    // Householder: column k below the diagonal becomes (alpha, 0, ..), the trailing block
+    // A <- H A H with H = I - 2 v v^T / (v^T v) = A - v q^T - q v^T.
+    for k in 0..m.saturating_sub(2) {
+        let t = k + 1;
+        let norm = (t..m).map(|i| a[k][i] * a[k][i]).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        let alpha = if a[k][t] > 0.0 { -norm } else { norm };
+        let mut v = [0.0f64; 6];
+        v[t..m].copy_from_slice(&a[k][t..m]);
+        v[t] -= alpha;
+        let h: f64 = v[t..m].iter().map(|x| x * x).sum();
+        let mut q = [0.0f64; 6];
+        for i in t..m {
+            q[i] = 2.0 / h * (t..m).map(|j| a[j][i] * v[j]).sum::<f64>();
+        }
+        let kk = (t..m).map(|i| v[i] * q[i]).sum::<f64>() / h;
+        for i in t..m {
+            q[i] -= kk * v[i];
+        }
+        for j in t..m {
+            for i in t..m {
+                a[j][i] -= v[i] * q[j] + q[i] * v[j];
+            }
+        }
+        e[k] = alpha;
+    }
+    for i in 0..m {
+        d[i] = a[i][i];
+    }
+    if m >= 2 {
+        e[m - 2] = a[m - 2][m - 1];
+    }
+    // Implicit QR on the unreduced block lo..=hi, deflating the converged bottom eigenvalue.
+    let small = |e: f64, a: f64, b: f64| e.abs() <= f64::EPSILON * (a.abs() + b.abs());
+    let mut hi = m.saturating_sub(1);
+    let mut budget = 30 * m;
+    while hi > 0 && budget > 0 {
+        if small(e[hi - 1], d[hi - 1], d[hi]) {
+            hi -= 1;
+            continue;
+        }
+        budget -= 1;
+        let mut lo = hi - 1;
+        while lo > 0 && !small(e[lo - 1], d[lo - 1], d[lo]) {
+            lo -= 1;
+        }
+        let delta = (d[hi - 1] - d[hi]) / 2.0;
+        let b = e[hi - 1];
+        let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
+        let mu = d[hi] - b * b / (delta + sign * (delta * delta + b * b).sqrt());
+        let (mut x, mut z) = (d[lo] - mu, e[lo]);
+        for k in lo..hi {
+            // The rotation of rows and columns k, k + 1 that takes (x, z) to (r, 0).
+            let r = (x * x + z * z).sqrt();
+            let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (x / r, z / r) };
+            if k > lo {
+                e[k - 1] = r;
+            }
+            let (dk, dk1, ek) = (d[k], d[k + 1], e[k]);
+            d[k] = c * c * dk + 2.0 * c * s * ek + s * s * dk1;
+            d[k + 1] = s * s * dk - 2.0 * c * s * ek + c * c * dk1;
+            e[k] = c * s * (dk1 - dk) + (c * c - s * s) * ek;
+            if k + 1 < hi {
+                // The bulge below the band, chased down by the next rotation.
+                z = s * e[k + 1];
+                e[k + 1] *= c;
+                x = e[k];
+            }
+        }
+    }
+    if hi > 0 {
+        // Not converged: no eigenvalue is trusted.
+        return [f64::NAN; 6];
+    }
+    d.iter_mut().for_each(|x| *x *= scale);
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn sorted(mut v: Vec<f64>) -> Vec<f64> {
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    /// Against nalgebra's eigensolver on every size up to six: random symmetric matrices, Gram
+    /// matrices of rank-deficient and badly scaled J's, diagonal ones, repeated eigenvalues,
+    /// zero; and NaN or infinity in, NaN out.
+    #[test]
+    fn eigenvalues_match_nalgebras_symmetric_eigensolver() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for m in 1..=6 {
+            let mut cases: Vec<DMatrix<f64>> = Vec::new();
+            for _ in 0..200 {
+                let a = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+                cases.push(&a + a.transpose());
+                let rank = rng.random_range(0..=m);
+                let scale = 10f64.powi(rng.random_range(-6..=6));
+                let j = DMatrix::from_fn(m, rank, |_, _| rng.random_range(-1.0..1.0) * scale);
+                cases.push(&j * j.transpose());
+            }
+            cases.push(DMatrix::from_diagonal(&DVector::from_fn(m, |i, _| i as f64 - 2.0)));
+            cases.push(DMatrix::identity(m, m) * 3.0);
+            cases.push(DMatrix::zeros(m, m));
+            for c in &cases {
+                let mut g = Matrix6::zeros();
+                g.view_mut((0, 0), (m, m)).copy_from(c);
+                let got = sorted(symmetric_eigenvalues(g, m)[..m].to_vec());
+                let want = sorted(c.clone().symmetric_eigenvalues().iter().copied().collect());
+                let scale = want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                for (x, y) in got.iter().zip(&want) {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * scale + 1e-300,
+                        "{m} x {m}: {got:?} vs {want:?}"
+                    );
+                }
+            }
+        }
+        let mut g = Matrix6::identity();
+        g[(2, 3)] = f64::NAN;
+        g[(3, 2)] = f64::NAN;
+        assert!(symmetric_eigenvalues(g, 6).iter().all(|x| x.is_nan()));
+        assert!(
+            symmetric_eigenvalues(Matrix6::repeat(f64::NAN), 6)
+                .iter()
+                .all(|x| x.is_nan())
+        );
+        g[(2, 3)] = f64::INFINITY;
+        g[(3, 2)] = f64::INFINITY;
+        assert!(symmetric_eigenvalues(g, 6).iter().all(|x| x.is_nan()));
     }
 }
