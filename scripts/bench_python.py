@@ -3,10 +3,16 @@
 
 Every env steps through pre-generated actions, resetting where an episode ends. The figures
 are taken in rounds that interleave every env and the peer, and each is the best of its rounds
-(as timeit does): this machine drifts by up to 2x between runs. Prints one JSON line per figure:
+(as timeit does). The rounds are short and many: on this project's shared 2-core VM, slow
+spells of up to 40% come and go within seconds, and a round of a few tens of milliseconds falls
+between them more often than one of a third of a second (on 2026-12-13, Reacher's best of 7
+rounds of 10,000 steps ranged over 23.0k-30.4k steps/s in fourteen runs; its best of 35 rounds of
+2,000 steps over 27.8k-31.3k in sixteen). Prints one JSON line per figure:
 the peer, each servoarena plant in-process, the Python-boundary cost per step (the same actions
 stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env, with
-the same figures inside Rust (what the members' parallel step gives before Python's share).
+the same figures inside Rust (what the members' parallel step gives before Python's share), and
+what two single envs stepped at once on two threads give (the machine's own ceiling for the
+vector figures in that run).
 
 The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
 (Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
@@ -15,6 +21,7 @@ measured on ``servoarena.make``'s env, without wrappers: it is the binding's own
 
 import argparse
 import json
+import threading
 import time
 
 import gymnasium
@@ -94,10 +101,41 @@ def vector(env_id, n, steps, seed):
     return python, rust
 
 
+def pair(env_id, steps, seed):
+    """Env steps/s of two single envs stepped inside Rust at the same time, one per thread
+    (``time_actions`` releases the GIL): the most two threads of this machine give this work
+    just now, with nothing shared between them. The vector env's figures are read against it."""
+    envs = [servoarena.make(env_id) for _ in range(2)]
+    rng = np.random.default_rng(seed)
+    actions = (0.2 * rng.uniform(-1, 1, size=(steps, envs[0].action_space.shape[0]))).astype(np.float32)
+    physical = np.array([envs[0].physical_action(a) for a in actions])
+    for env in envs:
+        env.reset(seed=seed)
+        env.native.time_actions(physical[:500])
+        env.reset(seed=seed)
+    go = threading.Barrier(3)
+
+    def work(env):
+        go.wait()
+        env.native.time_actions(physical)
+
+    threads = [threading.Thread(target=work, args=(env,)) for env in envs]
+    for t in threads:
+        t.start()
+    go.wait()
+    start = time.perf_counter()
+    for t in threads:
+        t.join()
+    rate = 2 * steps / (time.perf_counter() - start)
+    for env in envs:
+        env.close()
+    return rate
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=10000, help="steps of the peer per round")
-    p.add_argument("--rounds", type=int, default=7)
+    p.add_argument("--steps", type=int, default=2000, help="steps of the peer per round")
+    p.add_argument("--rounds", type=int, default=35)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
@@ -118,6 +156,7 @@ def main():
             python, rust = vector(env_id, MEMBERS, MEMBERS * args.steps, args.seed)
             keep((env_id, "vector"), python)
             keep((env_id, "vector_rust"), rust)
+            keep((env_id, "pair"), pair(env_id, 2 * args.steps, args.seed))
     reacher = best["peer"]
     print(json.dumps({"peer": "Reacher-v5", "steps_per_s": round(reacher)}))
     for env_id in PLANTS:
@@ -139,6 +178,7 @@ def main():
             "x_single": round(four / single, 2),
             "rust_vector_env_steps_per_s": round(rust),
             "rust_x_single": round(rust / best[(env_id, "rust")], 2),
+            "two_threads_x_single": round(best[(env_id, "pair")] / best[(env_id, "rust")], 2),
             "boundary_us_per_vector_step": round(MEMBERS * (1e6 / four - 1e6 / rust), 2),
         }))
 
