@@ -107,6 +107,10 @@ impl TaskJacobian {
         let (g, m) = self.gram();
         let ev = symmetric_eigenvalues(g, m);
         let ev = &ev[..m];
+        if ev.iter().any(|x| x.is_nan()) {
+            // A J that is not finite: NaN, which the env ends as `singular`.
+            return (f64::NAN, f64::NAN);
+        }
         let (max, min) = ev
             .iter()
             .fold((0.0f64, f64::INFINITY), |(a, b), x| (a.max(*x), b.min(*x)));
@@ -235,7 +239,7 @@ mod tests {
 
     /// Against nalgebra's eigensolver on every size up to six: random symmetric matrices, Gram
     /// matrices of rank-deficient and badly scaled J's, diagonal ones, repeated eigenvalues,
-    /// zero; and NaN or infinity in, NaN out.
+    /// zero; and NaN or infinity in, NaN out (also as cond(J) and manipulability).
     #[test]
     fn eigenvalues_match_nalgebras_symmetric_eigensolver() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -278,5 +282,12 @@ mod tests {
         g[(2, 3)] = f64::INFINITY;
         g[(3, 2)] = f64::INFINITY;
         assert!(symmetric_eigenvalues(g, 6).iter().all(|x| x.is_nan()));
+        // And through J: neither measure is a number.
+        for n in [5, 6, 7] {
+            let mut j = DMatrix::from_fn(6, n, |r, c| (r + 2 * c) as f64);
+            j[(1, 2)] = f64::NAN;
+            let (w, cond) = TaskJacobian { j }.manipulability_and_condition();
+            assert!(w.is_nan() && cond.is_nan(), "{n} joints: {w} {cond}");
+        }
     }
 }
