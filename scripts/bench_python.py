@@ -57,23 +57,38 @@ def peer(steps, seed):
     return rate
 
 
+def twists(shape, seed):
+    """Pre-generated normalised actions: small twists keep most episodes running, as a learning
+    agent's early actions would."""
+    rng = np.random.default_rng(seed)
+    return (0.2 * rng.uniform(-1, 1, size=shape)).astype(np.float32)
+
+
+def physical_actions(env, actions):
+    """`actions` in physical units, as the native env takes them."""
+    return np.array([env.physical_action(a) for a in actions])
+
+
+def warm_in_rust(env, physical, seed):
+    """Steps the first 500 physical actions inside Rust, then resets to `seed`."""
+    env.reset(seed=seed)
+    env.native.time_actions(physical[:500])
+    env.reset(seed=seed)
+
+
 def ours(env_id, steps, seed):
     """(steps/s through gymnasium.make, steps/s through servoarena.make, steps/s of the same
     actions inside Rust)."""
     wrapped = gymnasium.make(f"servoarena/{env_id}")
     env = servoarena.make(env_id)
-    rng = np.random.default_rng(seed)
-    # Small twists keep most episodes running, as a learning agent's early actions would.
-    actions = (0.2 * rng.uniform(-1, 1, size=(steps, env.action_space.shape[0]))).astype(np.float32)
+    actions = twists((steps, env.action_space.shape[0]), seed)
     loop(wrapped, actions[:500], seed)
     gym = steps / loop(wrapped, actions, seed)
     wrapped.close()
     loop(env, actions[:500], seed)
     python = steps / loop(env, actions, seed)
-    env.reset(seed=seed)
-    physical = np.array([env.physical_action(a) for a in actions])
-    env.native.time_actions(physical[:500])
-    env.reset(seed=seed)
+    physical = physical_actions(env, actions)
+    warm_in_rust(env, physical, seed)
     rust = steps / env.native.time_actions(physical)
     env.close()
     return gym, python, rust
@@ -83,8 +98,7 @@ def vector(env_id, n, steps, seed):
     """(env steps/s of an n-env in-process vector env through Python, env steps/s of the same
     actions stepped inside Rust), next_step autoreset."""
     env = gymnasium.make_vec(f"servoarena/{env_id}", n)
-    rng = np.random.default_rng(seed)
-    actions = (0.2 * rng.uniform(-1, 1, size=(steps // n, n, env.single_action_space.shape[0]))).astype(np.float32)
+    actions = twists((steps // n, n, env.single_action_space.shape[0]), seed)
     env.reset(seed=seed)
     for a in actions[:50]:
         env.step(a)
@@ -106,18 +120,18 @@ def pair(env_id, steps, seed):
     (``time_actions`` releases the GIL): the most two threads of this machine give this work
     just now, with nothing shared between them. The vector env's figures are read against it."""
     envs = [servoarena.make(env_id) for _ in range(2)]
-    rng = np.random.default_rng(seed)
-    actions = (0.2 * rng.uniform(-1, 1, size=(steps, envs[0].action_space.shape[0]))).astype(np.float32)
-    physical = np.array([envs[0].physical_action(a) for a in actions])
+    physical = physical_actions(envs[0], twists((steps, envs[0].action_space.shape[0]), seed))
     for env in envs:
-        env.reset(seed=seed)
-        env.native.time_actions(physical[:500])
-        env.reset(seed=seed)
+        warm_in_rust(env, physical, seed)
     go = threading.Barrier(3)
+    failed = []
 
     def work(env):
         go.wait()
-        env.native.time_actions(physical)
+        try:
+            env.native.time_actions(physical)
+        except Exception as e:  # raised below, on the main thread: no figure from a failed run
+            failed.append(e)
 
     threads = [threading.Thread(target=work, args=(env,)) for env in envs]
     for t in threads:
@@ -127,6 +141,8 @@ def pair(env_id, steps, seed):
     for t in threads:
         t.join()
     rate = 2 * steps / (time.perf_counter() - start)
+    if failed:
+        raise failed[0]
     for env in envs:
         env.close()
     return rate
