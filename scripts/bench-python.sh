@@ -2,7 +2,7 @@
 # servoarena's Python package against gymnasium's MuJoCo Reacher-v5 in one process
 # (scripts/bench_python.py): single-env rates, the Python-boundary cost per step, and a 4-env
 # vector env. Builds the package into target/bench-venv (with gymnasium[mujoco]).
-# Usage: scripts/bench-python.sh [--steps N] [--rounds R] [--seed S]
+# Usage: scripts/bench-python.sh [--steps N] [--rounds R] [--seed S] [--runs K]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${VENV:-target/bench-venv}"

@@ -12,7 +12,11 @@ the peer, each servoarena plant in-process, the Python-boundary cost per step (t
 stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env, with
 the same figures inside Rust (what the members' parallel step gives before Python's share), and
 what two single envs stepped at once on two threads give (the machine's own ceiling for the
-vector figures in that run).
+vector figures in that run). Then one line per target of the issue, with whether this run meets it.
+
+``--runs K`` makes K such runs, each in a fresh process, and ends with each target's figure over
+them (min, median, max, and in how many runs it was met): on a shared machine a single run can
+fall in a slow spell, and the spread tells how often that happens.
 
 The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
 (Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
@@ -21,6 +25,9 @@ measured on ``servoarena.make``'s env, without wrappers: it is the binding's own
 
 import argparse
 import json
+import statistics
+import subprocess
+import sys
 import threading
 import time
 
@@ -148,13 +155,37 @@ def pair(env_id, steps, seed):
     return rate
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=2000, help="steps of the peer per round")
-    p.add_argument("--rounds", type=int, default=35)
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
-    print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
+# The issue's targets: (the line's env, whether it is the vector line, figure, comparison, bound).
+TARGETS = [
+    ("ThreePoints-FreeCamera-v1", False, "x_reacher", ">=", 10.0),
+    ("ThreePoints-ArmDynamic-v1", False, "x_reacher", ">=", 2.0),
+    *((env_id, False, "boundary_us_per_step", "<=", 2.0) for env_id in PLANTS),
+    *((env_id, True, "x_single", ">=", 1.6) for env_id in VECTOR),
+]
+
+
+def met(value, comparison, bound):
+    return value >= bound if comparison == ">=" else value <= bound
+
+
+def verdicts(lines):
+    """One entry per target: the figure of these lines, and whether it meets its target."""
+    out = []
+    for env_id, is_vector, key, comparison, bound in TARGETS:
+        line = next(x for x in lines if x.get("env") == env_id and ("members" in x) == is_vector)
+        name = f"{env_id}{' vector' if is_vector else ''} {key}"
+        value = line[key]
+        out.append({
+            "figure": name,
+            "value": value,
+            "target": f"{comparison} {bound}",
+            "met": met(value, comparison, bound),
+        })
+    return out
+
+
+def one_run(args):
+    """The figures of one run: best of `args.rounds` interleaved rounds each."""
     best = {}
 
     def keep(key, value):
@@ -174,20 +205,20 @@ def main():
             keep((env_id, "vector_rust"), rust)
             keep((env_id, "pair"), pair(env_id, 2 * args.steps, args.seed))
     reacher = best["peer"]
-    print(json.dumps({"peer": "Reacher-v5", "steps_per_s": round(reacher)}))
+    lines = [{"peer": "Reacher-v5", "steps_per_s": round(reacher)}]
     for env_id in PLANTS:
         gym, python, rust = best[(env_id, "gymnasium")], best[(env_id, "python")], best[(env_id, "rust")]
-        print(json.dumps({
+        lines.append({
             "env": env_id,
             "gymnasium_make_steps_per_s": round(gym),
             "x_reacher": round(gym / reacher, 2),
             "python_steps_per_s": round(python),
             "rust_steps_per_s": round(rust),
             "boundary_us_per_step": round(1e6 / python - 1e6 / rust, 2),
-        }))
+        })
     for env_id in VECTOR:
         four, single, rust = best[(env_id, "vector")], best[(env_id, "python")], best[(env_id, "vector_rust")]
-        print(json.dumps({
+        lines.append({
             "env": env_id,
             "members": MEMBERS,
             "vector_env_steps_per_s": round(four),
@@ -196,7 +227,52 @@ def main():
             "rust_x_single": round(rust / best[(env_id, "rust")], 2),
             "two_threads_x_single": round(best[(env_id, "pair")] / best[(env_id, "rust")], 2),
             "boundary_us_per_vector_step": round(MEMBERS * (1e6 / four - 1e6 / rust), 2),
+        })
+    return lines
+
+
+def many_runs(args):
+    """`args.runs` runs, each in a fresh process, one after another, then each target's figure
+    over them: on a shared machine one run can fall in a slow spell; the spread says how often."""
+    command = [sys.executable, __file__, "--steps", str(args.steps), "--rounds", str(args.rounds),
+               "--seed", str(args.seed)]
+    runs = []
+    for i in range(args.runs):
+        out = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+        lines = [json.loads(x) for x in out.splitlines()]
+        for x in lines:
+            print(json.dumps({"run": i, **x}), flush=True)
+        runs.append([x["target"] for x in lines if "target" in x])
+    for k, (env_id, is_vector, key, comparison, bound) in enumerate(TARGETS):
+        values = sorted(r[k]["value"] for r in runs)
+        print(json.dumps({
+            "figure": runs[0][k]["figure"],
+            "runs": len(values),
+            "min": values[0],
+            "median": round(statistics.median(values), 2),
+            "max": values[-1],
+            "target": f"{comparison} {bound}",
+            "met_in_runs": sum(met(v, comparison, bound) for v in values),
         }))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--steps", type=int, default=2000, help="steps of the peer per round")
+    p.add_argument("--rounds", type=int, default=35)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--runs", type=int, default=1,
+                   help="runs in fresh processes, then each target's figure over them")
+    args = p.parse_args()
+    if args.runs > 1:
+        many_runs(args)
+        return
+    print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
+    lines = one_run(args)
+    for x in lines:
+        print(json.dumps(x))
+    for x in verdicts(lines):
+        print(json.dumps({"target": x}))
 
 
 if __name__ == "__main__":
