@@ -4,7 +4,8 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use servoarena_env::task::{Autoreset, Env, ResetOptions, VectorEnv, make_spec};
+use servoarena_env::geometry::PoseVector;
+use servoarena_env::task::{Autoreset, Env, EnvError, ResetOptions, VectorEnv, VectorError, make_spec};
 
 /// (obs, reward, terminated, truncated, state hash) of every member at every step.
 type Trace = Vec<Vec<(Vec<f32>, u64, bool, bool, u64)>>;
@@ -31,8 +32,16 @@ fn vector_trace(id: &str, n: usize, mode: Autoreset, warm: bool, actions: &[Vec<
         .map(|a| {
             v.step(a)
                 .unwrap()
-                .into_iter()
-                .map(|m| (m.obs, m.reward.to_bits(), m.terminated, m.truncated, m.info.state_hash))
+                .iter()
+                .map(|m| {
+                    (
+                        m.obs.clone(),
+                        m.reward.to_bits(),
+                        m.terminated,
+                        m.truncated,
+                        m.info.state_hash,
+                    )
+                })
                 .collect()
         })
         .collect()
@@ -117,4 +126,50 @@ fn meanwhile_runs_once_per_step_and_not_for_refused_actions() {
         assert!(v.step_while(&vec![vec![0.0; 5]; 4], || calls += 1).is_err());
     }
     assert_eq!(calls, 2);
+}
+
+/// The member whose missing initial pose refused a step.
+fn member_without_pose<T>(r: Result<T, VectorError>) -> usize {
+    match r {
+        Err(VectorError::Member(i, EnvError::NoInitialPose(_))) => i,
+        Err(e) => panic!("refused for another reason: {e}"),
+        Ok(_) => panic!("the step was not refused"),
+    }
+}
+
+/// A member whose autoreset finds no initial pose makes the step refuse with that member's
+/// index, and keeps its episode ended: the next step tries the reset again rather than stepping
+/// it. A vector reset brings it back. On both schedules.
+#[test]
+fn a_failed_autoreset_is_refused_and_tried_again() {
+    let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
+    // No drawn pose keeps the target this far inside the image; an explicit one needs no margin.
+    spec.initial.margin = 1e4;
+    spec.max_steps = 2;
+    // Off the desired pose, so that the still arm does not converge.
+    let near = ResetOptions {
+        initial: Some(PoseVector {
+            t: [0.05, 0.0, 0.0],
+            tu: [0.0; 3],
+        }),
+        ..ResetOptions::default()
+    };
+    let still = vec![vec![0.0; 6]; 4];
+    for warm in [false, true] {
+        let mut v = VectorEnv::new(spec.clone(), 4, Autoreset::NextStep).unwrap();
+        v.keep_warm(warm);
+        v.reset(&[None; 4], &near, None).unwrap();
+        v.step(&still).unwrap();
+        // Members 2 and 3 start again, so that only 0 and 1 end at the next step.
+        v.reset(&[None; 4], &near, Some(&[false, false, true, true])).unwrap();
+        let ended: Vec<bool> = v.step(&still).unwrap().iter().map(|m| m.truncated).collect();
+        assert_eq!(ended, [true, true, false, false], "warm={warm}");
+        assert_eq!(member_without_pose(v.step(&still)), 0, "warm={warm}");
+        // 2 and 3 reached their time limit in the refused step, after the failed member: all
+        // four now wait for a reset, and try it.
+        assert_eq!(member_without_pose(v.step(&still)), 0, "warm={warm}");
+        v.reset(&[None; 4], &near, None).unwrap();
+        let steps: Vec<usize> = v.step(&still).unwrap().iter().map(|m| m.info.step).collect();
+        assert_eq!(steps, [1; 4], "warm={warm}");
+    }
 }

@@ -361,9 +361,7 @@ impl NativeVectorEnv {
         let members = py
             .detach(|| envs.step_while(&actions, || blank = Some(Python::attach(|py| infos.blank_step(py, m)))))
             .map_err(vector_err)?;
-        blank
-            .expect("made while the members stepped")?
-            .fill(py, infos, &members)
+        blank.expect("made while the members stepped")?.fill(py, infos, members)
     }
 }
 

@@ -68,6 +68,14 @@ pub struct VectorEnv {
     min_len: usize,
     /// Step on the warm crew (`keep_warm`) rather than rayon's global pool.
     keep_warm: bool,
+    /// The last step's results, one per member, lent to the caller until the next step. Each is
+    /// replaced, and the one before it dropped, on the thread that steps that member, which
+    /// made it, so that glibc's per-thread caches get back what they gave. Results handed to
+    /// the caller and freed there cost four Arm envs on two cores about 7%: 1.63x-1.67x the
+    /// single env inside Rust before, 1.71x-1.79x after (best of 30 interleaved rounds, six runs).
+    last: Vec<MemberStep>,
+    /// A member's refusal at the last step, taken when the step returns.
+    failed: Vec<Option<EnvError>>,
 }
 
 impl VectorEnv {
@@ -83,6 +91,8 @@ impl VectorEnv {
             ended: vec![false; n],
             min_len,
             keep_warm: false,
+            last: (0..n).map(|_| MemberStep::unset()).collect(),
+            failed: (0..n).map(|_| None).collect(),
         })
     }
 
@@ -178,7 +188,8 @@ impl VectorEnv {
     }
 
     /// gymnasium's vector step, the members in parallel. Checked in full before any member moves.
-    pub fn step(&mut self, actions: &[Vec<f64>]) -> Result<Vec<MemberStep>, VectorError> {
+    /// The results are the vector env's own until the next step (see `last`).
+    pub fn step(&mut self, actions: &[Vec<f64>]) -> Result<&[MemberStep], VectorError> {
         self.step_while(actions, || {})
     }
 
@@ -186,11 +197,7 @@ impl VectorEnv {
     /// members and before it steps its own (not at all if the actions are refused): work that
     /// does not need the members' results overlaps their step instead of following it. Python
     /// makes the step's arrays there.
-    pub fn step_while(
-        &mut self,
-        actions: &[Vec<f64>],
-        meanwhile: impl FnOnce(),
-    ) -> Result<Vec<MemberStep>, VectorError> {
+    pub fn step_while(&mut self, actions: &[Vec<f64>], meanwhile: impl FnOnce()) -> Result<&[MemberStep], VectorError> {
         let n = self.len();
         if actions.len() != n {
             return Err(VectorError::Length {
@@ -220,20 +227,29 @@ impl VectorEnv {
             rayon::current_num_threads()
         };
         let chunk = self.min_len.max(n.div_ceil(threads));
-        let mut outs: Vec<Slot> = (0..n).map(|_| None).collect();
         let ended = &self.ended;
-        let run = |start: usize, envs: &mut [Env], outs: &mut [Slot]| {
-            for (j, (env, out)) in envs.iter_mut().zip(outs).enumerate() {
-                *out = Some(step_member(env, &actions[start + j], mode, ended[start + j]));
+        let run = |start: usize, (envs, outs, failed): Part<'_>| {
+            for (j, ((env, out), failed)) in envs.iter_mut().zip(outs.iter_mut()).zip(failed.iter_mut()).enumerate() {
+                match step_member(env, &actions[start + j], mode, ended[start + j]) {
+                    // The result it replaces is dropped here, on the thread that made it.
+                    Ok(m) => *out = m,
+                    Err(e) => *failed = Some(e),
+                }
             }
         };
-        let parts = self.envs.chunks_mut(chunk).zip(outs.chunks_mut(chunk)).enumerate();
+        let parts = self
+            .envs
+            .chunks_mut(chunk)
+            .zip(self.last.chunks_mut(chunk))
+            .zip(self.failed.chunks_mut(chunk))
+            .map(|((envs, outs), failed)| (envs, outs, failed))
+            .enumerate();
         if self.keep_warm {
             let parts: Vec<_> = parts.map(Mutex::new).collect();
             let job = |k: usize| {
                 let mut part = parts[k].lock().unwrap_or_else(PoisonError::into_inner);
-                let (i, (envs, outs)) = &mut *part;
-                run(*i * chunk, envs, outs);
+                let (i, (envs, outs, failed)) = &mut *part;
+                run(*i * chunk, (envs, outs, failed));
             };
             crew::run(parts.len(), &job, meanwhile);
         } else {
@@ -241,18 +257,18 @@ impl VectorEnv {
             let first = parts.next();
             let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
             rayon::in_place_scope(|scope| {
-                for (i, (envs, outs)) in parts {
+                for (i, part) in parts {
                     let pending = &pending;
                     scope.spawn(move |_| {
                         // Counted down even if the step panics, so that the wait below ends
                         // and the scope passes the panic on.
                         let _done = Done(pending);
-                        run(i * chunk, envs, outs);
+                        run(i * chunk, part);
                     });
                 }
                 meanwhile();
-                if let Some((i, (envs, outs))) = first {
-                    run(i * chunk, envs, outs);
+                if let Some((i, part)) = first {
+                    run(i * chunk, part);
                 }
                 // The other chunks take about as long as this one: spin rather than sleep on
                 // the scope's condvar, so that leaving the scope does not wait for a wake-up.
@@ -261,15 +277,21 @@ impl VectorEnv {
                 }
             });
         }
-        let outs = outs.into_iter().map(|o| o.expect("every member was stepped"));
-        let mut steps = Vec::with_capacity(n);
-        for (i, o) in outs.into_iter().enumerate() {
-            // Only an autoreset that finds no initial pose can fail here.
-            let o = o.map_err(|e| VectorError::Member(i, e))?;
-            self.ended[i] = o.terminated || o.truncated;
-            steps.push(o);
+        // Only an autoreset that finds no initial pose can fail here. A member that failed keeps
+        // its `ended`, so that the next step tries its reset again.
+        let mut refused = None;
+        for (i, (failed, m)) in self.failed.iter_mut().zip(&self.last).enumerate() {
+            match failed.take() {
+                Some(e) => {
+                    refused.get_or_insert(VectorError::Member(i, e));
+                }
+                None => self.ended[i] = m.terminated || m.truncated,
+            }
         }
-        Ok(steps)
+        match refused {
+            Some(e) => Err(e),
+            None => Ok(&self.last),
+        }
     }
 }
 
@@ -282,8 +304,32 @@ impl Drop for Done<'_> {
     }
 }
 
-/// Where a member's step result lands.
-type Slot = Option<Result<MemberStep, EnvError>>;
+/// One thread's share of a step: its members, their results, their refusals.
+type Part<'a> = (&'a mut [Env], &'a mut [MemberStep], &'a mut [Option<EnvError>]);
+
+impl MemberStep {
+    /// What `last` holds before a member's first step; never lent out.
+    fn unset() -> Self {
+        Self {
+            obs: Vec::new(),
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+            info: Info {
+                step: 0,
+                e2: 0.0,
+                reason: None,
+                is_success: false,
+                action_clipped: false,
+                arm: None,
+                state_hash: 0,
+                spec_hash: 0,
+            },
+            final_obs: None,
+            final_info: None,
+        }
+    }
+}
 
 /// Steps one member under the autoreset mode; `ended`: its episode ended at the previous step.
 fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> Result<MemberStep, EnvError> {

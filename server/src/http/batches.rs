@@ -234,7 +234,6 @@ pub async fn step_batch(
             actions.push(super::wire::action(a, k, &format!("actions[{i}]"))?);
         }
         let members = g.batch().step(&actions).map_err(vector_error)?;
-        g.steps += 1;
         let mut r = BatchStepResponse {
             obs: Vec::with_capacity(n),
             rewards: Vec::with_capacity(n),
@@ -243,16 +242,17 @@ pub async fn step_batch(
             infos: Vec::with_capacity(n),
         };
         for m in members {
-            r.obs.push(m.obs);
+            r.obs.push(m.obs.clone());
             r.rewards.push(m.reward);
             r.terminated.push(m.terminated);
             r.truncated.push(m.truncated);
             r.infos.push(MemberInfo {
-                info: m.info,
-                final_obs: m.final_obs,
-                final_info: m.final_info,
+                info: m.info.clone(),
+                final_obs: m.final_obs.clone(),
+                final_info: m.final_info.clone(),
             });
         }
+        g.steps += 1;
         Ok(Json(r))
     })
     .await
