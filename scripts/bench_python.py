@@ -243,7 +243,7 @@ def many_runs(args):
         for x in lines:
             print(json.dumps({"run": i, **x}), flush=True)
         runs.append([x["target"] for x in lines if "target" in x])
-    for k, (env_id, is_vector, key, comparison, bound) in enumerate(TARGETS):
+    for k, (*_, comparison, bound) in enumerate(TARGETS):
         values = sorted(r[k]["value"] for r in runs)
         print(json.dumps({
             "figure": runs[0][k]["figure"],
