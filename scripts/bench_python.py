@@ -243,16 +243,16 @@ def many_runs(args):
         for x in lines:
             print(json.dumps({"run": i, **x}), flush=True)
         runs.append([x["target"] for x in lines if "target" in x])
-    for k, (*_, comparison, bound) in enumerate(TARGETS):
+    for k, first in enumerate(runs[0]):
         values = sorted(r[k]["value"] for r in runs)
         print(json.dumps({
-            "figure": runs[0][k]["figure"],
+            "figure": first["figure"],
             "runs": len(values),
             "min": values[0],
             "median": round(statistics.median(values), 2),
             "max": values[-1],
-            "target": f"{comparison} {bound}",
-            "met_in_runs": sum(met(v, comparison, bound) for v in values),
+            "target": first["target"],
+            "met_in_runs": sum(r[k]["met"] for r in runs),
         }))
 
 
