@@ -174,6 +174,8 @@ pub struct Arm {
     /// Multibody link id and assembly id of each controlled joint, root first.
     links: Vec<usize>,
     dofs: Vec<usize>,
+    /// Rapier's own position limits of each controlled joint (f32), as the solver reads them.
+    rapier_limits: Vec<Option<[f32; 2]>>,
     ee: usize,
     /// The centre of mass of the camera's link, in that link's frame.
     ee_com: rapier3d::math::Vector,
@@ -263,10 +265,18 @@ impl Arm {
         }
         all.extend(obstacles.iter().cloned());
         let obstacles = all.into_iter().map(|o| o.insert(&mut world)).collect();
-        let dofs = {
+        let (dofs, rapier_limits) = {
             let (m, _) = world.multibody_joints.get_mut(mb).expect("just inserted");
             m.forward_kinematics(&world.bodies, true);
-            links.iter().map(|&l| m.link(l).expect("link").assembly_id()).collect()
+            let dofs = links.iter().map(|&l| m.link(l).expect("link").assembly_id()).collect();
+            let limits = links
+                .iter()
+                .map(|&l| {
+                    let data = &m.link(l).expect("link").joint().data;
+                    data.limits(JointAxis::AngX).map(|x| [x.min, x.max])
+                })
+                .collect();
+            (dofs, limits)
         };
         let hand_eye = config.hand_eye.to_pose();
         let n = model.dof();
@@ -278,6 +288,7 @@ impl Arm {
             mb,
             links,
             dofs,
+            rapier_limits,
             ee,
             ee_com,
             arm_colliders,
@@ -520,16 +531,27 @@ impl Arm {
         let model = self.model.clone();
         let limits = &model.limits;
         let joints = self.links.len();
+        let inv_dt = self.world.integration_parameters.inv_dt();
         let mut before = Vec::with_capacity(joints);
         let mut fix = Vec::new();
         for _ in 0..n {
             let m = multibody_mut(&mut self.world, self.mb);
             before.clear();
-            for ((&l, v), r) in self.links.iter().zip(q_dot).zip(&mut self.q_ref) {
+            for (((&l, v), r), rapier) in self
+                .links
+                .iter()
+                .zip(q_dot)
+                .zip(&mut self.q_ref)
+                .zip(&self.rapier_limits)
+            {
                 *r += v * h;
                 let joint = &mut m.link_mut(l).expect("link").joint;
-                before.push(joint.coords()[3]);
+                let c = joint.coords()[3];
+                before.push(c);
                 joint.data.set_motor(JointAxis::AngX, *r as f32, *v as f32, k, d);
+                if let Some(lim) = rapier {
+                    limit_row_where_it_acts(&mut joint.data, *lim, c, *v as f32, inv_dt);
+                }
             }
             self.world.step();
             // The drives' velocity limit holds on the motion itself: a joint that moved farther
@@ -573,6 +595,22 @@ impl Arm {
     }
 }
 
+/// Gives Rapier's solver the position-limit row of one revolute joint only on a Rapier step where
+/// that row can act. Rapier builds the row on every step, with a solve against the mass matrix,
+/// and the row bounds its impulse to zero unless the joint starts the step outside its limits;
+/// the limits also cap the motor's target velocity at what reaches them within the step. Where
+/// neither holds (`c` strictly inside, `target_vel` strictly inside that cap, both computed as
+/// Rapier computes them) the row adds exactly nothing, and leaving it out saves 5% of an
+/// ArmDynamic step's instructions (callgrind, 10,000 steps of `bench-envs`).
+fn limit_row_where_it_acts(data: &mut GenericJoint, [lo, hi]: [f32; 2], c: f32, target_vel: f32, inv_dt: f32) {
+    let inert = lo < c && c < hi && (lo - c) * inv_dt < target_vel && target_vel < (hi - c) * inv_dt;
+    if inert {
+        data.limit_axes.remove(JointAxesMask::ANG_X);
+    } else {
+        data.set_limits(JointAxis::AngX, [lo, hi]);
+    }
+}
+
 /// Rapier's angle of the revolute joint of link `l` (f32).
 fn angle(m: &Multibody, l: usize) -> f32 {
     m.link(l).expect("link").joint().coords()[3]
@@ -582,4 +620,95 @@ fn angle(m: &Multibody, l: usize) -> f32 {
 /// fields stay readable beside it).
 fn multibody_mut(world: &mut PhysicsWorld, mb: MultibodyJointHandle) -> &mut Multibody {
     world.multibody_joints.get_mut(mb).expect("the arm's multibody").0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Which position-limit rows Rapier's solver gets.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Rows {
+        /// The shipped arm: only where they can act.
+        WhereTheyAct,
+        /// Rapier as loaded: every row on every step.
+        Every,
+        /// None at all.
+        None,
+    }
+
+    fn arm(config: &ArmConfig, rows: Rows) -> Arm {
+        let model = Arc::new(ArmModel::load(&UrdfSource::Ur5e, "tool0").unwrap());
+        let mut arm = Arm::new(model, config.clone(), &[], &UR5E_HOME).unwrap();
+        if rows != Rows::WhereTheyAct {
+            // Rapier's limits left as they are, never touched by the step.
+            arm.rapier_limits.iter_mut().for_each(|l| *l = None);
+        }
+        if rows == Rows::None {
+            let links = arm.links.clone();
+            let m = arm.multibody_mut();
+            for l in links {
+                m.link_mut(l)
+                    .unwrap()
+                    .joint
+                    .data
+                    .limit_axes
+                    .remove(JointAxesMask::ANG_X);
+            }
+        }
+        arm
+    }
+
+    /// Rapier's own state of the arm: joint coordinates and generalized velocities, as bits.
+    fn state(arm: &Arm) -> Vec<u32> {
+        let m = arm.multibody();
+        let coords = arm.links.iter().map(|&l| angle(m, l));
+        coords
+            .chain(m.generalized_velocity().iter().copied())
+            .map(f32::to_bits)
+            .collect()
+    }
+
+    /// Pushed past the upper limits, then the lower ones, then random commands: the rows act
+    /// near the limits (the arm without them ends elsewhere), and the shipped arm, which leaves
+    /// them out elsewhere, stays bit for bit on the arm that always has them.
+    #[test]
+    fn leaving_out_limit_rows_that_cannot_act_changes_no_bit() {
+        let dynamic = |control_period| ArmConfig {
+            dynamics: Dynamics::Dynamic,
+            control_period,
+            ..ArmConfig::default()
+        };
+        // Two 20 ms Rapier steps per period, and one (as the ArmDynamic envs run).
+        for config in [dynamic(0.04), dynamic(0.02)] {
+            let (mut shipped, mut every, mut none) = (
+                arm(&config, Rows::WhereTheyAct),
+                arm(&config, Rows::Every),
+                arm(&config, Rows::None),
+            );
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let mut differs = false;
+            for k in 0..600 {
+                let v: Vec<f64> = match k {
+                    0..200 => vec![3.0; 6],
+                    200..400 => vec![-3.0; 6],
+                    _ => (0..6).map(|_| rng.random_range(-3.0..3.0)).collect(),
+                };
+                let c = ArmCommand::JointVelocities(DVector::from_vec(v));
+                let (a, b, n) = (shipped.step(&c), every.step(&c), none.step(&c));
+                assert_eq!(
+                    state(&shipped),
+                    state(&every),
+                    "step {k}, period {}",
+                    config.control_period
+                );
+                assert_eq!(a.q, b.q);
+                assert_eq!(a.q_dot, b.q_dot);
+                differs |= n.q != b.q;
+            }
+            assert!(differs, "period {}: the limit rows acted", config.control_period);
+        }
+    }
 }
