@@ -367,6 +367,25 @@ fn a_users_urdf_loads_with_its_end_effector_and_limits() {
     assert_eq!(arm.jacobian().j.ncols(), 2);
 }
 
+const LAST_JOINT: &str =
+    r#"<joint name="tip_joint" type="fixed"><parent link="b"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>"#;
+
+fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>"#
+    )
+}
+
+/// Two links, each the other's parent.
+fn loop_of(kind: &str) -> UrdfSource {
+    let joints = joint("j", kind, "tip", "base") + &joint("k", kind, "base", "tip");
+    UrdfSource::Text(format!(
+        r#"<robot name="r"><link name="base"/><link name="tip"/>{joints}</robot>"#
+    ))
+}
+
+/// Each bad URDF is refused with an error, in a bounded time (a loop once ran without end).
 #[test]
 fn bad_urdfs_are_errors_not_panics() {
     let cases = [
@@ -388,9 +407,36 @@ fn bad_urdfs_are_errors_not_panics() {
             "tip",
         ),
         ("root", UrdfSource::Text(TWO_LINK.into()), "base"),
+        ("a loop of revolute joints", loop_of("revolute"), "tip"),
+        ("a loop of fixed joints", loop_of("fixed"), "tip"),
+        (
+            "a loop below the root",
+            UrdfSource::Text(TWO_LINK.replace(
+                "<parent link=\"a\"/><child link=\"b\"/>",
+                "<parent link=\"tip\"/><child link=\"b\"/>",
+            )),
+            "tip",
+        ),
+        (
+            "a joint from a link to itself",
+            UrdfSource::Text(TWO_LINK.replace(
+                LAST_JOINT,
+                &(LAST_JOINT.to_string() + &joint("self", "fixed", "tip", "tip")),
+            )),
+            "tip",
+        ),
+        (
+            "a link with two parents",
+            UrdfSource::Text(TWO_LINK.replace(
+                LAST_JOINT,
+                &(LAST_JOINT.to_string() + &joint("second", "fixed", "a", "tip")),
+            )),
+            "tip",
+        ),
     ];
     for (what, source, ee) in cases {
         let r = ArmModel::load(&source, ee);
+        eprintln!("{what}: {:?}", r.as_ref().err());
         assert!(r.is_err(), "{what}: {:?}", r.map(|m| m.names));
     }
     let model = model();

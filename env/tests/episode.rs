@@ -86,11 +86,39 @@ fn specs_round_trip_through_json_and_bad_ones_are_refused() {
             "initial",
             serde_json::json!({"translation": [0.1, 0.1, 0.1], "rotation": 7.0}),
         ),
+        // A camera or target that would make every observation NaN.
+        (
+            "camera",
+            serde_json::json!({"px": 0.0, "py": 600.0, "u0": 320.0, "v0": 240.0}),
+        ),
+        (
+            "camera",
+            serde_json::json!({"px": 600.0, "py": 600.0, "u0": 320.0, "v0": 240.0, "xi": 1.0, "phi": 1.0}),
+        ),
+        (
+            "camera",
+            serde_json::json!({"px": 600.0, "py": 600.0, "u0": 320.0, "v0": 240.0, "width": 0.0}),
+        ),
+        (
+            "calibration_error",
+            serde_json::json!({"px": -1.0, "py": 0.0, "u0": 0.0, "v0": 0.0}),
+        ),
+        ("target", serde_json::json!({"kind": "sphere", "radius": -0.05})),
+        ("target", serde_json::json!({"kind": "three_points", "r": 0.0})),
+        ("target", serde_json::json!({"kind": "points", "points": []})),
+        (
+            "target",
+            serde_json::json!({"kind": "special_sphere", "radius": 0.05, "angle": 4.0}),
+        ),
     ] {
         let mut bad = good.clone();
-        bad[field] = value;
-        assert!(EnvSpec::from_json(&bad.to_string()).is_err(), "{field}");
+        bad[field] = value.clone();
+        assert!(EnvSpec::from_json(&bad.to_string()).is_err(), "{field}: {value}");
     }
+    // A mirrored axis in the controller's belief is a calibration error the papers study.
+    let mut mirrored = good.clone();
+    mirrored["calibration_error"] = serde_json::json!({"px": -2.0, "py": 0.0, "u0": 0.0, "v0": 0.0});
+    assert!(EnvSpec::from_json(&mirrored.to_string()).is_ok());
     assert!(make_spec("Sphere-Arm-v9").is_err());
     assert!(make_spec("Cube-Arm-v1").is_err());
     assert!(make_spec("Sphere").is_err());

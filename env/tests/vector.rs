@@ -129,6 +129,23 @@ fn meanwhile_runs_once_per_step_and_not_for_refused_actions() {
 }
 
 /// The member whose missing initial pose refused a step.
+/// An Arm spec whose drawn initial poses are all refused (no pose keeps the target this far
+/// inside the image), with max_steps 2, and the reset options that give an explicit start (which
+/// needs no margin), off the desired pose so that the still arm does not converge.
+fn no_drawn_pose() -> (servoarena_env::task::EnvSpec, ResetOptions) {
+    let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
+    spec.initial.margin = 1e4;
+    spec.max_steps = 2;
+    let near = ResetOptions {
+        initial: Some(PoseVector {
+            t: [0.05, 0.0, 0.0],
+            tu: [0.0; 3],
+        }),
+        ..ResetOptions::default()
+    };
+    (spec, near)
+}
+
 fn member_without_pose<T>(r: Result<T, VectorError>) -> usize {
     match r {
         Err(VectorError::Member(i, EnvError::NoInitialPose(_))) => i,
@@ -138,22 +155,11 @@ fn member_without_pose<T>(r: Result<T, VectorError>) -> usize {
 }
 
 /// A member whose autoreset finds no initial pose makes the step refuse with that member's
-/// index, and keeps its episode ended: the next step tries the reset again rather than stepping
-/// it. A vector reset brings it back. On both schedules.
+/// index before any member moved; the next step tries the reset again. A vector reset brings it
+/// back. On both schedules.
 #[test]
 fn a_failed_autoreset_is_refused_and_tried_again() {
-    let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
-    // No drawn pose keeps the target this far inside the image; an explicit one needs no margin.
-    spec.initial.margin = 1e4;
-    spec.max_steps = 2;
-    // Off the desired pose, so that the still arm does not converge.
-    let near = ResetOptions {
-        initial: Some(PoseVector {
-            t: [0.05, 0.0, 0.0],
-            tu: [0.0; 3],
-        }),
-        ..ResetOptions::default()
-    };
+    let (spec, near) = no_drawn_pose();
     let still = vec![vec![0.0; 6]; 4];
     for warm in [false, true] {
         let mut v = VectorEnv::new(spec.clone(), 4, Autoreset::NextStep).unwrap();
@@ -164,12 +170,37 @@ fn a_failed_autoreset_is_refused_and_tried_again() {
         v.reset(&[None; 4], &near, Some(&[false, false, true, true])).unwrap();
         let ended: Vec<bool> = v.step(&still).unwrap().iter().map(|m| m.truncated).collect();
         assert_eq!(ended, [true, true, false, false], "warm={warm}");
+        let hashes: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
         assert_eq!(member_without_pose(v.step(&still)), 0, "warm={warm}");
-        // 2 and 3 reached their time limit in the refused step, after the failed member: all
-        // four now wait for a reset, and try it.
         assert_eq!(member_without_pose(v.step(&still)), 0, "warm={warm}");
-        v.reset(&[None; 4], &near, None).unwrap();
+        // Nothing moved: 2 and 3 are still one step into their episodes.
+        let now: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
+        assert_eq!(now, hashes, "warm={warm}");
+        v.reset(&[None; 4], &near, Some(&[true, true, false, false])).unwrap();
         let steps: Vec<usize> = v.step(&still).unwrap().iter().map(|m| m.info.step).collect();
-        assert_eq!(steps, [1; 4], "warm={warm}");
+        assert_eq!(steps, [1, 1, 2, 2], "warm={warm}");
     }
+}
+
+/// A vector reset works out every selected member's reset before it applies one: a member
+/// that finds no initial pose refuses the reset, and the member before it, which found one, is
+/// not reset either.
+#[test]
+fn a_refused_vector_reset_resets_no_member() {
+    let mut spec = make_spec("ThreePoints-FreeCamera-v1").unwrap();
+    // Wide draws with a margin few of them keep: seed 1 finds a start, seed 2 does not.
+    spec.initial.translation = [2.0, 2.0, 0.2];
+    spec.initial.rotation = 0.349;
+    spec.initial.margin = 118.0;
+    let mut v = VectorEnv::new(spec, 2, Autoreset::NextStep).unwrap();
+    v.reset(&[Some(1), Some(1)], &ResetOptions::default(), None).unwrap();
+    let still = vec![vec![0.0; 6]; 2];
+    v.step(&still).unwrap();
+    let hashes: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
+    let refused = v.reset(&[Some(1), Some(2)], &ResetOptions::default(), None);
+    assert_eq!(member_without_pose(refused), 1);
+    let now: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
+    assert_eq!(now, hashes);
+    let steps: Vec<usize> = v.step(&still).unwrap().iter().map(|m| m.info.step).collect();
+    assert_eq!(steps, [2, 2]);
 }

@@ -8,11 +8,11 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArra
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
-    Autoreset, Controller, Env, EnvError, EnvSpec, Info, ResetOptions, Task, VectorEnv, VectorError, env_ids as ids,
-    make_spec,
+    Autoreset, Controller, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv, VectorError,
+    env_ids as ids, make_spec,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -62,23 +62,95 @@ struct NativeEnv {
     scale: Option<Vec<f64>>,
     /// The spec hash as info gives it, made once.
     spec_hash: Py<PyString>,
+    /// After `close`, every call that would move the env is refused.
+    closed: bool,
+}
+
+/// What a closed env answers.
+fn closed_err() -> PyErr {
+    PyRuntimeError::new_err("the env is closed")
 }
 
 /// An action from Python: a float32 or float64 array, or a sequence of numbers, times `scale`.
+/// Text and bytes are not sequences of numbers, though Python iterates them.
 fn action_of(action: &Bound<'_, PyAny>, scale: Option<&[f64]>) -> PyResult<Vec<f64>> {
+    let refused = || PyValueError::new_err("an action is a 1-D array or sequence of numbers");
     let mut a: Vec<f64> = if let Ok(x) = action.cast::<PyArray1<f32>>() {
         x.readonly().as_array().iter().map(|v| f64::from(*v)).collect()
     } else if let Ok(x) = action.cast::<PyArray1<f64>>() {
         x.readonly().as_array().to_vec()
+    } else if action.is_instance_of::<PyString>()
+        || action.is_instance_of::<PyBytes>()
+        || action.is_instance_of::<PyByteArray>()
+    {
+        return Err(refused());
     } else {
-        action
-            .extract::<Vec<f64>>()
-            .map_err(|_| PyValueError::new_err("an action is a 1-D array or sequence of numbers"))?
+        action.extract::<Vec<f64>>().map_err(|_| refused())?
     };
     if let Some(scale) = scale {
         scale_action(&mut a, scale)?;
     }
     Ok(a)
+}
+
+/// n actions from Python: an n x k float32 or float64 array, or anything numpy reads as one,
+/// times `scale`.
+fn actions_of<'py>(py: Python<'py>, actions: &Bound<'py, PyAny>, scale: Option<&[f64]>) -> PyResult<Vec<Vec<f64>>> {
+    let mut rows: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
+        let x = x.readonly();
+        x.as_array()
+            .rows()
+            .into_iter()
+            .map(|r| r.iter().map(|v| f64::from(*v)).collect())
+            .collect()
+    } else if let Ok(x) = actions.cast::<PyArray2<f64>>() {
+        x.readonly().as_array().rows().into_iter().map(|r| r.to_vec()).collect()
+    } else {
+        // Nested lists, another dtype: as numpy.asarray(actions, float64) reads them.
+        let refused = |_| PyValueError::new_err("actions are an n x k array of numbers");
+        let x = py
+            .import(intern!(py, "numpy"))?
+            .call_method1(intern!(py, "asarray"), (actions, intern!(py, "float64")))
+            .map_err(refused)?;
+        let x: PyReadonlyArray2<'py, f64> = x.extract().map_err(refused)?;
+        x.as_array().rows().into_iter().map(|r| r.to_vec()).collect()
+    };
+    if let Some(k) = scale {
+        for a in &mut rows {
+            scale_action(a, k)?;
+        }
+    }
+    Ok(rows)
+}
+
+/// The first component that is not a finite number, refused in the env's words.
+fn finite(a: &[f64]) -> Result<(), String> {
+    match a.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(format!("invalid action: component {i} is not a finite number")),
+        None => Ok(()),
+    }
+}
+
+/// An action as the in-process env reads it (`scale` for a normalised one), checked finite: the
+/// remote env sends what this gives, so that both transports take and refuse the same actions
+/// (JSON has no NaN or infinity to send).
+#[pyfunction]
+#[pyo3(signature = (action, scale=None))]
+fn action_vector(action: &Bound<'_, PyAny>, scale: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
+    let a = action_of(action, scale.as_deref())?;
+    finite(&a).map_err(PyValueError::new_err)?;
+    Ok(a)
+}
+
+/// `action_vector` for a vector env's n actions.
+#[pyfunction]
+#[pyo3(signature = (actions, scale=None))]
+fn action_rows<'py>(py: Python<'py>, actions: &Bound<'py, PyAny>, scale: Option<Vec<f64>>) -> PyResult<Vec<Vec<f64>>> {
+    let rows = actions_of(py, actions, scale.as_deref())?;
+    for (j, a) in rows.iter().enumerate() {
+        finite(a).map_err(|e| PyValueError::new_err(format!("member {j}: {e}")))?;
+    }
+    Ok(rows)
 }
 
 /// A normalised action times the bounds, refused when its length is not theirs.
@@ -105,6 +177,7 @@ impl NativeEnv {
             env,
             scale: None,
             spec_hash,
+            closed: false,
         })
     }
 
@@ -124,6 +197,9 @@ impl NativeEnv {
 
     /// What `render` draws, as JSON (`Env::frame`, as GET /v1/sessions/{id}/frame gives it).
     fn frame_json(&self) -> PyResult<String> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let frame = self
             .env
             .frame()
@@ -135,6 +211,9 @@ impl NativeEnv {
     /// a seed) where an episode ends: the same work as a Python loop of `step`, minus the
     /// Python boundary, for the benchmark that measures that boundary.
     fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let a = actions.as_array();
         let rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
         let env = &mut self.env;
@@ -174,6 +253,9 @@ impl NativeEnv {
         seed: Option<u64>,
         options_json: Option<&str>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let options = options_of(options_json)?;
         let env = &mut self.env;
         let (obs, info) = py.detach(|| env.reset(seed, &options)).map_err(err)?;
@@ -197,6 +279,9 @@ impl NativeEnv {
     /// (obs, reward, terminated, truncated, info) for an action (physical units unless a scale
     /// was set), a float32/float64 array or a sequence.
     fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<StepResult<'py>> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let a = action_of(action, self.scale.as_deref())?;
         let env = &mut self.env;
         let s = py.detach(|| env.step(&a)).map_err(err)?;
@@ -207,6 +292,11 @@ impl NativeEnv {
             s.truncated,
             info_dict(py, &s.info, self.spec_hash.bind(py))?,
         ))
+    }
+
+    /// Refuses every later reset, step and frame (as a closed remote env does).
+    fn close(&mut self) {
+        self.closed = true;
     }
 }
 
@@ -221,6 +311,8 @@ struct NativeVectorEnv {
     infos: VectorInfos,
     /// The length of an observation (the bounds behind it take a feature's ranges to compute).
     obs_len: usize,
+    /// After `close`, every call that would move the members is refused.
+    closed: bool,
 }
 
 /// What a vector reset gives Python: (obs n x m, a dict per member or None outside the mask).
@@ -231,9 +323,6 @@ impl NativeVectorEnv {
     #[new]
     #[pyo3(signature = (env_id, n, autoreset_mode="next_step", config_json=None))]
     fn new(py: Python<'_>, env_id: &str, n: usize, autoreset_mode: &str, config_json: Option<&str>) -> PyResult<Self> {
-        if n == 0 {
-            return Err(PyValueError::new_err("n must be at least 1"));
-        }
         let mode: Autoreset = serde_json::from_value(serde_json::Value::String(autoreset_mode.into()))
             .map_err(|_| PyValueError::new_err("autoreset_mode must be next_step, same_step or disabled"))?;
         let mut envs = VectorEnv::new(spec_of(env_id, config_json)?, n, mode).map_err(err)?;
@@ -247,6 +336,7 @@ impl NativeVectorEnv {
             scale: None,
             infos,
             obs_len,
+            closed: false,
         })
     }
 
@@ -260,6 +350,9 @@ impl NativeVectorEnv {
         options_json: Option<&str>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<VectorResetResult<'py>> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let options = options_of(options_json)?;
         let envs = &mut self.envs;
         let out = py
@@ -312,6 +405,9 @@ impl NativeVectorEnv {
     /// work as a Python loop of `step`, minus the Python boundary, for the benchmark that
     /// measures what the boundary costs a vector step.
     fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f64>) -> PyResult<f64> {
+        if self.closed {
+            return Err(closed_err());
+        }
         let a = actions.as_array();
         let steps: Vec<Vec<Vec<f64>>> = a
             .outer_iter()
@@ -331,30 +427,10 @@ impl NativeVectorEnv {
     /// One step of every member; actions n x k (a float32 or float64 array, or anything numpy
     /// reads as one), physical units unless a scale was set.
     fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<VectorStepResult<'py>> {
-        let mut actions: Vec<Vec<f64>> = if let Ok(x) = actions.cast::<PyArray2<f32>>() {
-            let x = x.readonly();
-            x.as_array()
-                .rows()
-                .into_iter()
-                .map(|r| r.iter().map(|v| f64::from(*v)).collect())
-                .collect()
-        } else if let Ok(x) = actions.cast::<PyArray2<f64>>() {
-            x.readonly().as_array().rows().into_iter().map(|r| r.to_vec()).collect()
-        } else {
-            // Nested lists, another dtype: as numpy.asarray(actions, float64) reads them.
-            let refused = |_| PyValueError::new_err("actions are an n x k array of numbers");
-            let x = py
-                .import(intern!(py, "numpy"))?
-                .call_method1(intern!(py, "asarray"), (actions, intern!(py, "float64")))
-                .map_err(refused)?;
-            let x: PyReadonlyArray2<'py, f64> = x.extract().map_err(refused)?;
-            x.as_array().rows().into_iter().map(|r| r.to_vec()).collect()
-        };
-        if let Some(k) = &self.scale {
-            for a in &mut actions {
-                scale_action(a, k)?;
-            }
+        if self.closed {
+            return Err(closed_err());
         }
+        let actions = actions_of(py, actions, self.scale.as_deref())?;
         let (envs, infos, m) = (&mut self.envs, &self.infos, self.obs_len);
         // The step's arrays are made while the other cores step their members.
         let mut blank = None;
@@ -362,6 +438,11 @@ impl NativeVectorEnv {
             .detach(|| envs.step_while(&actions, || blank = Some(Python::attach(|py| infos.blank_step(py, m)))))
             .map_err(vector_err)?;
         blank.expect("made while the members stepped")?.fill(py, infos, members)
+    }
+
+    /// Refuses every later reset and step (as a closed remote vector env does).
+    fn close(&mut self) {
+        self.closed = true;
     }
 }
 
@@ -415,5 +496,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeVectorEnv>()?;
     m.add_class::<NativeBaseline>()?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(action_vector, m)?)?;
+    m.add_function(wrap_pyfunction!(action_rows, m)?)?;
+    m.add("MAX_MEMBERS", MAX_MEMBERS)?;
     Ok(())
 }

@@ -61,6 +61,37 @@ impl Default for Camera {
     }
 }
 
+impl Intrinsics {
+    /// Finite, non-zero focal lengths and a finite principal point: else every pixel is NaN or
+    /// infinite. A negative focal length is a mirrored axis (T-RO 2009 §VI-A3: px-negative
+    /// calibration error), which the model handles.
+    pub fn validate(&self) -> Result<(), String> {
+        let Self { px, py, u0, v0 } = *self;
+        if !(px != 0.0 && py != 0.0 && px.is_finite() && py.is_finite() && u0.is_finite() && v0.is_finite()) {
+            return Err("px and py must be finite and non-zero, u0 and v0 finite".into());
+        }
+        Ok(())
+    }
+}
+
+impl Camera {
+    /// What the model needs: valid intrinsics, xi >= 0 and a finite phi != xi (the focal
+    /// p (phi - xi) of T-RO 2009 eq. (20) is not zero), an image of positive size.
+    pub fn validate(&self) -> Result<(), String> {
+        self.intrinsics.validate()?;
+        let Self {
+            xi, phi, width, height, ..
+        } = *self;
+        if !(xi >= 0.0 && xi.is_finite() && phi.is_finite() && phi != xi) {
+            return Err("the camera needs a finite xi >= 0 and a finite phi != xi".into());
+        }
+        if !(width > 0.0 && height > 0.0 && width.is_finite() && height.is_finite()) {
+            return Err("the image width and height must be positive and finite".into());
+        }
+        Ok(())
+    }
+}
+
 /// Why a camera could not image something.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CameraError {

@@ -68,6 +68,31 @@ fn fifth() -> f64 {
 }
 
 impl TargetSpec {
+    /// Sizes positive and finite, points finite, a mark angle inside (0, pi).
+    pub fn validate(&self) -> Result<(), String> {
+        let size = |x: f64, what: &str| match x > 0.0 && x.is_finite() {
+            true => Ok(()),
+            false => Err(format!("the target's {what} must be positive and finite")),
+        };
+        match self {
+            Self::ThreePoints { r } => size(*r, "r"),
+            Self::FourPoints { side } => size(*side, "side"),
+            Self::Points { points } if points.is_empty() => Err("the target needs at least one point".into()),
+            Self::Points { points } if points.iter().flatten().any(|x| !x.is_finite()) => {
+                Err("the target's points must be finite".into())
+            }
+            Self::Points { .. } => Ok(()),
+            Self::Sphere { radius } => size(*radius, "radius"),
+            Self::CcTarget { radius, mark } => size(*radius, "radius").and(mark.map_or(Ok(()), |m| size(m, "mark"))),
+            Self::SpecialSphere { radius, angle } => size(*radius, "radius").and(match angle {
+                Some(a) if !(*a > 0.0 && *a < std::f64::consts::PI) => {
+                    Err("the marks' angle must be in (0, pi)".into())
+                }
+                _ => Ok(()),
+            }),
+        }
+    }
+
     pub fn build(&self) -> Target {
         match self {
             Self::ThreePoints { r } => three_points(*r),

@@ -85,15 +85,10 @@ impl ServoConfig {
         if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
             return bad("max_iterations must be in 1..=1000000");
         }
-        let i = self.camera.intrinsics;
-        if !(i.px.is_finite()
-            && i.py.is_finite()
-            && i.px != 0.0
-            && i.py != 0.0
-            && (self.camera.phi - self.camera.xi) != 0.0)
-        {
-            return bad("camera focal lengths and phi - xi must be finite and non-zero");
-        }
+        self.camera.validate().map_err(ConfigError::Invalid)?;
+        self.target.validate().map_err(ConfigError::Invalid)?;
+        let believed = self.believed_camera().validate();
+        believed.map_err(|e| ConfigError::Invalid(format!("calibration_error: {e}")))?;
         Ok(())
     }
 

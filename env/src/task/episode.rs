@@ -152,7 +152,7 @@ pub struct ResetOptions {
 pub enum EnvError {
     #[error("{0}")]
     Spec(String),
-    #[error("call reset before step")]
+    #[error("the env has not been reset; call reset first")]
     NotReset,
     #[error("the episode is over; call reset")]
     EpisodeOver,
@@ -168,6 +168,12 @@ impl From<SpecError> for EnvError {
     fn from(e: SpecError) -> Self {
         Self::Spec(e.to_string())
     }
+}
+
+/// A reset worked out by `Env::prepare_reset`, for `Env::apply_reset`.
+pub struct PreparedReset {
+    rng: ChaCha8Rng,
+    episode: Episode,
 }
 
 enum Plant {
@@ -299,8 +305,15 @@ impl Env {
     }
 
     /// Starts an episode. `seed` reseeds the episode RNG; without one the RNG continues (and is
-    /// seeded from the OS on the first reset), as in gymnasium.
+    /// seeded from the OS on the first reset), as in gymnasium. A refused reset changes nothing.
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(Observation, Info), EnvError> {
+        let next = self.prepare_reset(seed, options)?;
+        Ok(self.apply_reset(next))
+    }
+
+    /// The episode a reset would start, worked out without touching the env: a vector env
+    /// prepares every member's reset before it applies any, so that one refusal moves nothing.
+    pub fn prepare_reset(&self, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
         let noise = options.pixel_noise.unwrap_or(self.spec.pixel_noise);
         if !(noise >= 0.0 && noise.is_finite()) {
             return Err(EnvError::BadOptions(
@@ -324,7 +337,12 @@ impl Env {
             (None, None) => ChaCha8Rng::from_os_rng(),
         };
         let episode = self.start(&mut rng, options, noise)?;
-        // Only a successful reset replaces the RNG and the episode.
+        Ok(PreparedReset { rng, episode })
+    }
+
+    /// Starts the prepared episode (which cannot fail): it replaces the RNG and the episode.
+    pub fn apply_reset(&mut self, next: PreparedReset) -> (Observation, Info) {
+        let PreparedReset { rng, episode } = next;
         self.rng = Some(rng);
         // On the arm the reset's info carries the arm's state too: every info has the same keys
         // and types, which gymnasium's vector envs need.
@@ -335,7 +353,7 @@ impl Env {
         let info = self.info(&episode, None, false, arm);
         let obs = episode.last.clone();
         self.episode = Some(episode);
-        Ok((obs, info))
+        (obs, info)
     }
 
     fn start(&self, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) -> Result<Episode, EnvError> {
@@ -485,6 +503,11 @@ impl Env {
                 vec![v, v, v, w, w, w]
             }
         }
+    }
+
+    /// The hash of the episode's state that every info carries (None before the first reset).
+    pub fn state_hash(&self) -> Option<u64> {
+        self.episode.as_ref().map(state_hash)
     }
 
     /// `needs_reset` (never reset), `running`, or `done` (ended; reset to go on).

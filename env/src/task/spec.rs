@@ -166,6 +166,14 @@ impl EnvSpec {
 
     pub fn validate(&self) -> Result<(), SpecError> {
         let bad = |m: &str| Err(SpecError::Invalid(m.to_string()));
+        self.target.validate().map_err(SpecError::Invalid)?;
+        self.camera.validate().map_err(SpecError::Invalid)?;
+        if let Some(e) = &self.calibration_error {
+            let believed = self.camera.with_relative_errors(e);
+            believed
+                .validate()
+                .map_err(|e| SpecError::Invalid(format!("calibration_error: {e}")))?;
+        }
         if !(self.pixel_noise >= 0.0 && self.pixel_noise.is_finite()) {
             return bad("pixel_noise must be finite and non-negative");
         }

@@ -33,6 +33,8 @@ pub enum VectorError {
     },
     #[error("give seeds or seed, not both")]
     SeedsAndSeed,
+    #[error("seed {0}: member i gets seed + i, which passes 2^64 - 1 for {1} members")]
+    SeedRange(u64, usize),
     #[error("member {0} has never been reset; it must be in the mask")]
     NeverReset(usize),
     #[error("reset the vector env before stepping it")]
@@ -78,8 +80,18 @@ pub struct VectorEnv {
     failed: Vec<Option<EnvError>>,
 }
 
+/// The most members one vector env takes: each step's work, and each member's world (64 KiB
+/// for an arm), is bounded.
+pub const MAX_MEMBERS: usize = 1024;
+
 impl VectorEnv {
+    /// `n` members (1..=`MAX_MEMBERS`) of `spec`.
     pub fn new(spec: EnvSpec, n: usize, mode: Autoreset) -> Result<Self, EnvError> {
+        if !(1..=MAX_MEMBERS).contains(&n) {
+            return Err(EnvError::Spec(format!(
+                "a vector env has 1..={MAX_MEMBERS} members, not {n}"
+            )));
+        }
         let min_len = match spec.plant {
             PlantSpec::FreeCamera { .. } => 8,
             PlantSpec::Arm(_) => 1,
@@ -131,14 +143,16 @@ impl VectorEnv {
                 got: v.len(),
             }),
             (Some(v), None) => Ok(v.iter().map(|s| Some(*s)).collect()),
-            (None, Some(s)) => Ok((0..n as u64).map(|i| Some(s.wrapping_add(i))).collect()),
+            // gymnasium gives member i the seed seed + i; past u64 there is no such seed.
+            (None, Some(s)) if s.checked_add(n as u64 - 1).is_none() => Err(VectorError::SeedRange(s, n)),
+            (None, Some(s)) => Ok((0..n as u64).map(|i| Some(s + i)).collect()),
             (None, None) => Ok(vec![None; n]),
         }
     }
 
     /// gymnasium's vector reset: every member, or those the mask selects. Gives each member's
-    /// observation and, where it was reset, its info. A refusal comes from the first selected
-    /// member, before any member moved (they all get the same options).
+    /// observation and, where it was reset, its info. Every selected member's reset is worked
+    /// out before any is applied: a refusal (the first selected member's) moves none.
     pub fn reset(
         &mut self,
         seeds: &[Option<u64>],
@@ -159,23 +173,23 @@ impl VectorEnv {
         if let Some(i) = (0..n).find(|i| !mask[*i] && self.envs[*i].last_observation().is_none()) {
             return Err(VectorError::NeverReset(i));
         }
-        let mut fresh = Vec::with_capacity(n);
+        let mut prepared = Vec::with_capacity(n);
         for i in 0..n {
-            fresh.push(if mask[i] {
-                Some(
+            prepared.push(match mask[i] {
+                true => Some(
                     self.envs[i]
-                        .reset(seeds[i], options)
+                        .prepare_reset(seeds[i], options)
                         .map_err(|e| VectorError::Member(i, e))?,
-                )
-            } else {
-                None
+                ),
+                false => None,
             });
         }
-        Ok(fresh
+        Ok(prepared
             .into_iter()
             .enumerate()
-            .map(|(i, f)| match f {
-                Some((o, info)) => {
+            .map(|(i, p)| match p {
+                Some(p) => {
+                    let (o, info) = self.envs[i].apply_reset(p);
                     self.ended[i] = false;
                     (o.vector(), Some(info))
                 }
@@ -217,6 +231,29 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
+        if mode == Autoreset::NextStep && self.ended.contains(&true) {
+            // This step's autoresets, all worked out before any is applied: one that finds no
+            // initial pose refuses the step with nothing moved (and the next step tries it
+            // again; a vector reset with a seed gets the member out). On the calling thread: a
+            // reset takes as long as several steps, which the others would wait for anyway.
+            let mut next = Vec::new();
+            for (i, env) in self.envs.iter().enumerate().filter(|(i, _)| self.ended[*i]) {
+                let p = env.prepare_reset(None, &ResetOptions::default());
+                next.push((i, p.map_err(|e| VectorError::Member(i, e))?));
+            }
+            for (i, p) in next {
+                let (o, info) = self.envs[i].apply_reset(p);
+                self.last[i] = MemberStep {
+                    obs: o.vector(),
+                    reward: 0.0,
+                    terminated: false,
+                    truncated: false,
+                    info,
+                    final_obs: None,
+                    final_info: None,
+                };
+            }
+        }
         // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
         // member on one thread from step to step, its state in that core's cache (members
         // claimed one at a time measured slower: 1.51x the single env against 1.63x-1.73x,
@@ -230,7 +267,11 @@ impl VectorEnv {
         let ended = &self.ended;
         let run = |start: usize, (envs, outs, failed): Part<'_>| {
             for (j, ((env, out), failed)) in envs.iter_mut().zip(outs.iter_mut()).zip(failed.iter_mut()).enumerate() {
-                match step_member(env, &actions[start + j], mode, ended[start + j]) {
+                if mode == Autoreset::NextStep && ended[start + j] {
+                    // Reset above: its result is in place.
+                    continue;
+                }
+                match step_member(env, &actions[start + j], mode) {
                     // The result it replaces is dropped here, on the thread that made it.
                     Ok(m) => *out = m,
                     Err(e) => *failed = Some(e),
@@ -277,8 +318,10 @@ impl VectorEnv {
                 }
             });
         }
-        // Only an autoreset that finds no initial pose can fail here. A member that failed keeps
-        // its `ended`, so that the next step tries its reset again.
+        // Only a same_step reset that finds no initial pose can fail here, after every member
+        // stepped (which members end is only known then): the step is refused, that member's
+        // episode is over (a vector reset brings it back), and the other members' results of
+        // this step are not handed out.
         let mut refused = None;
         for (i, (failed, m)) in self.failed.iter_mut().zip(&self.last).enumerate() {
             match failed.take() {
@@ -331,20 +374,8 @@ impl MemberStep {
     }
 }
 
-/// Steps one member under the autoreset mode; `ended`: its episode ended at the previous step.
-fn step_member(env: &mut Env, action: &[f64], mode: Autoreset, ended: bool) -> Result<MemberStep, EnvError> {
-    if mode == Autoreset::NextStep && ended {
-        let (o, info) = env.reset(None, &ResetOptions::default())?;
-        return Ok(MemberStep {
-            obs: o.vector(),
-            reward: 0.0,
-            terminated: false,
-            truncated: false,
-            info,
-            final_obs: None,
-            final_info: None,
-        });
-    }
+/// Steps one member under the autoreset mode (next_step resets are done before the step).
+fn step_member(env: &mut Env, action: &[f64], mode: Autoreset) -> Result<MemberStep, EnvError> {
     let s = env.step(action)?;
     let mut m = MemberStep {
         obs: s.obs.vector(),

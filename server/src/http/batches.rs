@@ -16,7 +16,7 @@ use std::sync::Arc;
 use utoipa::ToSchema;
 
 /// The most envs one batch may hold (work per request is bounded).
-pub const MAX_BATCH: usize = 1024;
+pub const MAX_BATCH: usize = servoarena_env::task::MAX_MEMBERS;
 
 #[derive(Clone, Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -161,12 +161,17 @@ fn vector_error(e: VectorError) -> ApiError {
                 .expected(expected.to_string(), got.to_string())
         }
         VectorError::SeedsAndSeed => ApiError::unprocessable("bad_reset", m).field("seeds"),
+        VectorError::SeedRange(..) => ApiError::unprocessable("bad_reset", m).field("seed"),
         VectorError::NeverReset(_) => ApiError::unprocessable("bad_reset", m).field("mask"),
         VectorError::NotReset => ApiError::new(StatusCode::CONFLICT, "not_reset", m),
         VectorError::EpisodeOver(_) => ApiError::new(StatusCode::CONFLICT, "episode_over", m),
         VectorError::Member(i, e) => {
             let action = matches!(e, servoarena_env::task::EnvError::BadAction(_));
-            let err = ApiError::from(e);
+            // The member's own status and code, in a message that names the member.
+            let err = ApiError {
+                message: m,
+                ..ApiError::from(e)
+            };
             if action {
                 err.field(&format!("actions[{i}]"))
             } else {

@@ -6,11 +6,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._native import NativeEnv
+from ._native import NativeEnv, action_vector
 
 
 class _NativeBackend:
-    """The native env with the backends' calls: options as dicts, close a no-op."""
+    """The native env with the backends' calls: options as dicts."""
 
     def __init__(self, env_id, config):
         self.native = NativeEnv(env_id, json.dumps(config) if config else None)
@@ -30,7 +30,25 @@ class _NativeBackend:
         return json.loads(self.native.frame_json())
 
     def close(self):
-        pass
+        self.native.close()
+
+
+def check_seed(seed, members=1):
+    """``seed`` as both transports take it: None, or an int with ``seed + members - 1`` below
+    2**64 (a vector env's member i gets ``seed + i``)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"a seed is an int, got {type(seed).__name__}")
+    seed = int(seed)
+    if not 0 <= seed <= 2**64 - members:
+        raise ValueError(f"a seed is an int in [0, 2**64 - {members}], got {seed}")
+    return seed
+
+
+def closed():
+    """What a closed env answers, in-process (the native env) and remote alike."""
+    return RuntimeError("the env is closed")
 
 
 def observation_space(low, high):
@@ -70,6 +88,14 @@ class ServoArenaEnv(gymnasium.Env):
             from .http import HttpSession
 
             self._backend = HttpSession(url, env_id, config)
+        try:
+            self._setup(env_id, url, normalize_actions, render_mode, render_view)
+        except BaseException:
+            # Nothing is left behind: a remote env's session ends with the failed construction.
+            self._backend.close()
+            raise
+
+    def _setup(self, env_id, url, normalize_actions, render_mode, render_view):
         self.env_id, self.url = env_id, url
         self.spec_hash = self._backend.spec_hash()
         # The env spec as JSON (the registered one with ``config`` applied).
@@ -98,21 +124,30 @@ class ServoArenaEnv(gymnasium.Env):
         return self._backend.native
 
     def physical_action(self, action):
-        """The action in physical units (m/s, rad/s) that ``step`` sends for ``action``."""
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        return a * self._bounds if self.normalize_actions else a
+        """The action in physical units (m/s, rad/s) that ``step`` sends for ``action``, read as
+        the native env reads it (the remote env sends this, so both refuse the same actions)."""
+        scale = self._bounds.tolist() if self.normalize_actions else None
+        return np.array(action_vector(action, scale), dtype=np.float64)
 
     def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
+        """gymnasium's reset; a refused one changes nothing, ``np_random`` included."""
+        seed = check_seed(seed)
+        if self._closed:
+            raise closed()
         obs, info = self._backend.reset(seed, options)
+        super().reset(seed=seed)
         self._episodes += 1
         return obs, info
 
     def step(self, action):
         """The server's step (in-process, ``__init__`` binds the native step instead)."""
+        if self._closed:
+            raise closed()
         return self._backend.step(self.physical_action(action))
 
     def render(self):
+        if self._closed:
+            raise closed()
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
             return None

@@ -3,6 +3,7 @@ backends (a session, a batch) that give the envs the same calls as the native on
 
 import http.client
 import json
+import threading
 import urllib.parse
 
 import numpy as np
@@ -28,7 +29,9 @@ class RemoteStateError(RemoteError, RuntimeError):
 
 
 class Client:
-    """JSON over one persistent HTTP/1.1 connection; reconnects once if the server closed it."""
+    """JSON over one persistent HTTP/1.1 connection; reconnects once if the server closed it.
+    One call at a time: a call from a second thread while one is in flight is refused, as the
+    in-process env refuses it, rather than interleaved on the connection."""
 
     def __init__(self, url, timeout=30.0, token=None):
         parts = urllib.parse.urlsplit(url if "//" in url else f"http://{url}")
@@ -39,6 +42,7 @@ class Client:
         self.timeout = timeout
         self._auth = {"Authorization": f"Bearer {token}"} if token else {}
         self._conn = None
+        self._busy = threading.Lock()
 
     def _connection(self):
         if self._conn is None:
@@ -47,21 +51,15 @@ class Client:
 
     def request(self, method, path, body=None):
         """The decoded JSON answer (None for 204); a RemoteError for any 4xx or 5xx."""
-        data = None if body is None else json.dumps(body).encode()
+        data = None if body is None else json.dumps(body, allow_nan=False).encode()
         headers = {"Content-Type": "application/json"} if data is not None else {}
         headers.update(self._auth)
-        for attempt in (0, 1):
-            conn = self._connection()
-            try:
-                conn.request(method, self.prefix + path, body=data, headers=headers)
-                resp = conn.getresponse()
-                raw = resp.read()
-                break
-            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
-                # An idle keep-alive connection the server closed: once more on a new one.
-                self.close()
-                if attempt:
-                    raise
+        if not self._busy.acquire(blocking=False):
+            raise RuntimeError("the env is in use by another thread")
+        try:
+            resp, raw = self._exchange(method, path, data, headers)
+        finally:
+            self._busy.release()
         if resp.status == 204:
             return None
         payload = json.loads(raw) if raw else {}
@@ -69,6 +67,24 @@ class Client:
             kind = RemoteStateError if resp.status in (409, 410, 429) or resp.status >= 500 else RemoteValueError
             raise kind(resp.status, payload if isinstance(payload, dict) else {"message": str(payload)})
         return payload
+
+    def _exchange(self, method, path, data, headers):
+        for attempt in (0, 1):
+            conn = self._connection()
+            try:
+                conn.request(method, self.prefix + path, body=data, headers=headers)
+                resp = conn.getresponse()
+                return resp, resp.read()
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
+                # An idle keep-alive connection the server closed: once more on a new one.
+                self.close()
+                if attempt:
+                    raise
+            except BaseException:
+                # A timeout or an interrupt mid-call leaves the connection with a request
+                # unanswered: the next call starts on a new one.
+                self.close()
+                raise
 
     def close(self):
         if self._conn is not None:

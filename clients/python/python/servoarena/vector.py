@@ -8,8 +8,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from ._native import NativeVectorEnv
-from .env import action_space, observation_space
+from ._native import MAX_MEMBERS, NativeVectorEnv, action_rows
+from .env import action_space, check_seed, closed, observation_space
 
 _MODES = {
     "next_step": AutoresetMode.NEXT_STEP,
@@ -30,7 +30,7 @@ class _NativeBackend:
         return self.native.reset(seeds, seed, json.dumps(options) if options else None, mask)
 
     def close(self):
-        pass
+        self.native.close()
 
 
 class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
@@ -61,12 +61,25 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
             mode = str(autoreset_mode)
         if mode not in _MODES:
             raise ValueError(f"autoreset_mode must be one of {sorted(_MODES)}, got {autoreset_mode!r}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs is an int, got {type(num_envs).__name__}")
+        if not 1 <= num_envs <= MAX_MEMBERS:
+            raise ValueError(f"num_envs must be in 1..={MAX_MEMBERS}, got {num_envs}")
+        num_envs = int(num_envs)
         if url is None:
             self._backend = _NativeBackend(env_id, num_envs, mode, config)
         else:
             from .http import HttpBatch
 
             self._backend = HttpBatch(url, env_id, num_envs, mode, config)
+        try:
+            self._setup(env_id, num_envs, mode, url, normalize_actions, keep_warm)
+        except BaseException:
+            # Nothing is left behind: a remote batch ends with the failed construction.
+            self._backend.close()
+            raise
+
+    def _setup(self, env_id, num_envs, mode, url, normalize_actions, keep_warm):
         low, high = self._backend.observation_bounds()
         bounds, self.spec_hash = self._backend.action_bounds(), self._backend.spec_hash()
         self.env_id, self.url, self.num_envs = env_id, url, num_envs
@@ -99,26 +112,35 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     def reset(self, *, seed=None, options=None):
         """``seed``: an int (member i gets seed + i) or a list of one int per member; without one
         each member continues its RNG. ``options["reset_mask"]`` resets only the selected members."""
+        if self._closed:
+            raise closed()
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is not None:
-            mask = [bool(m) for m in np.asarray(mask).reshape(-1)]
+            # As gymnasium's own vector envs take it: a bool array, one per member.
+            m = np.asarray(mask)
+            if m.dtype != np.bool_ or m.shape != (self.num_envs,):
+                raise ValueError(f"reset_mask is a bool array of shape ({self.num_envs},), got {m.dtype} {m.shape}")
+            mask = m.tolist()
         seeds, one = None, None
         if isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != self.num_envs or any(s is None for s in seed):
+            if len(seed) != self.num_envs:
                 raise ValueError(f"a seed list needs {self.num_envs} integers")
-            seeds = [int(s) for s in seed]
-        elif seed is not None:
-            one = int(seed)
-            super().reset(seed=one)
+            seeds = [check_seed(s) for s in seed]
+            if any(s is None for s in seeds):
+                raise ValueError(f"a seed list needs {self.num_envs} integers")
+        else:
+            one = check_seed(seed, self.num_envs)
         obs, infos = self._backend.reset(seeds, one, options, mask)
+        if one is not None:
+            super().reset(seed=one)
         return obs, self._infos(infos)
 
     def step(self, actions):
         """The server's batch step (in-process, ``__init__`` binds the native step instead)."""
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        if self.normalize_actions:
-            a = a * self._bounds
+        if self._closed:
+            raise closed()
+        a = action_rows(actions, self._bounds.tolist() if self.normalize_actions else None)
         obs, rewards, terminated, truncated, infos = self._backend.step(a)
         return (
             obs,

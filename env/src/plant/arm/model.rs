@@ -87,6 +87,7 @@ impl ArmModel {
                 }
             }
         }
+        is_a_tree(&parsed)?;
         let (robot, urdf) =
             UrdfRobot::from_str(text, options, std::path::Path::new(".")).map_err(|e| ArmError::Urdf(e.to_string()))?;
         let ee_urdf = urdf
@@ -158,6 +159,40 @@ impl ArmModel {
     pub fn dof(&self) -> usize {
         self.chain.len()
     }
+}
+
+/// A URDF's joints must form a tree: each link the child of one joint at most, and no chain
+/// of parents that comes back on itself. rapier3d-urdf panics on a link with two parents, and
+/// walks a loop without end (or until memory runs out).
+fn is_a_tree(urdf: &urdf_rs::Robot) -> Result<(), ArmError> {
+    fn parents<'a>(urdf: &'a urdf_rs::Robot, link: &'a str) -> impl Iterator<Item = &'a urdf_rs::Joint> {
+        urdf.joints.iter().filter(move |j| j.child.link == link)
+    }
+    let parent_joint = |link| parents(urdf, link);
+    for link in &urdf.links {
+        if let [first, second, ..] = parent_joint(&link.name).collect::<Vec<_>>()[..] {
+            return Err(ArmError::Urdf(format!(
+                "link {:?} is the child of two joints ({:?} and {:?})",
+                link.name, first.name, second.name
+            )));
+        }
+        // With one parent per link, a walk up that takes more steps than there are joints
+        // has gone round a loop.
+        let mut at = link.name.as_str();
+        for _ in 0..=urdf.joints.len() {
+            match parent_joint(at).next() {
+                Some(j) => at = &j.parent.link,
+                None => break,
+            }
+        }
+        if parent_joint(at).next().is_some() {
+            return Err(ArmError::Urdf(format!(
+                "the joints form a loop through link {:?}",
+                link.name
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn urdf_pose(p: &urdf_rs::Pose) -> Pose {
