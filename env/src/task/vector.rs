@@ -2,7 +2,7 @@
 //! implementation behind the server's /v1/batches and Python's in-process vector env.
 
 use super::crew;
-use super::episode::{Env, EnvError, Info, ResetOptions};
+use super::episode::{Env, EnvError, Info, PreparedReset, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -231,29 +231,6 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
-        if mode == Autoreset::NextStep && self.ended.contains(&true) {
-            // This step's autoresets, all worked out before any is applied: one that finds no
-            // initial pose refuses the step with nothing moved (and the next step tries it
-            // again; a vector reset with a seed gets the member out). On the calling thread: a
-            // reset takes as long as several steps, which the others would wait for anyway.
-            let mut next = Vec::new();
-            for (i, env) in self.envs.iter().enumerate().filter(|(i, _)| self.ended[*i]) {
-                let p = env.prepare_reset(None, &ResetOptions::default());
-                next.push((i, p.map_err(|e| VectorError::Member(i, e))?));
-            }
-            for (i, p) in next {
-                let (o, info) = self.envs[i].apply_reset(p);
-                self.last[i] = MemberStep {
-                    obs: o.vector(),
-                    reward: 0.0,
-                    terminated: false,
-                    truncated: false,
-                    info,
-                    final_obs: None,
-                    final_info: None,
-                };
-            }
-        }
         // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
         // member on one thread from step to step, its state in that core's cache (members
         // claimed one at a time measured slower: 1.51x the single env against 1.63x-1.73x,
@@ -264,11 +241,21 @@ impl VectorEnv {
             rayon::current_num_threads()
         };
         let chunk = self.min_len.max(n.div_ceil(threads));
+        if mode == Autoreset::NextStep && self.ended.contains(&true) {
+            self.autoreset(chunk)?;
+        }
         let ended = &self.ended;
-        let run = |start: usize, (envs, outs, failed): Part<'_>| {
+        let parts = self
+            .envs
+            .chunks_mut(chunk)
+            .zip(self.last.chunks_mut(chunk))
+            .zip(self.failed.chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, ((envs, outs), failed))| (k * chunk, envs, outs, failed));
+        let work = |(start, envs, outs, failed): Part<'_>| {
             for (j, ((env, out), failed)) in envs.iter_mut().zip(outs.iter_mut()).zip(failed.iter_mut()).enumerate() {
                 if mode == Autoreset::NextStep && ended[start + j] {
-                    // Reset above: its result is in place.
+                    // Reset by `autoreset`: its result is in place.
                     continue;
                 }
                 match step_member(env, &actions[start + j], mode) {
@@ -278,46 +265,7 @@ impl VectorEnv {
                 }
             }
         };
-        let parts = self
-            .envs
-            .chunks_mut(chunk)
-            .zip(self.last.chunks_mut(chunk))
-            .zip(self.failed.chunks_mut(chunk))
-            .map(|((envs, outs), failed)| (envs, outs, failed))
-            .enumerate();
-        if self.keep_warm {
-            let parts: Vec<_> = parts.map(Mutex::new).collect();
-            let job = |k: usize| {
-                let mut part = parts[k].lock().unwrap_or_else(PoisonError::into_inner);
-                let (i, (envs, outs, failed)) = &mut *part;
-                run(*i * chunk, (envs, outs, failed));
-            };
-            crew::run(parts.len(), &job, meanwhile);
-        } else {
-            let mut parts = parts;
-            let first = parts.next();
-            let pending = AtomicUsize::new(n.div_ceil(chunk) - 1);
-            rayon::in_place_scope(|scope| {
-                for (i, part) in parts {
-                    let pending = &pending;
-                    scope.spawn(move |_| {
-                        // Counted down even if the step panics, so that the wait below ends
-                        // and the scope passes the panic on.
-                        let _done = Done(pending);
-                        run(i * chunk, part);
-                    });
-                }
-                meanwhile();
-                if let Some((i, part)) = first {
-                    run(i * chunk, part);
-                }
-                // The other chunks take about as long as this one: spin rather than sleep on
-                // the scope's condvar, so that leaving the scope does not wait for a wake-up.
-                while pending.load(Ordering::Acquire) > 0 {
-                    std::hint::spin_loop();
-                }
-            });
-        }
+        in_parallel(self.keep_warm, parts, &work, meanwhile);
         // Only a same_step reset that finds no initial pose can fail here, after every member
         // stepped (which members end is only known then): the step is refused, that member's
         // episode is over (a vector reset brings it back), and the other members' results of
@@ -336,6 +284,92 @@ impl VectorEnv {
             None => Ok(&self.last),
         }
     }
+
+    /// `next_step`'s autoresets of the members that ended at the last step: all worked out (on
+    /// the threads that step those members) before any is applied, so that one that finds no
+    /// initial pose refuses the step with nothing moved; the next step tries it again, and a
+    /// vector reset with a seed gets the member out. Each reset's result is its member's result
+    /// of this step.
+    fn autoreset(&mut self, chunk: usize) -> Result<(), VectorError> {
+        let mut next: Vec<Option<Result<PreparedReset, EnvError>>> = self.envs.iter().map(|_| None).collect();
+        let parts = self
+            .envs
+            .chunks_mut(chunk)
+            .zip(self.ended.chunks(chunk))
+            .zip(next.chunks_mut(chunk))
+            .map(|((envs, ended), next)| (envs, ended, next));
+        let work = |(envs, ended, next): (&mut [Env], &[bool], &mut [Option<Result<PreparedReset, EnvError>>])| {
+            for ((env, ended), next) in envs.iter().zip(ended).zip(next) {
+                if *ended {
+                    *next = Some(env.prepare_reset(None, &ResetOptions::default()));
+                }
+            }
+        };
+        in_parallel(self.keep_warm, parts, &work, || {});
+        let mut ready = Vec::new();
+        for (i, p) in next.into_iter().enumerate() {
+            if let Some(p) = p {
+                ready.push((i, p.map_err(|e| VectorError::Member(i, e))?));
+            }
+        }
+        for (i, p) in ready {
+            let (o, info) = self.envs[i].apply_reset(p);
+            self.last[i] = MemberStep {
+                obs: o.vector(),
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+                info,
+                final_obs: None,
+                final_info: None,
+            };
+        }
+        Ok(())
+    }
+}
+
+/// Runs `work` on every part at the same time: part 0 on the calling thread, after `meanwhile`;
+/// the others on the warm crew (`keep_warm`) or on rayon's pool.
+fn in_parallel<P: Send>(
+    keep_warm: bool,
+    parts: impl ExactSizeIterator<Item = P>,
+    work: &(impl Fn(P) + Sync),
+    meanwhile: impl FnOnce(),
+) {
+    if keep_warm {
+        let parts: Vec<_> = parts.map(|p| Mutex::new(Some(p))).collect();
+        let job = |k: usize| {
+            let part = parts[k].lock().unwrap_or_else(PoisonError::into_inner).take();
+            if let Some(p) = part {
+                work(p);
+            }
+        };
+        crew::run(parts.len(), &job, meanwhile);
+        return;
+    }
+    let mut parts = parts;
+    let first = parts.next();
+    let pending = AtomicUsize::new(parts.len());
+    rayon::in_place_scope(|scope| {
+        for part in parts {
+            let pending = &pending;
+            scope.spawn(move |_| {
+                // Counted down even if the work panics, so that the wait below ends and the
+                // scope passes the panic on.
+                let _done = Done(pending);
+                work(part);
+            });
+        }
+        meanwhile();
+        if let Some(p) = first {
+            work(p);
+        }
+        // The other parts take about as long as this one: spin rather than sleep on the
+        // scope's condvar, so that leaving the scope does not wait for a wake-up.
+        while pending.load(Ordering::Acquire) > 0 {
+            std::hint::spin_loop();
+        }
+    });
 }
 
 /// Counts a chunk as finished when dropped.
@@ -347,8 +381,9 @@ impl Drop for Done<'_> {
     }
 }
 
-/// One thread's share of a step: its members, their results, their refusals.
-type Part<'a> = (&'a mut [Env], &'a mut [MemberStep], &'a mut [Option<EnvError>]);
+/// One thread's share of a step: the index of its first member, its members, their results,
+/// their refusals.
+type Part<'a> = (usize, &'a mut [Env], &'a mut [MemberStep], &'a mut [Option<EnvError>]);
 
 impl MemberStep {
     /// What `last` holds before a member's first step; never lent out.
