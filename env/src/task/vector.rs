@@ -291,14 +291,14 @@ impl VectorEnv {
     /// vector reset with a seed gets the member out. Each reset's result is its member's result
     /// of this step.
     fn autoreset(&mut self, chunk: usize) -> Result<(), VectorError> {
-        let mut next: Vec<Option<Result<PreparedReset, EnvError>>> = self.envs.iter().map(|_| None).collect();
+        let mut next: Vec<Option<Prepared>> = self.envs.iter().map(|_| None).collect();
         let parts = self
             .envs
             .chunks_mut(chunk)
             .zip(self.ended.chunks(chunk))
             .zip(next.chunks_mut(chunk))
             .map(|((envs, ended), next)| (envs, ended, next));
-        let work = |(envs, ended, next): (&mut [Env], &[bool], &mut [Option<Result<PreparedReset, EnvError>>])| {
+        let work = |(envs, ended, next): (&mut [Env], &[bool], &mut [Option<Prepared>])| {
             for ((env, ended), next) in envs.iter().zip(ended).zip(next) {
                 if *ended {
                     *next = Some(env.prepare_reset(None, &ResetOptions::default()));
@@ -380,6 +380,9 @@ impl Drop for Done<'_> {
         self.0.fetch_sub(1, Ordering::Release);
     }
 }
+
+/// A member's autoreset, worked out (or refused).
+type Prepared = Result<PreparedReset, EnvError>;
 
 /// One thread's share of a step: the index of its first member, its members, their results,
 /// their refusals.
