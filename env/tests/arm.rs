@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector, Matrix4, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servoarena_env::geometry::{Pose, log_twist};
-use servoarena_env::plant::arm::{ArmError, TaskJacobian, UR5E_HOME, UrdfSource};
+use servoarena_env::plant::arm::{ArmError, TaskJacobian, UR5E_HOME, UR5E_URDF, UrdfSource};
 use servoarena_env::plant::{Arm, ArmCommand, ArmConfig, ArmModel, Dynamics};
 use std::sync::Arc;
 
@@ -426,6 +426,31 @@ fn bad_urdfs_are_errors_not_panics() {
             "tip",
         ),
         (
+            "a negative cylinder",
+            UrdfSource::Text(UR5E_URDF.replacen("length=\"", "length=\"-", 1)),
+            "tool0",
+        ),
+        (
+            "a NaN mass",
+            UrdfSource::Text(TWO_LINK.replacen("<mass value=\"1\"/>", "<mass value=\"NaN\"/>", 1)),
+            "tip",
+        ),
+        (
+            "a zero box",
+            UrdfSource::Text(TWO_LINK.replace("size=\"0.5 0.05 0.05\"", "size=\"0.5 0 0.05\"")),
+            "tip",
+        ),
+        (
+            "a NaN joint origin",
+            UrdfSource::Text(TWO_LINK.replace("<origin xyz=\"0.5 0 0\"/>", "<origin xyz=\"NaN 0 0\"/>")),
+            "tip",
+        ),
+        (
+            "a zero axis",
+            UrdfSource::Text(TWO_LINK.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1)),
+            "tip",
+        ),
+        (
             "a link with two parents",
             UrdfSource::Text(TWO_LINK.replace(
                 LAST_JOINT,
@@ -439,7 +464,30 @@ fn bad_urdfs_are_errors_not_panics() {
         eprintln!("{what}: {:?}", r.as_ref().err());
         assert!(r.is_err(), "{what}: {:?}", r.map(|m| m.names));
     }
+    // A step's work grows with the joints the camera rides on: at most 12.
+    let mass =
+        r#"<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>"#;
+    let links: String = (0..=13)
+        .map(|k| format!(r#"<link name="l{k}">{mass}</link>"#))
+        .collect();
+    let joints: String = (0..13)
+        .map(|k| joint(&format!("j{k}"), "revolute", &format!("l{k}"), &format!("l{}", k + 1)))
+        .collect();
+    let long = UrdfSource::Text(format!(r#"<robot name="long">{links}{joints}</robot>"#));
+    let r = ArmModel::load(&long, "l13");
+    assert!(matches!(r, Err(ArmError::Invalid(_))), "{:?}", r.map(|m| m.names));
     let model = model();
+    // Nor may one control period ask for more than 1000 solver passes.
+    let heavy = ArmConfig {
+        dynamics: Dynamics::Dynamic,
+        physics_dt: 0.04 / 1000.0,
+        solver_iterations: 50,
+        ..ArmConfig::default()
+    };
+    assert!(matches!(
+        Arm::new(model.clone(), heavy, &[], &UR5E_HOME),
+        Err(ArmError::Invalid(_))
+    ));
     let bad = ArmConfig {
         control_period: -1.0,
         ..ArmConfig::default()

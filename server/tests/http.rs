@@ -229,6 +229,59 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
     );
     assert_eq!(error(c.get("/v1/nothing")).0, 404);
     assert_eq!(error(c.delete("/v1/info")).0, 405);
+    // Ids that are no id at all, and a repeated query parameter: JSON errors too.
+    assert_eq!(error(c.get("/v1/sessions/%FF")), (404, "bad_path".into()));
+    assert_eq!(error(c.get(&format!("/v1/sessions/+{}", "0".repeat(31)))).0, 404);
+    assert_eq!(
+        error(c.get("/v1/leaderboard?env_id=a&env_id=b")),
+        (422, "invalid_query".into())
+    );
+    // A batch's id on a session's route deletes nothing and reads nothing.
+    let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
+    assert_eq!(status, 201, "{b}");
+    let bid = b["batch_id"].as_str().unwrap();
+    assert_eq!(
+        error(c.delete(&format!("/v1/sessions/{bid}"))),
+        (404, "unknown_session".into())
+    );
+    assert_eq!(
+        error(c.get(&format!("/v1/sessions/{bid}"))),
+        (404, "unknown_session".into())
+    );
+    assert_eq!(
+        error(c.delete(&format!("/v1/batches/{sid}"))),
+        (404, "unknown_batch".into())
+    );
+    assert_eq!(
+        c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 0 })).0,
+        200
+    );
+    assert_eq!(c.delete(&format!("/v1/batches/{bid}")).0, 204);
+    // Configs that would panic in the physics or give NaN observations: 422, and no session.
+    let mut cylinder = make_spec("ThreePoints-Arm-v1").unwrap();
+    let servoarena_env::task::PlantSpec::Arm(arm) = &mut cylinder.plant else {
+        unreachable!("an arm env")
+    };
+    let urdf = servoarena_env::plant::arm::UR5E_URDF.replacen("length=\"", "length=\"-", 1);
+    arm.urdf = servoarena_env::plant::arm::UrdfSource::Text(urdf);
+    let plant = serde_json::to_value(&cylinder.plant).unwrap();
+    let before = c.get("/v1/info").1["sessions"].clone();
+    for (what, config) in [
+        ("negative cylinder", json!({ "plant": plant })),
+        ("huge noise", json!({ "pixel_noise": 1e200 })),
+        (
+            "zero focal",
+            json!({ "camera": { "px": 0, "py": 600, "u0": 320, "v0": 240 } }),
+        ),
+    ] {
+        let body = json!({ "env_id": "ThreePoints-Arm-v1", "config": config });
+        assert_eq!(error(c.post("/v1/sessions", &body)).0, 422, "{what}");
+    }
+    assert_eq!(c.get("/v1/info").1["sessions"], before);
+    assert_eq!(
+        error(c.post(&reset, &json!({ "options": { "pixel_noise": 1e300 } }))).0,
+        422
+    );
     // None of it touched the episode: the next step is the one the in-process env takes.
     let v = [0.01, 0.0, -0.02, 0.0, 0.03, 0.0];
     let s = env.step(&v).unwrap();
@@ -259,6 +312,28 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
         &json!({ "action": [9, 0, 0, 0, 0, 0] }),
     );
     assert_eq!(error(refused), (422, "bad_action".into()));
+}
+
+/// The sessions hold at most 8,192 envs together, a batch's members counted one by one: the
+/// session cap alone would let 1,024 batches of 1,024 arms take ~60 GiB.
+#[test]
+fn batches_count_their_members_against_the_servers_envs() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let batch = json!({ "env_id": "Sphere-FreeCamera-v1", "n": 1024 });
+    let mut ids = Vec::new();
+    for _ in 0..8 {
+        let (status, b) = c.post("/v1/batches", &batch);
+        assert_eq!(status, 201, "{b}");
+        ids.push(b["batch_id"].as_str().unwrap().to_string());
+    }
+    assert_eq!(error(c.post("/v1/batches", &batch)), (429, "too_many_envs".into()));
+    assert_eq!(
+        error(c.post("/v1/sessions", &json!({ "env_id": "Sphere-FreeCamera-v1" }))).0,
+        429
+    );
+    assert_eq!(c.delete(&format!("/v1/batches/{}", ids[0])).0, 204);
+    c.session("Sphere-FreeCamera-v1");
 }
 
 #[test]

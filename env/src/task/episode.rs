@@ -10,7 +10,7 @@
 //! still succeed.
 
 use super::reward::reward;
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, OutOfBounds, PlantSpec, SpecError};
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, Fnv1a, MAX_PIXEL_NOISE, OutOfBounds, PlantSpec, SpecError};
 use crate::camera::{Camera, View};
 use crate::features::{Estimates, Feature, MIN_Z, Ranges};
 use crate::geometry::{Pose, PoseVector, rotation_from_theta_u};
@@ -315,10 +315,8 @@ impl Env {
     /// prepares every member's reset before it applies any, so that one refusal moves nothing.
     pub fn prepare_reset(&self, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
         let noise = options.pixel_noise.unwrap_or(self.spec.pixel_noise);
-        if !(noise >= 0.0 && noise.is_finite()) {
-            return Err(EnvError::BadOptions(
-                "pixel_noise must be finite and non-negative".into(),
-            ));
+        if !(0.0..=MAX_PIXEL_NOISE).contains(&noise) {
+            return Err(EnvError::BadOptions("pixel_noise must be in [0, 100] px".into()));
         }
         if options.q.is_some() && self.arm_model.is_none() {
             return Err(EnvError::BadOptions("q applies to an arm".into()));

@@ -157,6 +157,10 @@ pub enum SpecError {
     Parse(#[from] serde_json::Error),
 }
 
+/// The largest pixel noise (std, px): already far past any image's size, and small enough that
+/// squaring it stays finite (1e155 px once made every observation NaN).
+pub const MAX_PIXEL_NOISE: f64 = 100.0;
+
 impl EnvSpec {
     pub fn from_json(text: &str) -> Result<Self, SpecError> {
         let s: Self = serde_json::from_str(text)?;
@@ -174,8 +178,8 @@ impl EnvSpec {
                 .validate()
                 .map_err(|e| SpecError::Invalid(format!("calibration_error: {e}")))?;
         }
-        if !(self.pixel_noise >= 0.0 && self.pixel_noise.is_finite()) {
-            return bad("pixel_noise must be finite and non-negative");
+        if !(0.0..=MAX_PIXEL_NOISE).contains(&self.pixel_noise) {
+            return bad("pixel_noise must be in [0, 100] px");
         }
         if !(self.threshold > 0.0 && self.threshold.is_finite()) {
             return bad("threshold must be positive");

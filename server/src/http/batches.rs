@@ -2,12 +2,12 @@
 //! gymnasium's vector-env autoreset modes. A batch lives in the session store (same TTL and cap).
 
 use super::AppState;
-use super::error::{ApiError, JsonBody};
+use super::error::{ApiError, JsonBody, PathParam};
 use super::routes::{blocking, spec_with};
 use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -184,8 +184,8 @@ fn vector_error(e: VectorError) -> ApiError {
 /// Ends a batch (idempotent).
 #[utoipa::path(delete, path = "/v1/batches/{batch_id}", params(("batch_id" = String, Path)),
     responses((status = 204), (status = 404, body = ApiError)))]
-pub async fn delete_batch(State(s): Shared, Path(batch_id): Path<String>) -> Result<StatusCode, ApiError> {
-    s.sessions.remove(parse_id(&batch_id)?)?;
+pub async fn delete_batch(State(s): Shared, PathParam(batch_id): PathParam<String>) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&batch_id)?, Kind::Batch)?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -195,7 +195,7 @@ pub async fn delete_batch(State(s): Shared, Path(batch_id): Path<String>) -> Res
         (status = 422, body = ApiError)))]
 pub async fn reset_batch(
     State(s): Shared,
-    Path(batch_id): Path<String>,
+    PathParam(batch_id): PathParam<String>,
     JsonBody(req): JsonBody<BatchReset>,
 ) -> Result<Json<BatchResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;
@@ -219,7 +219,7 @@ pub async fn reset_batch(
         (status = 410, body = ApiError), (status = 422, body = ApiError)))]
 pub async fn step_batch(
     State(s): Shared,
-    Path(batch_id): Path<String>,
+    PathParam(batch_id): PathParam<String>,
     JsonBody(req): JsonBody<BatchStep>,
 ) -> Result<Json<BatchStepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&batch_id)?)?;

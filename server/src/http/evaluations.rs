@@ -4,12 +4,12 @@
 //! Results cannot be posted: there is no route that takes them.
 
 use super::AppState;
-use super::error::{ApiError, JsonBody};
+use super::error::{ApiError, JsonBody, PathParam};
 use super::routes::{blocking, spec_with};
 use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
 use serde::{Deserialize, Serialize};
 use servoarena_env::eval::{Aggregate, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind};
@@ -168,7 +168,7 @@ pub async fn create_evaluation(
         );
     }
     let name = req.controller_name.trim().to_string();
-    if name.is_empty() || name.len() > 80 {
+    if name.is_empty() || name.chars().count() > 80 {
         return Err(
             ApiError::unprocessable("bad_controller_name", "controller_name must be 1 to 80 characters")
                 .field("controller_name"),
@@ -216,7 +216,7 @@ pub async fn create_evaluation(
     responses((status = 200, body = EvaluationStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
 pub async fn evaluation(
     State(s): Shared,
-    Path(evaluation_id): Path<String>,
+    PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationStatus>, ApiError> {
     let id = parse_id(&evaluation_id)?;
     let session = s.sessions.get(id)?;
@@ -252,8 +252,11 @@ pub async fn evaluation(
 /// Abandons an evaluation: nothing is stored. Deleting it again is not an error.
 #[utoipa::path(delete, path = "/v1/evaluations/{evaluation_id}", params(("evaluation_id" = String, Path)),
     responses((status = 204), (status = 404, body = ApiError)))]
-pub async fn delete_evaluation(State(s): Shared, Path(evaluation_id): Path<String>) -> Result<StatusCode, ApiError> {
-    s.sessions.remove(parse_id(&evaluation_id)?)?;
+pub async fn delete_evaluation(
+    State(s): Shared,
+    PathParam(evaluation_id): PathParam<String>,
+) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&evaluation_id)?, Kind::Evaluation)?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -263,7 +266,7 @@ pub async fn delete_evaluation(State(s): Shared, Path(evaluation_id): Path<Strin
         (status = 410, body = ApiError)))]
 pub async fn reset_evaluation(
     State(s): Shared,
-    Path(evaluation_id): Path<String>,
+    PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationReset>, ApiError> {
     let session = s.sessions.get(parse_id(&evaluation_id)?)?;
     blocking(move || {
@@ -288,7 +291,7 @@ pub async fn reset_evaluation(
         (status = 410, body = ApiError), (status = 422, body = ApiError), (status = 503, body = ApiError)))]
 pub async fn step_evaluation(
     State(s): Shared,
-    Path(evaluation_id): Path<String>,
+    PathParam(evaluation_id): PathParam<String>,
     JsonBody(req): JsonBody<EvaluationStepRequest>,
 ) -> Result<Json<EvaluationStep>, ApiError> {
     let session = s.sessions.get(parse_id(&evaluation_id)?)?;

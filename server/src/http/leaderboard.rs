@@ -2,12 +2,12 @@
 //! replayed for its plots (the run page of the web page at /).
 
 use super::AppState;
-use super::error::ApiError;
+use super::error::{ApiError, PathParam, QueryParams};
 use super::evaluations::store_error;
 use super::routes::blocking;
 use crate::db::{EpisodeRow, RunRow};
 use axum::Json;
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -50,7 +50,10 @@ pub struct EpisodeReplay {
 /// Complete runs (no partial run is ever listed).
 #[utoipa::path(get, path = "/v1/leaderboard", params(LeaderboardQuery),
     responses((status = 200, body = Leaderboard), (status = 404, body = ApiError)))]
-pub async fn leaderboard(State(s): Shared, Query(q): Query<LeaderboardQuery>) -> Result<Json<Leaderboard>, ApiError> {
+pub async fn leaderboard(
+    State(s): Shared,
+    QueryParams(q): QueryParams<LeaderboardQuery>,
+) -> Result<Json<Leaderboard>, ApiError> {
     if let Some(id) = &q.env_id
         && !s.envs.iter().any(|e| &e.id == id)
     {
@@ -84,7 +87,7 @@ fn episode_index(run: i64, text: &str) -> Result<usize, ApiError> {
 /// public suite).
 #[utoipa::path(get, path = "/v1/runs/{run_id}", params(("run_id" = i64, Path)),
     responses((status = 200, body = RunDetail), (status = 404, body = ApiError)))]
-pub async fn run(State(s): Shared, Path(run): Path<String>) -> Result<Json<RunDetail>, ApiError> {
+pub async fn run(State(s): Shared, PathParam(run): PathParam<String>) -> Result<Json<RunDetail>, ApiError> {
     let run_id = run_id(&run)?;
     blocking(move || {
         let (run, controller_config, episodes) = s
@@ -150,7 +153,7 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
     responses((status = 200, body = EpisodeReplay), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn episode(
     State(s): Shared,
-    Path((run, episode)): Path<(String, String)>,
+    PathParam((run, episode)): PathParam<(String, String)>,
 ) -> Result<Json<EpisodeReplay>, ApiError> {
     let run_id = run_id(&run)?;
     let episode = episode_index(run_id, &episode)?;
@@ -164,7 +167,7 @@ pub async fn episode(
     responses((status = 200, content_type = "image/png"), (status = 403, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn figure(
     State(s): Shared,
-    Path((run, episode, figure)): Path<(String, String, String)>,
+    PathParam((run, episode, figure)): PathParam<(String, String, String)>,
 ) -> Result<Response, ApiError> {
     let run_id = run_id(&run)?;
     let episode = episode_index(run_id, &episode)?;

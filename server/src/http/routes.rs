@@ -1,11 +1,11 @@
 //! The handlers of /v1. Physics runs on tokio's blocking threads, never on its async workers.
 
 use super::AppState;
-use super::error::{ApiError, JsonBody};
+use super::error::{ApiError, JsonBody, PathParam};
 use super::sessions::{Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::*;
 use axum::Json;
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use servoarena_env::task::{Env, EnvError, EnvSpec, Frame, make_spec};
 use std::sync::Arc;
@@ -67,7 +67,7 @@ pub async fn envs(State(s): Shared) -> Json<Vec<EnvDescription>> {
 /// One env: spaces (per-element bounds, infinities as strings), units, reward, termination.
 #[utoipa::path(get, path = "/v1/envs/{env_id}", params(("env_id" = String, Path)),
     responses((status = 200, body = EnvDescription), (status = 404, body = ApiError)))]
-pub async fn env(State(s): Shared, Path(env_id): Path<String>) -> Result<Json<EnvDescription>, ApiError> {
+pub async fn env(State(s): Shared, PathParam(env_id): PathParam<String>) -> Result<Json<EnvDescription>, ApiError> {
     s.envs
         .iter()
         .find(|e| e.id == env_id)
@@ -128,12 +128,15 @@ pub async fn create_session(
 /// Status, step count and expiry of a session.
 #[utoipa::path(get, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
     responses((status = 200, body = SessionStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
-pub async fn session(State(s): Shared, Path(session_id): Path<String>) -> Result<Json<SessionStatus>, ApiError> {
+pub async fn session(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+) -> Result<Json<SessionStatus>, ApiError> {
     let id = parse_id(&session_id)?;
     let session = s.sessions.get(id)?;
     let expires_at = s.sessions.expires_at(id).unwrap_or(0.0);
     blocking(move || {
-        let g = session.lock().unwrap_or_else(|p| p.into_inner());
+        let g = lock_kind(&session, Kind::Single)?;
         Ok(Json(SessionStatus {
             session_id: format_id(id),
             env_id: g.env_id.clone(),
@@ -148,8 +151,11 @@ pub async fn session(State(s): Shared, Path(session_id): Path<String>) -> Result
 /// Ends a session. Deleting it again is not an error.
 #[utoipa::path(delete, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
     responses((status = 204), (status = 404, body = ApiError)))]
-pub async fn delete_session(State(s): Shared, Path(session_id): Path<String>) -> Result<StatusCode, ApiError> {
-    s.sessions.remove(parse_id(&session_id)?)?;
+pub async fn delete_session(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&session_id)?, Kind::Single)?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -160,7 +166,7 @@ pub async fn delete_session(State(s): Shared, Path(session_id): Path<String>) ->
         (status = 422, body = ApiError)))]
 pub async fn reset(
     State(s): Shared,
-    Path(session_id): Path<String>,
+    PathParam(session_id): PathParam<String>,
     JsonBody(req): JsonBody<ResetRequest>,
 ) -> Result<Json<ResetResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
@@ -182,7 +188,7 @@ pub async fn reset(
         (status = 410, body = ApiError), (status = 422, body = ApiError)))]
 pub async fn step(
     State(s): Shared,
-    Path(session_id): Path<String>,
+    PathParam(session_id): PathParam<String>,
     JsonBody(req): JsonBody<StepRequest>,
 ) -> Result<Json<StepResponse>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
@@ -203,7 +209,7 @@ pub async fn step(
 #[utoipa::path(get, path = "/v1/sessions/{session_id}/frame", params(("session_id" = String, Path)),
     responses((status = 200, body = Frame), (status = 404, body = ApiError), (status = 409, body = ApiError),
         (status = 410, body = ApiError)))]
-pub async fn frame(State(s): Shared, Path(session_id): Path<String>) -> Result<Json<Frame>, ApiError> {
+pub async fn frame(State(s): Shared, PathParam(session_id): PathParam<String>) -> Result<Json<Frame>, ApiError> {
     let session = s.sessions.get(parse_id(&session_id)?)?;
     blocking(move || {
         let mut g = lock_kind(&session, Kind::Single)?;

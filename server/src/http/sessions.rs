@@ -15,7 +15,8 @@ pub type SessionId = u128;
 
 pub fn parse_id(text: &str) -> Result<SessionId, ApiError> {
     let unknown = || ApiError::not_found("unknown_session", format!("no session {text:?}"));
-    if text.len() != 32 {
+    // 32 hex digits exactly (from_str_radix alone would take a sign).
+    if text.len() != 32 || !text.bytes().all(|b| b.is_ascii_hexdigit()) {
         return Err(unknown());
     }
     u128::from_str_radix(text, 16).map_err(|_| unknown())
@@ -32,6 +33,10 @@ pub struct Limits {
     pub max_age: Duration,
     pub max_sessions: usize,
 }
+
+/// The most envs the sessions may hold together: a batch holds n, each with its own world
+/// (about 50 KiB an arm), so the session count alone does not bound the memory.
+pub const MAX_ENVS: usize = 8192;
 
 /// One client's env, or a batch of envs stepped together.
 pub struct Session {
@@ -57,7 +62,7 @@ pub enum Kind {
 }
 
 impl Kind {
-    fn of(envs: &Envs) -> Self {
+    pub fn of(envs: &Envs) -> Self {
         match envs {
             Envs::Single(_) => Kind::Single,
             Envs::Batch(_) => Kind::Batch,
@@ -66,7 +71,7 @@ impl Kind {
     }
 
     /// The 404 a route of this kind gives for an id of another kind.
-    fn mismatch(self, got: Kind) -> ApiError {
+    pub fn mismatch(self, got: Kind) -> ApiError {
         let (code, want) = match self {
             Kind::Single => ("unknown_session", "a session"),
             Kind::Batch => ("unknown_batch", "a batch"),
@@ -134,6 +139,10 @@ pub fn lock_kind(session: &Mutex<Session>, kind: Kind) -> Result<std::sync::Mute
 
 struct Slot {
     session: Arc<Mutex<Session>>,
+    /// Fixed for the session's life: read here without locking the session.
+    kind: Kind,
+    /// Its envs (a batch's members).
+    envs: usize,
     created: Instant,
     last_used: Instant,
 }
@@ -198,6 +207,20 @@ impl Store {
     pub fn insert(&self, session: Session) -> Result<SessionId, ApiError> {
         self.reap();
         let mut slots = self.lock_slots();
+        let envs = match &session.envs {
+            Envs::Batch(b) => b.len(),
+            _ => 1,
+        };
+        let held: usize = slots.values().map(|s| s.envs).sum();
+        if held + envs > MAX_ENVS {
+            let mut e = ApiError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_envs",
+                format!("the sessions hold {held} of the server's {MAX_ENVS} envs; this one needs {envs}"),
+            );
+            e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
+            return Err(e);
+        }
         if slots.len() >= self.limits.max_sessions {
             let mut e = ApiError::new(
                 StatusCode::TOO_MANY_REQUESTS,
@@ -220,6 +243,8 @@ impl Store {
         slots.insert(
             id,
             Slot {
+                kind: Kind::of(&session.envs),
+                envs,
                 session: Arc::new(Mutex::new(session)),
                 created: now,
                 last_used: now,
@@ -282,9 +307,17 @@ impl Store {
         Some((unix + left).as_secs_f64())
     }
 
-    /// Deletes a session; deleting a deleted or expired one is not an error.
-    pub fn remove(&self, id: SessionId) -> Result<(), ApiError> {
-        let removed = self.lock_slots().remove(&id).is_some();
+    /// Deletes a session of `kind`; deleting a deleted or expired one is not an error, an id of
+    /// another kind is (404, naming its route).
+    pub fn remove(&self, id: SessionId, kind: Kind) -> Result<(), ApiError> {
+        let removed = {
+            let mut slots = self.lock_slots();
+            match slots.get(&id).map(|s| s.kind) {
+                Some(got) if got != kind => return Err(kind.mismatch(got)),
+                Some(_) => slots.remove(&id).is_some(),
+                None => false,
+            }
+        };
         if removed {
             self.bury(id, Gone::Deleted);
             return Ok(());

@@ -201,6 +201,10 @@ impl Arm {
         if !(1..=50).contains(&config.solver_iterations) {
             return bad("solver_iterations must be in 1..=50");
         }
+        // Bounds the work of one env step (a UR5e period at this bound takes about 0.4 s).
+        if config.substeps() * config.solver_iterations > 1000 {
+            return bad("a control period is at most 1000 solver passes (Rapier steps x solver_iterations)");
+        }
         let gains = [
             config.motor_stiffness,
             config.motor_damping,

@@ -10,6 +10,12 @@ use serde::{Deserialize, Serialize};
 /// The project's UR5e-class arm (written by scripts/make-urdf.py from DESIGN §3).
 pub const UR5E_URDF: &str = include_str!("../../../assets/ur5e.urdf");
 
+/// The largest URDF text read, its most joints, and the most joints the camera may ride on: a
+/// step's and a reset's work grow with the joints (a 60-joint chain once took 49 s for a step).
+pub const MAX_URDF_BYTES: usize = 256 * 1024;
+pub const MAX_JOINTS: usize = 64;
+pub const MAX_DOF: usize = 12;
+
 /// Where an arm's URDF comes from.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -77,6 +83,9 @@ impl ArmModel {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..Default::default()
         };
+        if text.len() > MAX_URDF_BYTES {
+            return Err(ArmError::Urdf(format!("a URDF is at most {MAX_URDF_BYTES} bytes")));
+        }
         // rapier3d-urdf panics on some malformed graphs (e.g. a joint naming a missing link);
         // check what it indexes first so that bad input is an error.
         let parsed = urdf_rs::read_from_string(text).map_err(|e| ArmError::Urdf(e.to_string()))?;
@@ -88,6 +97,7 @@ impl ArmModel {
             }
         }
         is_a_tree(&parsed)?;
+        numbers_are_sound(&parsed)?;
         let (robot, urdf) =
             UrdfRobot::from_str(text, options, std::path::Path::new(".")).map_err(|e| ArmError::Urdf(e.to_string()))?;
         let ee_urdf = urdf
@@ -125,6 +135,12 @@ impl ArmModel {
         chain.reverse();
         if chain.is_empty() {
             return Err(ArmError::NoJoints(end_effector.to_string()));
+        }
+        if chain.len() > MAX_DOF {
+            return Err(ArmError::Invalid(format!(
+                "the camera rides on {} joints; at most {MAX_DOF}",
+                chain.len()
+            )));
         }
         if robot.links[link].body.body_type() != RigidBodyType::Fixed {
             return Err(ArmError::Invalid("the arm's root link is not fixed".into()));
@@ -165,31 +181,79 @@ impl ArmModel {
 /// of parents that comes back on itself. rapier3d-urdf panics on a link with two parents, and
 /// walks a loop without end (or until memory runs out).
 fn is_a_tree(urdf: &urdf_rs::Robot) -> Result<(), ArmError> {
-    fn parents<'a>(urdf: &'a urdf_rs::Robot, link: &'a str) -> impl Iterator<Item = &'a urdf_rs::Joint> {
-        urdf.joints.iter().filter(move |j| j.child.link == link)
+    if urdf.joints.len() > MAX_JOINTS {
+        return Err(ArmError::Urdf(format!("a URDF has at most {MAX_JOINTS} joints")));
     }
-    let parent_joint = |link| parents(urdf, link);
-    for link in &urdf.links {
-        if let [first, second, ..] = parent_joint(&link.name).collect::<Vec<_>>()[..] {
+    let mut parent = std::collections::BTreeMap::new();
+    for j in &urdf.joints {
+        if let Some(first) = parent.insert(j.child.link.as_str(), j) {
             return Err(ArmError::Urdf(format!(
                 "link {:?} is the child of two joints ({:?} and {:?})",
-                link.name, first.name, second.name
+                j.child.link, first.name, j.name
             )));
         }
+    }
+    for link in &urdf.links {
         // With one parent per link, a walk up that takes more steps than there are joints
         // has gone round a loop.
         let mut at = link.name.as_str();
         for _ in 0..=urdf.joints.len() {
-            match parent_joint(at).next() {
+            match parent.get(at) {
                 Some(j) => at = &j.parent.link,
                 None => break,
             }
         }
-        if parent_joint(at).next().is_some() {
+        if parent.contains_key(at) {
             return Err(ArmError::Urdf(format!(
                 "the joints form a loop through link {:?}",
                 link.name
             )));
+        }
+    }
+    Ok(())
+}
+
+/// Finite poses, axes and inertias, and shapes of positive size: parry asserts on a negative
+/// cylinder (a panic), and a NaN mass or offset makes every later observation NaN.
+fn numbers_are_sound(urdf: &urdf_rs::Robot) -> Result<(), ArmError> {
+    let finite = |x: &[f64]| x.iter().all(|v| v.is_finite());
+    let pose = |p: &urdf_rs::Pose| finite(&p.xyz.0) && finite(&p.rpy.0);
+    let positive = |x: &[f64]| x.iter().all(|v| *v > 0.0 && v.is_finite());
+    let shape = |g: &urdf_rs::Geometry| match g {
+        urdf_rs::Geometry::Box { size } => positive(&size.0),
+        urdf_rs::Geometry::Cylinder { radius, length } => positive(&[*radius, *length]),
+        urdf_rs::Geometry::Capsule { radius, length } => positive(&[*radius]) && *length >= 0.0 && length.is_finite(),
+        urdf_rs::Geometry::Sphere { radius } => positive(&[*radius]),
+        urdf_rs::Geometry::Mesh { scale, .. } => scale.as_ref().is_none_or(|s| finite(&s.0)),
+    };
+    let bad = |what: String| Err(ArmError::Urdf(what));
+    for l in &urdf.links {
+        let i = &l.inertial;
+        let m = &i.inertia;
+        let inertia = [m.ixx, m.ixy, m.ixz, m.iyy, m.iyz, m.izz];
+        if !(i.mass.value >= 0.0 && i.mass.value.is_finite() && finite(&inertia) && pose(&i.origin)) {
+            return bad(format!(
+                "link {:?}: its mass, inertia and their origin must be finite (mass >= 0)",
+                l.name
+            ));
+        }
+        let shapes = l.collision.iter().map(|c| (&c.origin, &c.geometry));
+        if !shapes
+            .chain(l.visual.iter().map(|v| (&v.origin, &v.geometry)))
+            .all(|(o, g)| pose(o) && shape(g))
+        {
+            return bad(format!(
+                "link {:?}: every shape needs a finite origin and a positive, finite size",
+                l.name
+            ));
+        }
+    }
+    for j in &urdf.joints {
+        if !(pose(&j.origin) && finite(&j.axis.xyz.0) && j.axis.xyz.0.iter().any(|v| *v != 0.0)) {
+            return bad(format!(
+                "joint {:?}: its origin and axis must be finite, the axis not zero",
+                j.name
+            ));
         }
     }
     Ok(())
