@@ -115,6 +115,11 @@ fn specs_round_trip_through_json_and_bad_ones_are_refused() {
         bad[field] = value.clone();
         assert!(EnvSpec::from_json(&bad.to_string()).is_err(), "{field}: {value}");
     }
+    // A desired pose at the target's own origin gives no s*: refused when the env is made,
+    // rather than at every reset.
+    let mut blind = make_spec("Sphere-Arm-v1").unwrap();
+    blind.desired.t = [0.0; 3];
+    assert!(matches!(Env::new(blind), Err(EnvError::Spec(_))));
     // A mirrored axis in the controller's belief is a calibration error the papers study.
     let mut mirrored = good.clone();
     mirrored["calibration_error"] = serde_json::json!({"px": -2.0, "py": 0.0, "u0": 0.0, "v0": 0.0});

@@ -182,6 +182,23 @@ fn a_failed_autoreset_is_refused_and_tried_again() {
     }
 }
 
+/// A vector env's size is bounded, and so is its step's physics: members times the solver passes
+/// each asks for a period.
+#[test]
+fn a_vector_env_is_bounded_in_members_and_in_work_per_step() {
+    let spec = make_spec("ThreePoints-ArmDynamic-v1").unwrap();
+    for n in [0, 1025] {
+        assert!(VectorEnv::new(spec.clone(), n, Autoreset::NextStep).is_err(), "{n}");
+    }
+    let mut heavy = spec;
+    let servoarena_env::task::PlantSpec::Arm(arm) = &mut heavy.plant else {
+        unreachable!("an arm env")
+    };
+    arm.physics_dt = arm.control_period / 1000.0;
+    assert!(VectorEnv::new(heavy.clone(), 16, Autoreset::NextStep).is_ok());
+    assert!(VectorEnv::new(heavy, 17, Autoreset::NextStep).is_err());
+}
+
 /// A vector reset works out every selected member's reset before it applies one: a member
 /// that finds no initial pose refuses the reset, and the member before it, which found one, is
 /// not reset either.

@@ -247,7 +247,7 @@ impl Env {
         };
         let spec_hash = spec.hash();
         let ranges = ranges(&spec, &truth, &believed, &target);
-        Ok(Self {
+        let env = Self {
             spec: Arc::new(spec),
             spec_hash,
             target,
@@ -259,7 +259,11 @@ impl Env {
             ranges,
             rng: None,
             episode: None,
-        })
+        };
+        // A spec whose own desired pose gives no s* could never reset: refused here, not at
+        // every reset.
+        env.desired_at(&env.spec.desired.to_pose()).map_err(EnvError::Spec)?;
+        Ok(env)
     }
 
     pub fn spec(&self) -> &EnvSpec {
@@ -354,6 +358,21 @@ impl Env {
         (obs, info)
     }
 
+    /// The desired view, its depths and s* at the desired pose `c_t_o_desired`, or why the task
+    /// has none there.
+    fn desired_at(&self, c_t_o_desired: &Pose) -> Result<(View, Vec<f64>, DVector<f64>), String> {
+        let reference = View::capture(&self.truth, &self.believed, c_t_o_desired, &self.target)
+            .map_err(|e| format!("the target is not visible at the desired pose: {e}"))?;
+        let desired_depths = depths(&self.target, c_t_o_desired);
+        let est = self.estimates(&desired_depths);
+        let s_star = self
+            .feature
+            .measure(&reference, &reference, &est)
+            .map_err(|e| format!("the feature cannot be computed at the desired pose: {e}"))?
+            .s;
+        Ok((reference, desired_depths, s_star))
+    }
+
     fn start(&self, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) -> Result<Episode, EnvError> {
         let c_t_o_desired = options.desired.unwrap_or(self.spec.desired).to_pose();
         if c_t_o_desired.translation.vector.norm() > self.spec.max_range {
@@ -361,15 +380,7 @@ impl Env {
                 "the desired pose is farther from the target than max_range".into(),
             ));
         }
-        let reference = View::capture(&self.truth, &self.believed, &c_t_o_desired, &self.target)
-            .map_err(|e| EnvError::BadOptions(format!("the target is not visible at the desired pose: {e}")))?;
-        let desired_depths = depths(&self.target, &c_t_o_desired);
-        let est = self.estimates(&desired_depths);
-        let s_star = self
-            .feature
-            .measure(&reference, &reference, &est)
-            .map_err(|e| EnvError::BadOptions(format!("the feature cannot be computed at the desired pose: {e}")))?
-            .s;
+        let (reference, desired_depths, s_star) = self.desired_at(&c_t_o_desired).map_err(EnvError::BadOptions)?;
         let w_t_o = self.w_t_desired * c_t_o_desired;
         let mut plant = match (&self.spec.plant, &self.arm_model) {
             (PlantSpec::FreeCamera { dt }, _) => Plant::Free(FreeCamera::new(self.w_t_desired, *dt)),

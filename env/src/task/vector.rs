@@ -4,6 +4,7 @@
 use super::crew;
 use super::episode::{Env, EnvError, Info, PreparedReset, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
+use crate::plant::Dynamics;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
@@ -84,12 +85,26 @@ pub struct VectorEnv {
 /// for an arm), is bounded.
 pub const MAX_MEMBERS: usize = 1024;
 
+/// The most Rapier solver passes one vector step may ask for, over its members: 1024 members
+/// of the ArmDynamic envs take one each; a member that asks for 1000 a period (the most one
+/// may) leaves room for 15 others.
+pub const MAX_STEP_PASSES: usize = 16 * 1024;
+
 impl VectorEnv {
     /// `n` members (1..=`MAX_MEMBERS`) of `spec`.
     pub fn new(spec: EnvSpec, n: usize, mode: Autoreset) -> Result<Self, EnvError> {
         if !(1..=MAX_MEMBERS).contains(&n) {
             return Err(EnvError::Spec(format!(
                 "a vector env has 1..={MAX_MEMBERS} members, not {n}"
+            )));
+        }
+        let passes = match &spec.plant {
+            PlantSpec::Arm(a) if a.dynamics == Dynamics::Dynamic => a.substeps() * a.solver_iterations,
+            _ => 0,
+        };
+        if n * passes > MAX_STEP_PASSES {
+            return Err(EnvError::Spec(format!(
+                "{n} members of {passes} solver passes a period each pass the {MAX_STEP_PASSES} a vector step may take"
             )));
         }
         let min_len = match spec.plant {
