@@ -236,6 +236,18 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
         error(c.get("/v1/leaderboard?env_id=a&env_id=b")),
         (422, "invalid_query".into())
     );
+    // Valid JSON that does not fit (serde_json calls null for an enum a syntax error): 422.
+    assert_eq!(
+        error(c.post(
+            "/v1/batches",
+            &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2, "autoreset_mode": null })
+        )),
+        (422, "invalid_body".into())
+    );
+    assert_eq!(
+        error(c.post_raw(&step, Some("application/json; charset=utf-8"), b"{\"action\": null}")),
+        (422, "invalid_body".into())
+    );
     // A batch's id on a session's route deletes nothing and reads nothing.
     let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
     assert_eq!(status, 201, "{b}");
