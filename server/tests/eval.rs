@@ -200,7 +200,7 @@ fn start_evaluation(c: &Client, auth: Option<&str>, body: &Value) -> (u16, Value
 fn play_zero(c: &Client, id: &str, episodes: usize) -> Value {
     let mut last = Value::Null;
     for k in 0..episodes {
-        let (s, r) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+        let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
         assert_eq!(s, 200, "{r}");
         assert_eq!(r["episode"], k);
         loop {
@@ -328,10 +328,10 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     let path = |p: &str| format!("/v1/evaluations/{id}{p}");
     let (s, r) = c.post(&path("/step"), &json!({ "action": zeros(6) }));
     assert_eq!((s, r["code"].as_str()), (409, Some("not_reset")));
-    let (s, first) = c.post(&path("/reset"), &json!({}));
+    let (s, first) = c.post_raw(&path("/reset"), None, b"");
     assert_eq!(s, 200);
     assert!(first["seed"].is_null(), "hidden seeds stay on the server");
-    let (s, r) = c.post(&path("/reset"), &json!({}));
+    let (s, r) = c.post_raw(&path("/reset"), None, b"");
     assert_eq!((s, r["code"].as_str()), (409, Some("episode_running")));
     for bad in [
         json!({ "action": zeros(5) }),
@@ -352,16 +352,16 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     // Abandoned: nothing stored.
     let (s, _) = c.delete(&path(""));
     assert_eq!(s, 204);
-    let (s, _) = c.post(&path("/reset"), &json!({}));
+    let (s, _) = c.post_raw(&path("/reset"), None, b"");
     assert_eq!(s, 410);
     assert_eq!(check_consistent(&db), 0);
     // A complete evaluation has no next episode.
     let (_, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1 })));
     let id = created["evaluation_id"].as_str().unwrap().to_string();
-    let (_, reset) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    let (_, reset) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     assert_eq!(reset["seed"], 1_000_000);
     play_zero_rest(&c, &id);
-    let (s, r) = c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     assert_eq!((s, r["code"].as_str()), (409, Some("evaluation_complete")));
     assert_eq!(check_consistent(&db), 1);
 }
@@ -389,7 +389,7 @@ fn sigkill_of_the_server_mid_evaluation_stores_nothing() {
         &json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "x", "episodes": 2 }),
     );
     let id = created["evaluation_id"].as_str().unwrap().to_string();
-    c.post(&format!("/v1/evaluations/{id}/reset"), &json!({}));
+    c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     play_zero_rest(&c, &id);
     drop(server); // SIGKILL after one of two episodes
     assert_eq!(check_consistent(&db), 0);
