@@ -66,8 +66,8 @@ pub struct BatchReset {
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct BatchResetResponse {
     pub obs: Vec<Vec<f32>>,
-    /// Per member; empty for a member outside the mask.
-    #[schema(value_type = Vec<Object>)]
+    /// Per member; null for a member outside the mask.
+    #[schema(value_type = Vec<Option<Object>>)]
     pub infos: Vec<Option<Info>>,
 }
 
