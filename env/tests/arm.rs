@@ -388,41 +388,35 @@ fn loop_of(kind: &str) -> UrdfSource {
 /// Each bad URDF is refused with an error, in a bounded time (a loop once ran without end).
 #[test]
 fn bad_urdfs_are_errors_not_panics() {
+    // TWO_LINK with one edit.
+    let edited = |from: &str, to: &str| UrdfSource::Text(TWO_LINK.replace(from, to));
     let cases = [
         ("not xml", UrdfSource::Text("<robot".into()), "tip"),
         ("no such link", UrdfSource::Text(TWO_LINK.into()), "gripper"),
         (
             "missing link",
-            UrdfSource::Text(TWO_LINK.replace("<child link=\"b\"/>", "<child link=\"zz\"/>")),
+            edited("<child link=\"b\"/>", "<child link=\"zz\"/>"),
             "tip",
         ),
-        (
-            "no limits",
-            UrdfSource::Text(TWO_LINK.replace("velocity=\"1\"", "velocity=\"0\"")),
-            "tip",
-        ),
-        (
-            "continuous",
-            UrdfSource::Text(TWO_LINK.replace("type=\"revolute\"", "type=\"continuous\"")),
-            "tip",
-        ),
+        ("no limits", edited("velocity=\"1\"", "velocity=\"0\""), "tip"),
+        ("continuous", edited("type=\"revolute\"", "type=\"continuous\""), "tip"),
         ("root", UrdfSource::Text(TWO_LINK.into()), "base"),
         ("a loop of revolute joints", loop_of("revolute"), "tip"),
         ("a loop of fixed joints", loop_of("fixed"), "tip"),
         (
             "a loop below the root",
-            UrdfSource::Text(TWO_LINK.replace(
+            edited(
                 "<parent link=\"a\"/><child link=\"b\"/>",
                 "<parent link=\"tip\"/><child link=\"b\"/>",
-            )),
+            ),
             "tip",
         ),
         (
             "a joint from a link to itself",
-            UrdfSource::Text(TWO_LINK.replace(
+            edited(
                 LAST_JOINT,
                 &(LAST_JOINT.to_string() + &joint("self", "fixed", "tip", "tip")),
-            )),
+            ),
             "tip",
         ),
         (
@@ -432,30 +426,30 @@ fn bad_urdfs_are_errors_not_panics() {
         ),
         (
             "a NaN mass",
-            UrdfSource::Text(TWO_LINK.replacen("<mass value=\"1\"/>", "<mass value=\"NaN\"/>", 1)),
+            edited("<mass value=\"1\"/>", "<mass value=\"NaN\"/>"),
             "tip",
         ),
         (
             "a zero box",
-            UrdfSource::Text(TWO_LINK.replace("size=\"0.5 0.05 0.05\"", "size=\"0.5 0 0.05\"")),
+            edited("size=\"0.5 0.05 0.05\"", "size=\"0.5 0 0.05\""),
             "tip",
         ),
         (
             "a NaN joint origin",
-            UrdfSource::Text(TWO_LINK.replace("<origin xyz=\"0.5 0 0\"/>", "<origin xyz=\"NaN 0 0\"/>")),
+            edited("<origin xyz=\"0.5 0 0\"/>", "<origin xyz=\"NaN 0 0\"/>"),
             "tip",
         ),
         (
             "a zero axis",
-            UrdfSource::Text(TWO_LINK.replacen("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>", 1)),
+            edited("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>"),
             "tip",
         ),
         (
             "a link with two parents",
-            UrdfSource::Text(TWO_LINK.replace(
+            edited(
                 LAST_JOINT,
                 &(LAST_JOINT.to_string() + &joint("second", "fixed", "a", "tip")),
-            )),
+            ),
             "tip",
         ),
     ];
