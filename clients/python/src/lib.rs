@@ -12,7 +12,7 @@ use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
     Autoreset, Controller, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv, VectorError,
-    env_ids as ids, make_spec,
+    env_ids as ids, finite_action, make_spec,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -123,14 +123,6 @@ fn actions_of<'py>(py: Python<'py>, actions: &Bound<'py, PyAny>, scale: Option<&
     Ok(rows)
 }
 
-/// The first component that is not a finite number, refused in the env's words.
-fn finite(a: &[f64]) -> Result<(), String> {
-    match a.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(format!("invalid action: component {i} is not a finite number")),
-        None => Ok(()),
-    }
-}
-
 /// An action as the in-process env reads it (`scale` for a normalised one), checked finite: the
 /// remote env sends what this gives, so that both transports take and refuse the same actions
 /// (JSON has no NaN or infinity to send).
@@ -138,7 +130,7 @@ fn finite(a: &[f64]) -> Result<(), String> {
 #[pyo3(signature = (action, scale=None))]
 fn action_vector(action: &Bound<'_, PyAny>, scale: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
     let a = action_of(action, scale.as_deref())?;
-    finite(&a).map_err(PyValueError::new_err)?;
+    finite_action(&a).map_err(err)?;
     Ok(a)
 }
 
@@ -148,7 +140,7 @@ fn action_vector(action: &Bound<'_, PyAny>, scale: Option<Vec<f64>>) -> PyResult
 fn action_rows<'py>(py: Python<'py>, actions: &Bound<'py, PyAny>, scale: Option<Vec<f64>>) -> PyResult<Vec<Vec<f64>>> {
     let rows = actions_of(py, actions, scale.as_deref())?;
     for (j, a) in rows.iter().enumerate() {
-        finite(a).map_err(|e| PyValueError::new_err(format!("member {j}: {e}")))?;
+        finite_action(a).map_err(|e| vector_err(VectorError::Member(j, e)))?;
     }
     Ok(rows)
 }

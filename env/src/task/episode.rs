@@ -170,6 +170,15 @@ impl From<SpecError> for EnvError {
     }
 }
 
+/// Refuses an action with a component that is not a finite number (the Python remote env checks
+/// what it sends with this too: JSON cannot carry one).
+pub fn finite_action(action: &[f64]) -> Result<(), EnvError> {
+    match action.iter().position(|a| !a.is_finite()) {
+        Some(i) => Err(EnvError::BadAction(format!("component {i} is not a finite number"))),
+        None => Ok(()),
+    }
+}
+
 /// A reset worked out by `Env::prepare_reset`, for `Env::apply_reset`.
 pub struct PreparedReset {
     rng: ChaCha8Rng,
@@ -576,9 +585,7 @@ impl Env {
                 action.len()
             )));
         }
-        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
-            return Err(EnvError::BadAction(format!("component {i} is not a finite number")));
-        }
+        finite_action(action)?;
         if self.spec.out_of_bounds == OutOfBounds::Reject
             && let Some(i) = action.iter().zip(&bounds).position(|(a, b)| a.abs() > *b)
         {

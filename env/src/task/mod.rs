@@ -17,7 +17,7 @@ mod vector;
 pub use config::depths;
 pub use config::{ConfigError, ServoConfig};
 pub use controller::{Controller, LawController, Task, Zero};
-pub use episode::{Env, EnvError, Info, Observation, PreparedReset, Reason, ResetOptions, Step};
+pub use episode::{Env, EnvError, Info, Observation, PreparedReset, Reason, ResetOptions, Step, finite_action};
 pub use frame::{Ball, Frame, Image};
 pub use registry::{env_ids, make_spec};
 pub use reward::reward;

@@ -62,7 +62,7 @@ pub enum Kind {
 }
 
 impl Kind {
-    pub fn of(envs: &Envs) -> Self {
+    fn of(envs: &Envs) -> Self {
         match envs {
             Envs::Single(_) => Kind::Single,
             Envs::Batch(_) => Kind::Batch,
@@ -71,7 +71,7 @@ impl Kind {
     }
 
     /// The 404 a route of this kind gives for an id of another kind.
-    pub fn mismatch(self, got: Kind) -> ApiError {
+    fn mismatch(self, got: Kind) -> ApiError {
         let (code, want) = match self {
             Kind::Single => ("unknown_session", "a session"),
             Kind::Batch => ("unknown_batch", "a batch"),
