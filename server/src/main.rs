@@ -14,6 +14,7 @@ static ALLOC: alloc_count::Counting = alloc_count::Counting;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(name = "servoarena", version, about = "A visual-servoing benchmark environment")]
@@ -42,11 +43,11 @@ enum Command {
         #[arg(long, env = "SERVOARENA_BIND", default_value = "127.0.0.1:8000")]
         bind: std::net::SocketAddr,
         /// Seconds without a request before a session expires.
-        #[arg(long, default_value_t = 300.0)]
-        session_ttl: f64,
+        #[arg(long, default_value = "300", value_parser = seconds)]
+        session_ttl: Duration,
         /// Seconds a session may live at most.
-        #[arg(long, default_value_t = 86_400.0)]
-        max_session_age: f64,
+        #[arg(long, default_value = "86400", value_parser = seconds)]
+        max_session_age: Duration,
         #[arg(long, default_value_t = 1024)]
         max_sessions: usize,
         /// Largest request body (bytes).
@@ -58,6 +59,13 @@ enum Command {
         /// The leaderboard database (SQLite; created if missing).
         #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
         db: PathBuf,
+        /// Seconds a connection may take to send a request, or sit idle between two, before it
+        /// is closed (clients reconnect on their next call).
+        #[arg(long, default_value = "30", value_parser = seconds)]
+        request_timeout: Duration,
+        /// Connections served at once; more wait until one closes.
+        #[arg(long, default_value_t = 1024)]
+        max_connections: usize,
     },
     /// Runs an evaluation suite with a built-in law or a policy behind a URL, prints a table and
     /// stores the run in the leaderboard database.
@@ -170,6 +178,15 @@ enum TokenAction {
     Revoke { name_or_id: String },
 }
 
+/// A flag in seconds, in (0, 1e9]: `inf` or `-1` would panic in `Duration`, and a deadline
+/// past the end of `Instant` in the timers.
+fn seconds(text: &str) -> Result<Duration, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s > 0.0 && s <= 1e9 => Ok(Duration::from_secs_f64(s)),
+        _ => Err(format!("expected a number of seconds in (0, 1e9], got {text:?}")),
+    }
+}
+
 fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -197,14 +214,20 @@ fn main() -> ExitCode {
             body_limit,
             batch_body_limit,
             db,
+            request_timeout,
+            max_connections,
         } => serve(http::ServeConfig {
             bind,
-            idle_ttl: std::time::Duration::from_secs_f64(session_ttl.max(0.001)),
-            max_age: std::time::Duration::from_secs_f64(max_session_age.max(0.001)),
+            idle_ttl: session_ttl,
+            max_age: max_session_age,
             max_sessions,
             body_limit,
             batch_body_limit,
             db,
+            connections: http::ConnectionLimits {
+                header_timeout: request_timeout,
+                max_connections,
+            },
         }),
         Command::Eval {
             env,

@@ -583,3 +583,76 @@ fn requests_carry_ids_and_sigterm_stops_the_server_cleanly() {
     let status = server.terminate();
     assert!(status.success(), "exit status {status}");
 }
+
+/// Everything a raw connection receives until the server closes it (at most 10 s).
+fn until_closed(s: &mut std::net::TcpStream) -> String {
+    use std::io::Read;
+    s.set_read_timeout(Some(std::time::Duration::from_secs(10))).unwrap();
+    let mut out = Vec::new();
+    s.read_to_end(&mut out).expect("the server closes the connection");
+    String::from_utf8(out).unwrap()
+}
+
+fn raw(server: &Server, sent: &[u8]) -> std::net::TcpStream {
+    use std::io::Write;
+    let mut s = std::net::TcpStream::connect(server.base.trim_start_matches("http://")).unwrap();
+    s.write_all(sent).unwrap();
+    s
+}
+
+#[test]
+fn connections_that_stall_are_closed_after_the_request_timeout() {
+    let server = Server::start(&["--request-timeout", "0.5"]);
+    let mut half_head = raw(&server, b"GET /healthz HTTP/1.1\r\nHost: x\r\n");
+    let mut idle = raw(&server, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    let head = "POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 40\r\n\r\n";
+    let mut half_body = raw(&server, format!("{head}{{\"env_id\"").as_bytes());
+    let mut nothing = raw(&server, b"");
+    assert_eq!(until_closed(&mut half_head), "");
+    assert_eq!(until_closed(&mut nothing), "");
+    // An idle keep-alive connection gets its answer, then is closed.
+    let answer = until_closed(&mut idle);
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+    let answer = until_closed(&mut half_body);
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
+    assert!(answer.contains(r#""code":"body_timeout""#), "{answer}");
+    // None of it cost another client anything, and no session was made.
+    let c = Client::new(&server);
+    assert_eq!(c.get("/v1/info").1["sessions"], 0);
+}
+
+#[test]
+fn connections_past_the_limit_wait_until_one_closes() {
+    use std::io::{ErrorKind, Read};
+    let server = Server::start(&["--max-connections", "2"]);
+    let held: Vec<_> = (0..2).map(|_| raw(&server, b"")).collect();
+    let mut third = raw(
+        &server,
+        b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+    );
+    third
+        .set_read_timeout(Some(std::time::Duration::from_millis(300)))
+        .unwrap();
+    let err = third.read(&mut [0; 64]).expect_err("not answered while two are open");
+    assert!(
+        matches!(err.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut),
+        "{err}"
+    );
+    drop(held);
+    let answer = until_closed(&mut third);
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+}
+
+#[test]
+fn time_flags_must_be_positive_finite_seconds() {
+    for bad in ["0", "-1", "inf", "NaN", "1e10", "soon"] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_servoarena"))
+            .args(["serve", "--db", ":memory:", "--bind", "127.0.0.1:0"])
+            .arg(format!("--request-timeout={bad}"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("expected a number of seconds in (0, 1e9]"), "{bad}: {err}");
+    }
+}

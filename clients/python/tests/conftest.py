@@ -17,10 +17,10 @@ def server_db(tmp_path_factory):
     return str(tmp_path_factory.mktemp("db") / "servoarena.db")
 
 
-@pytest.fixture(scope="session")
-def server_url(server_db):
+def serve(db, *flags):
+    """Starts the binary on a free port with extra `serve` flags; (process, url)."""
     proc = subprocess.Popen(
-        [BINARY, "serve", "--bind", "127.0.0.1:0", "--db", server_db],
+        [BINARY, "serve", "--bind", "127.0.0.1:0", "--db", db, *flags],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env={**os.environ, "RUST_LOG": "warn"},
@@ -29,15 +29,24 @@ def server_url(server_db):
     line = proc.stdout.readline()
     url = line.strip().rsplit(" ", 1)[-1]
     assert url.startswith("http://127.0.0.1:"), line
+    return proc, url
+
+
+@pytest.fixture(scope="session")
+def server_url(server_db):
+    proc, url = serve(server_db)
     yield url
     proc.terminate()
     proc.wait(timeout=10)
 
 
 def same(a, b):
-    """Deep equality of infos and observations: numpy arrays bit for bit, dicts key by key."""
+    """Deep equality of infos, observations and step results: numpy arrays bit for bit, dicts key
+    by key, tuples item by item."""
     if isinstance(a, dict) or isinstance(b, dict):
         return isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return type(a) is type(b) and len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         a, b = np.asarray(a), np.asarray(b)
         if a.dtype == object or b.dtype == object:

@@ -2,6 +2,7 @@
 structured errors, and sessions that close."""
 
 import json
+import time
 import urllib.request
 import warnings
 
@@ -11,7 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import servoarena
-from conftest import same
+from conftest import same, serve
 from servoarena.http import RemoteStateError, RemoteValueError
 
 IDS = servoarena.env_ids()
@@ -129,3 +130,26 @@ def test_close_is_idempotent_and_a_thousand_cycles_leave_no_session(server_url):
             env.step(env.action_space.sample())
         env.close()
     assert open_sessions(server_url) == before == 0
+
+
+def test_a_remote_env_goes_on_after_the_server_closes_its_idle_connection(tmp_path):
+    """The server closes a keep-alive connection left idle past --request-timeout; the env's
+    next call opens a new one, and the episode goes on as the in-process one does."""
+    proc, url = serve(str(tmp_path / "db"), "--request-timeout", "0.2")
+    try:
+        env_id = "ThreePoints-FreeCamera-v1"
+        local, remote = servoarena.make(env_id), servoarena.remote(url, env_id)
+        first = remote.reset(seed=4)
+        assert same(first, local.reset(seed=4))
+        conn = remote.unwrapped._backend.client._conn
+        actions = [0.1 * np.ones(6, dtype=np.float32), -0.1 * np.ones(6, dtype=np.float32)]
+        for a in actions:
+            time.sleep(0.5)
+            assert same(remote.step(a), local.step(a))
+        # It did reconnect: the first connection was closed under it.
+        assert remote.unwrapped._backend.client._conn is not conn
+        remote.close()
+        assert open_sessions(url) == 0
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

@@ -4,7 +4,7 @@
 //! evaluation beside plain session steps; a batch of 64 FreeCamera envs; and the resident memory
 //! with 1,000 idle sessions. Printed, never asserted.
 
-use crate::http::{ServeConfig, serve_on};
+use crate::http::{ConnectionLimits, ServeConfig, serve_on};
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};
 
@@ -50,6 +50,10 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
         db: db.to_path_buf(),
+        connections: ConnectionLimits {
+            header_timeout: Duration::from_secs(30),
+            max_connections: 1024,
+        },
     };
     let addr = serve_on(config)?;
     let c = Client {

@@ -96,7 +96,8 @@ impl From<servoarena_env::task::EnvError> for ApiError {
 }
 
 /// `axum::Json` whose rejections are `ApiError`s: malformed JSON 400, a body that does not fit
-/// the schema 422, a missing or wrong content type 415, a body over the limit 413.
+/// the schema 422, a missing or wrong content type 415, a body over the limit 413, a body that
+/// does not arrive in time 408.
 pub struct JsonBody<T>(pub T);
 
 impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
@@ -115,6 +116,13 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
                     r.body_text(),
                 ));
             }
+            Err(r) if timed_out(&r) => {
+                return Err(ApiError::new(
+                    StatusCode::REQUEST_TIMEOUT,
+                    "body_timeout",
+                    "the request body did not arrive within the server's request timeout",
+                ));
+            }
             Err(r) => return Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_body", r.body_text())),
         };
         match Json::<T>::from_bytes(&bytes) {
@@ -127,6 +135,19 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
             Err(rejection) => Err(rejection_error(rejection)),
         }
     }
+}
+
+/// Whether reading the body failed because the connection's deadline for it passed
+/// (`connections::serve` puts one on every request body).
+fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
+    let mut cause = Some(rejection);
+    while let Some(e) = cause {
+        if e.is::<tower_http::timeout::TimeoutError>() {
+            return true;
+        }
+        cause = e.source();
+    }
+    false
 }
 
 /// `application/json` or `application/*+json`, parameters allowed, as axum's `Json` takes it.

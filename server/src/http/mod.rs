@@ -6,6 +6,7 @@
 #![allow(clippy::result_large_err)]
 
 mod batches;
+mod connections;
 mod error;
 mod evaluations;
 mod leaderboard;
@@ -19,6 +20,7 @@ use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::Next;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
+pub use connections::ConnectionLimits;
 use error::ApiError;
 use servoarena_env::task::{Env, env_ids, make_spec};
 use sessions::{Limits, Store};
@@ -62,6 +64,8 @@ pub struct ServeConfig {
     pub batch_body_limit: usize,
     /// The leaderboard database (`:memory:` for none that outlives the process).
     pub db: std::path::PathBuf,
+    /// What one client may hold: time to send a request, connections at once.
+    pub connections: ConnectionLimits,
 }
 
 #[derive(OpenApi)]
@@ -159,7 +163,8 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
 }
 
 /// Adds, to every operation that takes a body, the refusals any body can get: 400 (malformed
-/// JSON), 413 (too large), 415 (not JSON) and 422 (not the schema), all `ApiError`.
+/// JSON), 408 (sent too slowly), 413 (too large), 415 (not JSON) and 422 (not the schema), all
+/// `ApiError`.
 fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
     let error = serde_json::json!({
         "description": "refused: see code and message",
@@ -172,7 +177,7 @@ fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
                     continue;
                 }
                 if let Some(responses) = op["responses"].as_object_mut() {
-                    for status in ["400", "413", "415", "422"] {
+                    for status in ["400", "408", "413", "415", "422"] {
                         responses.entry(status).or_insert_with(|| error.clone());
                     }
                 }
@@ -210,8 +215,9 @@ pub fn serve_on(config: ServeConfig) -> Result<SocketAddr, Box<dyn std::error::E
     let (router, _) = runtime.block_on(async { app(&config) })?;
     let listener = runtime.block_on(tokio::net::TcpListener::bind(config.bind))?;
     let addr = listener.local_addr()?;
+    let limits = config.connections;
     std::thread::spawn(move || {
-        runtime.block_on(async move { axum::serve(listener, router).await.ok() });
+        runtime.block_on(connections::serve(listener, router, limits, std::future::pending()));
     });
     Ok(addr)
 }
@@ -223,7 +229,7 @@ pub async fn serve(config: ServeConfig) -> Result<(), Box<dyn std::error::Error>
     let addr = listener.local_addr()?;
     println!("servoarena listening on http://{addr}");
     tracing::info!(%addr, "listening");
-    axum::serve(listener, router).with_graceful_shutdown(shutdown()).await?;
+    connections::serve(listener, router, config.connections, shutdown()).await;
     tracing::info!("stopped");
     Ok(())
 }
