@@ -379,10 +379,14 @@ fn in_parallel<P: Send>(
         if let Some(p) = first {
             work(p);
         }
-        // The other parts take about as long as this one: spin rather than sleep on the
-        // scope's condvar, so that leaving the scope does not wait for a wake-up.
+        // The other parts take about as long as this one: wait for them here rather than on
+        // the scope's condvar, so that leaving the scope does not wait for a wake-up; but yield
+        // the core while waiting, since the worker with the last part may be queued behind this
+        // thread on it. A bare spin did that on this project's 2-core VM: 64 FreeCamera envs
+        // of a server batch stepped at about half the rate (bench-http, 63k-90k env steps/s
+        // against 116k-150k with the yield).
         while pending.load(Ordering::Acquire) > 0 {
-            std::hint::spin_loop();
+            std::thread::yield_now();
         }
     });
 }
