@@ -275,6 +275,25 @@ impl Env {
         Ok(env)
     }
 
+    /// A new, unreset env of this one's spec, sharing what never changes: the spec and the arm
+    /// model parsed from its URDF. A vector env's members are made this way, so that a user's
+    /// URDF (up to 256 KiB) is parsed and kept once, not once per member.
+    pub fn twin(&self) -> Self {
+        Self {
+            spec: self.spec.clone(),
+            spec_hash: self.spec_hash,
+            target: self.target.clone(),
+            feature: self.spec.feature.build_for(self.target.points.len()),
+            truth: self.truth,
+            believed: self.believed,
+            arm_model: self.arm_model.clone(),
+            w_t_desired: self.w_t_desired,
+            ranges: self.ranges.clone(),
+            rng: None,
+            episode: None,
+        }
+    }
+
     pub fn spec(&self) -> &EnvSpec {
         &self.spec
     }
@@ -833,5 +852,43 @@ fn ranges(spec: &EnvSpec, truth: &Camera, believed: &Camera, target: &Target) ->
         image,
         ball: 2.0 * (spec.max_range / radius + 1.0),
         translation: 2.0 * spec.max_range,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::make_spec;
+
+    /// A twin shares the spec and the parsed arm, and runs the same episodes, bit for bit, as
+    /// an env made from the spec.
+    #[test]
+    fn a_twin_shares_the_arm_model_and_runs_the_same_episodes() {
+        let mut spec = make_spec("ThreePoints-ArmDynamic-v1").unwrap();
+        let PlantSpec::Arm(arm) = &mut spec.plant else {
+            unreachable!()
+        };
+        arm.urdf = UrdfSource::Text(crate::plant::arm::UR5E_URDF.into());
+        let made = Env::new(spec).unwrap();
+        let mut twin = made.twin();
+        assert!(Arc::ptr_eq(&made.spec, &twin.spec));
+        assert!(Arc::ptr_eq(
+            made.arm_model.as_ref().unwrap(),
+            twin.arm_model.as_ref().unwrap()
+        ));
+        let mut made = made;
+        for seed in [0, 7] {
+            assert_eq!(
+                made.reset(Some(seed), &ResetOptions::default()).unwrap().0.vector(),
+                twin.reset(Some(seed), &ResetOptions::default()).unwrap().0.vector()
+            );
+            for k in 0..60 {
+                let a = vec![0.02 * (k as f64).sin(), 0.01, -0.01, 0.05, 0.0, 0.02];
+                let (x, y) = (made.step(&a).unwrap(), twin.step(&a).unwrap());
+                assert_eq!(x.obs.vector(), y.obs.vector());
+                assert_eq!(x.reward.to_bits(), y.reward.to_bits());
+            }
+            assert_eq!(made.state_hash(), twin.state_hash());
+        }
     }
 }

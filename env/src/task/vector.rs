@@ -111,7 +111,9 @@ impl VectorEnv {
             PlantSpec::FreeCamera { .. } => 8,
             PlantSpec::Arm(_) => 1,
         };
-        let envs = (0..n).map(|_| Env::new(spec.clone())).collect::<Result<Vec<_>, _>>()?;
+        let first = Env::new(spec)?;
+        let mut envs: Vec<Env> = (1..n).map(|_| first.twin()).collect();
+        envs.insert(0, first);
         Ok(Self {
             envs,
             mode,
