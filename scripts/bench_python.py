@@ -16,7 +16,10 @@ vector figures in that run). Then one line per target of the issue, with whether
 
 ``--runs K`` makes K such runs, each in a fresh process, and ends with each target's figure over
 them (min, median, max, and in how many runs it was met): on a shared machine a single run can
-fall in a slow spell, and the spread tells how often that happens.
+fall in a slow spell, and the spread tells how often that happens. Each run also says what else
+the machine did meanwhile (``machine``: steal and other processes' CPU, from /proc/stat), which
+no servoarena figure can make up for: the vector env steps its members in lock-step, and any
+thread of it kept off its core holds up the whole step.
 
 The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
 (Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
@@ -25,6 +28,7 @@ measured on ``servoarena.make``'s env, without wrappers: it is the binding's own
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -155,6 +159,35 @@ def pair(env_id, steps, seed):
     return rate
 
 
+def cpu_ticks():
+    """(steal, busy, total) clock ticks of all CPUs since boot, from /proc/stat (None elsewhere),
+    and this process's own CPU ticks."""
+    own = sum(os.times()[:2]) * os.sysconf("SC_CLK_TCK")
+    try:
+        with open("/proc/stat") as f:
+            t = [int(x) for x in f.readline().split()[1:]]
+    except OSError:
+        return None
+    idle = t[3] + t[4]  # idle, iowait
+    steal = t[7] if len(t) > 7 else 0
+    return steal, sum(t[:8]) - idle - steal, sum(t[:8]), own
+
+
+def machine(before, after):
+    """What else the machine did during a run, in % of all its CPUs' time: steal (time the
+    hypervisor gave the VM's cores to others) and other processes' work. Either keeps the vector
+    env and the two-thread ceiling off two full cores."""
+    if before is None or after is None:
+        return {"cores": os.cpu_count()}
+    d = [b - a for a, b in zip(before, after)]
+    total = max(d[2], 1)
+    return {
+        "cores": os.cpu_count(),
+        "steal_pct": round(100 * d[0] / total, 1),
+        "other_processes_pct": round(max(100 * (d[1] - d[3]) / total, 0.0), 1),
+    }
+
+
 # The issue's targets: (the line's env, whether it is the vector line, figure, comparison, bound).
 TARGETS = [
     ("ThreePoints-FreeCamera-v1", False, "x_reacher", ">=", 10.0),
@@ -185,8 +218,10 @@ def verdicts(lines):
 
 
 def one_run(args):
-    """The figures of one run: best of `args.rounds` interleaved rounds each."""
+    """The figures of one run: best of `args.rounds` interleaved rounds each, and what else the
+    machine did meanwhile."""
     best = {}
+    start = cpu_ticks()
 
     def keep(key, value):
         best[key] = max(best.get(key, 0.0), value)
@@ -205,7 +240,7 @@ def one_run(args):
             keep((env_id, "vector_rust"), rust)
             keep((env_id, "pair"), pair(env_id, 2 * args.steps, args.seed))
     reacher = best["peer"]
-    lines = [{"peer": "Reacher-v5", "steps_per_s": round(reacher)}]
+    lines = [{"machine": machine(start, cpu_ticks())}, {"peer": "Reacher-v5", "steps_per_s": round(reacher)}]
     for env_id in PLANTS:
         gym, python, rust = best[(env_id, "gymnasium")], best[(env_id, "python")], best[(env_id, "rust")]
         lines.append({
@@ -236,13 +271,18 @@ def many_runs(args):
     over them: on a shared machine one run can fall in a slow spell; the spread says how often."""
     command = [sys.executable, __file__, "--steps", str(args.steps), "--rounds", str(args.rounds),
                "--seed", str(args.seed)]
-    runs = []
+    runs, machines = [], []
     for i in range(args.runs):
         out = subprocess.run(command, check=True, capture_output=True, text=True).stdout
         lines = [json.loads(x) for x in out.splitlines()]
         for x in lines:
             print(json.dumps({"run": i, **x}), flush=True)
         runs.append([x["target"] for x in lines if "target" in x])
+        machines.append(next(x["machine"] for x in lines if "machine" in x))
+    for key in ("steal_pct", "other_processes_pct"):
+        values = [m[key] for m in machines if key in m]
+        if values:
+            print(json.dumps({"machine": key, "runs": len(values), "min": min(values), "max": max(values)}))
     for k, first in enumerate(runs[0]):
         values = sorted(r[k]["value"] for r in runs)
         print(json.dumps({
