@@ -64,8 +64,8 @@ enum Command {
         #[arg(long, default_value = "30", value_parser = seconds)]
         request_timeout: Duration,
         /// Connections served at once; more wait until one closes.
-        #[arg(long, default_value_t = 1024)]
-        max_connections: usize,
+        #[arg(long, default_value = "1024")]
+        max_connections: std::num::NonZeroUsize,
     },
     /// Runs an evaluation suite with a built-in law or a policy behind a URL, prints a table and
     /// stores the run in the leaderboard database.
@@ -225,7 +225,7 @@ fn main() -> ExitCode {
             batch_body_limit,
             db,
             connections: http::ConnectionLimits {
-                header_timeout: request_timeout,
+                request_timeout,
                 max_connections,
             },
         }),

@@ -644,15 +644,21 @@ fn connections_past_the_limit_wait_until_one_closes() {
 }
 
 #[test]
-fn time_flags_must_be_positive_finite_seconds() {
-    for bad in ["0", "-1", "inf", "NaN", "1e10", "soon"] {
+fn serve_flags_refuse_values_that_cannot_work() {
+    let refused = |flag: String, why: &str| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_servoarena"))
             .args(["serve", "--db", ":memory:", "--bind", "127.0.0.1:0"])
-            .arg(format!("--request-timeout={bad}"))
+            .arg(&flag)
             .output()
             .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert_eq!(out.status.code(), Some(2), "{flag}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("expected a number of seconds in (0, 1e9]"), "{bad}: {err}");
+        assert!(err.contains(why), "{flag}: {err}");
+    };
+    for bad in ["0", "-1", "inf", "NaN", "1e10", "soon"] {
+        for flag in ["--request-timeout", "--session-ttl", "--max-session-age"] {
+            refused(format!("{flag}={bad}"), "expected a number of seconds in (0, 1e9]");
+        }
     }
+    refused("--max-connections=0".into(), "zero");
 }

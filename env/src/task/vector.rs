@@ -386,7 +386,7 @@ fn in_parallel<P: Send>(
         // the core while waiting, since the worker with the last part may be queued behind this
         // thread on it. A bare spin did that on this project's 2-core VM: 64 FreeCamera envs
         // of a server batch stepped at about half the rate (bench-http, 63k-90k env steps/s
-        // against 116k-150k with the yield).
+        // against 116k-169k with the yield).
         while pending.load(Ordering::Acquire) > 0 {
             std::thread::yield_now();
         }

@@ -51,8 +51,8 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
         batch_body_limit: 4 << 20,
         db: db.to_path_buf(),
         connections: ConnectionLimits {
-            header_timeout: Duration::from_secs(30),
-            max_connections: 1024,
+            request_timeout: Duration::from_secs(30),
+            max_connections: std::num::NonZeroUsize::new(1024).expect("not zero"),
         },
     };
     let addr = serve_on(config)?;

@@ -3,7 +3,7 @@
 //! half a request head, for ever, and enough of them would use up the process's file
 //! descriptors and lock every other client out.
 //!
-//! - A connection has `header_timeout` to send each request head, counted from when the
+//! - A connection has `request_timeout` to send each request head, counted from when the
 //!   previous answer went out (hyper's header-read timer starts as soon as the connection waits
 //!   for a head), and a request its body. An idle keep-alive connection is closed after that
 //!   long; the Python and Rust clients open a new one on their next call.
@@ -16,6 +16,7 @@ use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
 use std::future::Future;
+use std::num::NonZeroUsize;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::net::{TcpListener, TcpStream};
@@ -27,18 +28,19 @@ use tower_http::timeout::RequestBodyDeadline;
 pub struct ConnectionLimits {
     /// The longest a connection may take to send a request head (or its body), and the longest
     /// it may sit idle between requests.
-    pub header_timeout: Duration,
+    pub request_timeout: Duration,
     /// Connections served at once.
-    pub max_connections: usize,
+    pub max_connections: NonZeroUsize,
 }
 
 /// Serves `router` on every connection `listener` accepts until `stop` completes, then stops
 /// accepting, lets each connection finish the request it is answering, and returns.
 pub async fn serve(listener: TcpListener, router: Router, limits: ConnectionLimits, stop: impl Future<Output = ()>) {
-    let permits = Arc::new(Semaphore::new(limits.max_connections.max(1)));
+    let permits = Arc::new(Semaphore::new(limits.max_connections.get()));
     let graceful = GracefulShutdown::new();
     let mut http = http1::Builder::new();
-    http.timer(TokioTimer::new()).header_read_timeout(limits.header_timeout);
+    http.timer(TokioTimer::new())
+        .header_read_timeout(limits.request_timeout);
     let mut stop = std::pin::pin!(stop);
     loop {
         let (stream, permit) = tokio::select! {
@@ -47,7 +49,7 @@ pub async fn serve(listener: TcpListener, router: Router, limits: ConnectionLimi
         };
         // Answers are one small write each: no reason to hold them for Nagle's algorithm.
         stream.set_nodelay(true).ok();
-        let service = TowerToHyperService::new(RequestBodyDeadline::new(router.clone(), limits.header_timeout));
+        let service = TowerToHyperService::new(RequestBodyDeadline::new(router.clone(), limits.request_timeout));
         let conn = graceful.watch(http.serve_connection(TokioIo::new(stream), service));
         tokio::spawn(async move {
             if let Err(e) = conn.await {
