@@ -23,7 +23,7 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tower_http::timeout::RequestBodyDeadline;
 
-/// What one client may hold of the server.
+/// How long a connection may take over a request, and how many the server serves at once.
 #[derive(Clone, Copy, Debug)]
 pub struct ConnectionLimits {
     /// The longest a connection may take to send a request head (or its body), and the longest
