@@ -160,8 +160,8 @@ def pair(env_id, steps, seed):
 
 
 def cpu_ticks():
-    """(steal, busy, total) clock ticks of all CPUs since boot, from /proc/stat (None elsewhere),
-    and this process's own CPU ticks."""
+    """(steal, busy, total, own): clock ticks since boot of all CPUs (from /proc/stat; None
+    where there is none) and of this process."""
     own = sum(os.times()[:2]) * os.sysconf("SC_CLK_TCK")
     try:
         with open("/proc/stat") as f:

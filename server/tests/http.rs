@@ -608,6 +608,9 @@ fn connections_that_stall_are_closed_after_the_request_timeout() {
     let head = "POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 40\r\n\r\n";
     let mut half_body = raw(&server, format!("{head}{{\"env_id\"").as_bytes());
     let mut nothing = raw(&server, b"");
+    // While they stall, another client is served.
+    let c = Client::new(&server);
+    assert_eq!(c.get("/v1/info").0, 200);
     assert_eq!(until_closed(&mut half_head), "");
     assert_eq!(until_closed(&mut nothing), "");
     // An idle keep-alive connection gets its answer, then is closed.
@@ -616,8 +619,7 @@ fn connections_that_stall_are_closed_after_the_request_timeout() {
     let answer = until_closed(&mut half_body);
     assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
     assert!(answer.contains(r#""code":"body_timeout""#), "{answer}");
-    // None of it cost another client anything, and no session was made.
-    let c = Client::new(&server);
+    // The half-sent creation made no session.
     assert_eq!(c.get("/v1/info").1["sessions"], 0);
 }
 
