@@ -442,23 +442,33 @@ const DETERMINISM_IDS: [&str; 3] = [
     "Sphere-ArmDynamic-v1",
 ];
 
-/// Run by `determinism_across_runs_and_processes` in a second process.
+/// The digest of `DETERMINISM_IDS`' episodes: a refactoring that moves one bit of any state,
+/// observation or reward changes it. A deliberate change of behaviour bumps the env versions.
+const PINNED_DIGEST: &str = "24b0caf2dd272fac";
+
+/// The second process of `determinism_across_runs_and_processes` (ignored in a plain run: it is
+/// started with `--ignored` by that test, which checks what it prints).
 #[test]
+#[ignore = "run by determinism_across_runs_and_processes in a second process"]
 fn determinism_child() {
-    if std::env::var("SERVOARENA_DIGEST").is_ok() {
-        println!("DIGEST {:016x}", digest(&DETERMINISM_IDS));
-    }
+    assert!(
+        std::env::var("SERVOARENA_DIGEST").is_ok(),
+        "run by determinism_across_runs_and_processes, which sets SERVOARENA_DIGEST"
+    );
+    println!("DIGEST {:016x}", digest(&DETERMINISM_IDS));
 }
 
 #[test]
 fn determinism_across_runs_and_processes() {
     let first = digest(&DETERMINISM_IDS);
+    assert_eq!(format!("{first:016x}"), PINNED_DIGEST, "the pinned digest");
     assert_eq!(digest(&DETERMINISM_IDS), first, "twice in one process");
     let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "determinism_child", "--nocapture", "--test-threads", "1"])
+        .args(["--exact", "determinism_child", "--ignored", "--nocapture", "--test-threads", "1"])
         .env("SERVOARENA_DIGEST", "1")
         .output()
         .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     let other = text
         .lines()
@@ -478,17 +488,15 @@ fn success_rate(id: &str, n: u64) -> f64 {
     ok as f64 / n as f64
 }
 
+/// Each built-in default law succeeds from at least 95% of 100 seeded starts on the kinematic
+/// arm and on the dynamic arm (whose torque limits and inertia the law does not model).
 #[test]
 fn built_in_laws_converge_on_the_arm_from_95_percent_of_seeded_starts() {
     for id in ["ThreePoints-Arm-v1", "Sphere-Arm-v1", "SpecialSphere-Arm-v1"] {
-        let kinematic = success_rate(id, 100);
-        let dynamic = success_rate(&id.replace("-Arm-", "-ArmDynamic-"), 100);
-        println!(
-            "{id}: kinematic {:.0}%, dynamic {:.0}%",
-            kinematic * 100.0,
-            dynamic * 100.0
-        );
-        assert!(kinematic >= 0.95, "{id}: {kinematic}");
+        for id in [id.to_string(), id.replace("-Arm-", "-ArmDynamic-")] {
+            let rate = success_rate(&id, 100);
+            assert!(rate >= 0.95, "{id}: {:.0}% of the starts", rate * 100.0);
+        }
     }
 }
 
