@@ -2,7 +2,7 @@
 //! digest of every number it records: the papers' cases are the reference a refactoring of the
 //! episode loop must leave bit for bit as it is.
 
-use servoarena_env::task::{Fnv1a, Outcome, ServoConfig, simulate};
+use servoarena_env::task::{DIVERGED, Fnv1a, Reason, ServoConfig, Summary, simulate};
 use std::path::PathBuf;
 
 /// The digests of the runs' trajectories (every number but the image coordinates) and of their
@@ -21,9 +21,15 @@ fn configs() -> Vec<PathBuf> {
     paths
 }
 
-/// The outcome's name as `simulate` prints it.
-fn outcome(o: &Outcome) -> String {
-    serde_json::to_value(o).unwrap()["kind"].as_str().unwrap().to_string()
+/// How the run ended, in the words these digests were first pinned with.
+fn outcome(s: &Summary) -> &'static str {
+    match (&s.reason, s.law_error.as_deref()) {
+        (Some(Reason::Success), _) => "converged",
+        (Some(Reason::TimeLimit), _) => "max_iterations",
+        (Some(Reason::TargetLost(_)), _) => "target_lost",
+        (_, Some(DIVERGED)) => "diverged",
+        _ => "law_failed",
+    }
 }
 
 #[test]
@@ -40,14 +46,17 @@ fn every_shipped_config_runs_as_pinned() {
             h.write(&(it.k as u64).to_le_bytes());
             floats(&mut h, &it.s);
             floats(&mut h, &it.e);
-            floats(&mut h, &[it.e2, it.saturation, it.lambda, it.cond_l, it.cond_lv.unwrap_or(-1.0)]);
+            floats(
+                &mut h,
+                &[it.e2, it.saturation, it.lambda, it.cond_l, it.cond_lv.unwrap_or(-1.0)],
+            );
             floats(&mut h, &it.v);
             floats(&mut h, &it.pose.t);
             floats(&mut h, &it.pose.tu);
             floats(&mut images, &it.pixels.concat());
         }
         let s = &run.summary;
-        h.write(outcome(&s.outcome).as_bytes());
+        h.write(outcome(s).as_bytes());
         h.write(&(s.iterations as u64).to_le_bytes());
         floats(
             &mut h,

@@ -464,7 +464,14 @@ fn determinism_across_runs_and_processes() {
     assert_eq!(format!("{first:016x}"), PINNED_DIGEST, "the pinned digest");
     assert_eq!(digest(&DETERMINISM_IDS), first, "twice in one process");
     let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "determinism_child", "--ignored", "--nocapture", "--test-threads", "1"])
+        .args([
+            "--exact",
+            "determinism_child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
         .env("SERVOARENA_DIGEST", "1")
         .output()
         .unwrap();

@@ -2,7 +2,7 @@
 //! maps the law's camera twists to joint velocities and tracks them, so the two trajectories agree
 //! to within the damped least squares' and the IK start's small errors.
 
-use servoarena_env::task::{Outcome, ServoConfig, simulate};
+use servoarena_env::task::{Reason, ServoConfig, simulate};
 
 fn config(name: &str) -> ServoConfig {
     let path = format!("{}/../configs/tro2011/{name}.json", env!("CARGO_MANIFEST_DIR"));
@@ -26,8 +26,8 @@ fn a_config_on_the_kinematic_arm_follows_the_free_camera() {
         };
         let (a, f) = (simulate(&on_arm).unwrap(), simulate(&free).unwrap());
         assert_eq!(
-            (&a.summary.outcome, &f.summary.outcome),
-            (&Outcome::Converged, &Outcome::Converged),
+            (&a.summary.reason, &f.summary.reason),
+            (&Some(Reason::Success), &Some(Reason::Success)),
             "{name}"
         );
         let (na, nf) = (a.summary.iterations as f64, f.summary.iterations as f64);

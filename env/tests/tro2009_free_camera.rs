@@ -1,7 +1,7 @@
 //! T-RO 2009 §IV-A on the FreeCamera: s = O/R converges for every R^ > 0 (global asymptotic
 //! stability), faster for an over-estimated radius, and diverges for R^ < 0.
 
-use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
+use servoarena_env::task::{Run, ServoConfig, simulate};
 use std::path::PathBuf;
 
 fn run(case: &str) -> Run {
@@ -15,7 +15,7 @@ fn run(case: &str) -> Run {
 fn sphere_converges_for_every_positive_radius_estimate_fastest_when_over_estimated() {
     let [r, big, small] = ["sphere-R", "sphere-10R", "sphere-0.1R"].map(run);
     for x in [&r, &big, &small] {
-        assert_eq!(x.summary.outcome, Outcome::Converged, "{}", x.summary.name);
+        assert!(x.summary.converged(), "{}: {:?}", x.summary.name, x.summary.reason);
         // The error never grows: L_s L^_s^+ > 0 for R^ > 0.
         for w in x.iterations.windows(2) {
             assert!(
@@ -43,7 +43,7 @@ fn sphere_converges_for_every_positive_radius_estimate_fastest_when_over_estimat
 #[test]
 fn sphere_diverges_for_a_negative_radius_estimate() {
     let neg = run("sphere-minus-R");
-    assert_ne!(neg.summary.outcome, Outcome::Converged);
+    assert!(!neg.summary.converged());
     let first = neg.iterations.first().unwrap().e2;
     assert!(
         neg.summary.final_e2 > 100.0 * first,

@@ -2,7 +2,7 @@
 //! target/results/tro2011-iva.json (which law converges where, final pose errors, cond(L_v)).
 
 use servoarena_env::features::{FeatureSet, Orientation};
-use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
+use servoarena_env::task::{Run, ServoConfig, simulate};
 use std::path::PathBuf;
 
 fn run(case: &str) -> Run {
@@ -16,7 +16,12 @@ fn run(case: &str) -> Run {
 /// Theorem (eq. (23)): for a pure rotation s_t = s_t*, so v = 0 at every iteration, whatever the
 /// depth estimates, and w = lambda xi makes xi decrease geometrically (a geodesic).
 fn assert_rotation_only(run: &Run, lambda_dt: f64) {
-    assert_eq!(run.summary.outcome, Outcome::Converged, "{}", run.summary.name);
+    assert!(
+        run.summary.converged(),
+        "{}: {:?}",
+        run.summary.name,
+        run.summary.reason
+    );
     for it in &run.iterations {
         let v = (it.v[0].powi(2) + it.v[1].powi(2) + it.v[2].powi(2)).sqrt();
         assert!(v < 1e-9, "{}: |v| = {v:e} at iteration {}", run.summary.name, it.k);

@@ -42,7 +42,7 @@ fn simulate_prints_one_json_line_per_iteration_then_the_summary() {
             assert!(it["e2"].as_f64().unwrap().is_finite());
             assert!(it["pose"]["t"].is_array() && it["pose"]["tu"].is_array());
         }
-        assert!(summary["outcome"]["kind"].is_string());
+        assert!(summary["reason"]["code"].is_string() || summary["law_error"].is_string());
     }
 }
 

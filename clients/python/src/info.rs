@@ -50,18 +50,8 @@ fn keyed<'py>(py: Python<'py>, made: &'static PyOnceLock<Py<PyDict>>, keys: &[&s
     made.get_or_try_init(py, || template(py, keys, None))?.bind(py).copy()
 }
 
-/// The info's keys, in the order they are set.
-const KEYS: [&str; 9] = [
-    "step",
-    "e2",
-    "reason",
-    "reason_detail",
-    "is_success",
-    "action_clipped",
-    "arm",
-    "state_hash",
-    "spec_hash",
-];
+/// The info's keys (the wire's), in the order they are set.
+const KEYS: [&str; 9] = Info::KEYS;
 
 /// One env's info; `spec_hash` is the env's (constant) hash string.
 pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyString>) -> PyResult<Bound<'py, PyDict>> {
@@ -86,18 +76,8 @@ pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyStr
     Ok(d)
 }
 
-/// The arm's keys, in the order they are set.
-const ARM_KEYS: [&str; 8] = [
-    "q",
-    "q_dot",
-    "q_dot_command",
-    "joint_limits",
-    "saturation",
-    "manipulability",
-    "cond_j",
-    "collision",
-];
-
+/// The arm's keys (the wire's), in the order they are set.
+const ARM_KEYS: [&str; 8] = ArmReport::KEYS;
 fn arm_dict<'py>(py: Python<'py>, a: &ArmReport) -> PyResult<Bound<'py, PyDict>> {
     static TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
     let arm = keyed(py, &TEMPLATE, &ARM_KEYS)?;

@@ -12,7 +12,7 @@ use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
     Autoreset, Controller, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv, VectorError,
-    env_ids as ids, finite_action, make_spec,
+    env_ids as ids, finite_action, make_spec_with,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -33,15 +33,11 @@ fn vector_err(e: VectorError) -> PyErr {
 
 /// The registered spec of `env_id` with `config_json`'s top-level fields replaced.
 fn spec_of(env_id: &str, config_json: Option<&str>) -> PyResult<EnvSpec> {
-    let spec = make_spec(env_id).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    match config_json {
-        None => Ok(spec),
-        Some(text) => {
-            let patch = serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-            spec.with_overrides(patch)
-                .map_err(|e| PyValueError::new_err(e.to_string()))
-        }
-    }
+    let patch = config_json
+        .map(serde_json::from_str)
+        .transpose()
+        .map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+    make_spec_with(env_id, patch).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 fn options_of(options_json: Option<&str>) -> PyResult<ResetOptions> {
@@ -482,6 +478,12 @@ fn env_ids() -> Vec<String> {
     ids()
 }
 
+/// The largest seed a reset of `members` envs takes (member i gets seed + i).
+#[pyfunction]
+fn max_seed(members: usize) -> u64 {
+    servoarena_env::task::max_seed(members)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
@@ -490,6 +492,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(action_vector, m)?)?;
     m.add_function(wrap_pyfunction!(action_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(max_seed, m)?)?;
     m.add("MAX_MEMBERS", MAX_MEMBERS)?;
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 use super::metrics::{EpisodeMetrics, Recorder};
 use super::suite::Suite;
-use crate::task::{Controller, Env, EnvError, EnvSpec, Event, Observation, Task, drive};
+use crate::task::{Controller, Env, EnvError, EnvSpec, Event, Observation, ResetOptions, Task, drive};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -51,14 +51,20 @@ fn episode(
     keep_actions: bool,
 ) -> Result<(EpisodeMetrics, Vec<f64>), EnvError> {
     let mut recorder = None;
-    let driven = drive(env, controller, seed, |env, event| match event {
-        Event::Reset(_, info) => recorder = Some(Recorder::start(env, info, index, keep_actions)),
-        Event::Step(action, step) => {
-            if let Some(r) = recorder.as_mut() {
-                r.record(env, action, step)
+    let driven = drive(
+        env,
+        controller,
+        seed,
+        &ResetOptions::default(),
+        |env, event| match event {
+            Event::Reset(_, info) => recorder = Some(Recorder::start(env, info, index, keep_actions)),
+            Event::Step(action, step) => {
+                if let Some(r) = recorder.as_mut() {
+                    r.record(env, action, step)
+                }
             }
-        }
-    })?;
+        },
+    )?;
     let recorder = recorder.expect("drive reports the reset");
     Ok(recorder.finish(env, driven.controller_error))
 }
@@ -68,7 +74,7 @@ fn episode(
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct ReplayStep {
     pub k: usize,
-    /// s - s* of the spec's feature.
+    /// s - s* of the spec's feature (angles wrapped).
     pub error: Vec<f64>,
     pub e2: f64,
     /// The action that led here (empty at k = 0).
@@ -84,17 +90,23 @@ pub fn replay(spec: &EnvSpec, seed: u64, controller: &mut dyn Controller) -> Res
     let mut out = Vec::new();
     let at = |env: &Env, obs: &Observation, e2: f64, k: usize, action: &[f64]| ReplayStep {
         k,
-        error: obs.s.iter().zip(&obs.s_star).map(|(a, b)| a - b).collect(),
+        error: env.error(obs),
         e2,
         action: action.to_vec(),
         camera: env.camera_pose().map_or([f64::NAN; 3], |p| {
             (env.desired_camera_pose().inverse() * p).translation.vector.into()
         }),
     };
-    drive(&mut env, controller, seed, |env, event| match event {
-        Event::Reset(obs, info) => out.push(at(env, obs, info.e2, 0, &[])),
-        Event::Step(action, step) => out.push(at(env, &step.obs, step.info.e2, step.info.step, action)),
-    })?;
+    drive(
+        &mut env,
+        controller,
+        seed,
+        &ResetOptions::default(),
+        |env, event| match event {
+            Event::Reset(obs, info) => out.push(at(env, obs, info.e2, 0, &[])),
+            Event::Step(action, step) => out.push(at(env, &step.obs, step.info.e2, step.info.step, action)),
+        },
+    )?;
     Ok(out)
 }
 

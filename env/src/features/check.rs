@@ -5,7 +5,7 @@ use super::{Estimates, Feature};
 use crate::camera::{Camera, View};
 use crate::geometry::{Pose, PoseVector, exp_twist};
 use crate::target::Target;
-use nalgebra::{DVector, Point3, Vector3, Vector6};
+use nalgebra::{DVector, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -21,11 +21,7 @@ pub fn tro2011_desired() -> Pose {
 /// True estimates at a pose: the depth of every point and the true radius.
 pub fn true_estimates(target: &Target, c_t_o: &Pose) -> Estimates {
     Estimates {
-        depths: target
-            .points
-            .iter()
-            .map(|p| (c_t_o * Point3::from(Vector3::from(*p))).z)
-            .collect(),
+        depths: target.depths(c_t_o),
         radius: target.ball.map_or(1.0, |b| b.radius),
     }
 }

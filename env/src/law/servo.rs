@@ -268,7 +268,7 @@ mod tests {
             saturation: None,
             ..Default::default()
         };
-        let z = crate::task::depths(&target, &desired);
+        let z = target.depths(&desired);
         (
             ServoLaw::new(
                 FeatureSet::SSp {
@@ -305,7 +305,7 @@ mod tests {
                 let Ok(view) = View::capture(&cam, &cam, &pose, &target) else {
                     continue;
                 };
-                let z = crate::task::depths(&target, &pose);
+                let z = target.depths(&pose);
                 let a = block.command(&view, &z).unwrap();
                 let b = pinv.command(&view, &z).unwrap();
                 assert!((a.v - b.v).norm() < 1e-9 * (1.0 + b.v.norm()), "{:?} vs {:?}", a.v, b.v);
@@ -340,7 +340,7 @@ mod tests {
         }
         .to_pose();
         let view = View::capture(&cam, &cam, &pose, &target).unwrap();
-        let z = crate::task::depths(&target, &pose);
+        let z = target.depths(&pose);
         let [cur, des, mean] = [Interaction::Current, Interaction::Desired, Interaction::Mean]
             .map(|i| law.command_with(&view, &z, i).unwrap());
         assert_eq!(des.l, law.desired().l);
@@ -365,8 +365,7 @@ mod tests {
             &target,
         )
         .unwrap();
-        let zd = crate::task::depths(
-            &target,
+        let zd = target.depths(
             &PoseVector {
                 t: [0.0, 0.0, 2.35],
                 tu: [0.0; 3],

@@ -12,6 +12,7 @@ pub use special_sphere::special_sphere;
 pub use sphere::sphere;
 pub use three_points::three_points;
 
+use crate::geometry::Pose;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -33,6 +34,14 @@ pub struct Target {
 impl Target {
     pub fn point(&self, i: usize) -> Vector3<f64> {
         Vector3::from(self.points[i])
+    }
+
+    /// The depth (z in the camera frame) of every point with the target at cTo.
+    pub fn depths(&self, c_t_o: &Pose) -> Vec<f64> {
+        self.points
+            .iter()
+            .map(|p| (c_t_o * nalgebra::Point3::from(*p)).z)
+            .collect()
     }
 }
 

@@ -1,12 +1,13 @@
-//! The JSON config of `servoarena features` and `servoarena simulate`.
+//! The JSON config of `servoarena features` and `servoarena simulate`: a papers' case, stated
+//! as the papers state it (a law, a desired pose, one initial pose), which runs as an env spec.
 
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, RewardSpec};
 use crate::camera::{Camera, Intrinsics, View};
 use crate::features::{Feature, FeatureSet};
 use crate::geometry::{Pose, PoseVector};
 use crate::law::{LawConfig, LawError, ServoLaw};
 use crate::plant::ArmConfig;
 use crate::target::{Target, TargetSpec};
-use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 /// One servoing case: target, camera, feature set, law, and the desired and initial poses.
@@ -82,8 +83,8 @@ impl ServoConfig {
         if self.threshold.is_nan() || self.threshold <= 0.0 {
             return bad("threshold must be positive");
         }
-        if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
-            return bad("max_iterations must be in 1..=1000000");
+        if self.max_iterations < 2 || self.max_iterations > 1_000_000 {
+            return bad("max_iterations must be in 2..=1000000");
         }
         self.camera.validate().map_err(ConfigError::Invalid)?;
         self.target.validate().map_err(ConfigError::Invalid)?;
@@ -124,13 +125,51 @@ impl ServoConfig {
             self.feature(target),
             self.law.clone(),
             reference,
-            depths(target, &desired),
+            target.depths(&desired),
             target,
         )?)
     }
-}
 
-/// True depth of every target point at pose cTo.
-pub fn depths(target: &Target, c_t_o: &Pose) -> Vec<f64> {
-    target.points.iter().map(|p| (c_t_o * Point3::from(*p)).z).collect()
+    /// The env the case runs in, started at `initial` (a reset option). The law decides when
+    /// it has converged (its own ||e||^2, read with its own estimates, below `threshold`): the
+    /// env never ends the run as a success, and truncates it after `max_iterations - 1` steps.
+    /// The free camera takes the law's twist as it is (the papers bound it by the law's
+    /// saturation alone); the arm bounds it as the arm envs do. Nothing farther than 1e9 m
+    /// counts as out of range: a diverging law's run goes on to its iteration cap.
+    pub fn spec(&self) -> EnvSpec {
+        let (plant, twist_bounds) = match &self.arm {
+            None => (PlantSpec::FreeCamera { dt: self.dt }, [f64::MAX; 2]),
+            Some(arm) => (
+                PlantSpec::Arm(Box::new(ArmConfig {
+                    control_period: self.dt,
+                    ..arm.clone()
+                })),
+                [1.0, std::f64::consts::FRAC_PI_2],
+            ),
+        };
+        EnvSpec {
+            id: format!("config:{}", self.name),
+            target: self.target.clone(),
+            plant,
+            camera: self.camera,
+            calibration_error: self.calibration_error,
+            pixel_noise: 0.0,
+            feature: self.feature.clone(),
+            desired: self.desired,
+            initial: InitialPoses {
+                translation: [0.0; 3],
+                rotation: 0.0,
+                margin: 0.0,
+            },
+            depths: DepthInfo::True,
+            action: ActionSpec::CameraTwist,
+            twist_bounds,
+            out_of_bounds: OutOfBounds::Clip,
+            threshold: f64::MIN_POSITIVE,
+            max_steps: self.max_iterations - 1,
+            max_cond_j: 1e4,
+            max_range: 1e9,
+            reward: RewardSpec::NegativeErrorV1,
+        }
+    }
 }

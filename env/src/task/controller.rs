@@ -1,9 +1,10 @@
 //! Controllers: one trait for the built-in laws and for anything else that acts on observations.
 
-use super::episode::{Env, Observation};
+use super::env::Env;
+use super::observation::Observation;
 use crate::camera::View;
 use crate::features::FeatureSet;
-use crate::law::{LawConfig, ServoLaw, Solver};
+use crate::law::{LawConfig, LawOutput, ServoLaw, Solver};
 use crate::target::Target;
 
 /// What a controller is told at the start of an episode: the desired image and depths (the
@@ -72,6 +73,15 @@ impl LawController {
     }
 }
 
+impl LawController {
+    /// The law's whole output at `obs`: its command, and the error, L, gain and saturation
+    /// behind it (what `simulate` records).
+    pub fn output(&self, obs: &Observation) -> Result<LawOutput, String> {
+        let law = self.law.as_ref().ok_or("act before reset")?;
+        law.command(&obs.view, &obs.depths).map_err(|e| e.to_string())
+    }
+}
+
 impl Controller for LawController {
     fn name(&self) -> String {
         serde_json::to_value(&self.feature)
@@ -98,9 +108,7 @@ impl Controller for LawController {
     }
 
     fn act(&mut self, obs: &Observation) -> Result<Vec<f64>, String> {
-        let law = self.law.as_ref().ok_or("act before reset")?;
-        let out = law.command(&obs.view, &obs.depths).map_err(|e| e.to_string())?;
-        Ok(out.v.iter().copied().collect())
+        Ok(self.output(obs)?.v.iter().copied().collect())
     }
 }
 

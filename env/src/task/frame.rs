@@ -2,7 +2,7 @@
 //! desired pose, in true pixels, and the scene (camera poses, target, arm, table). The Python
 //! package draws it (in-process and over HTTP alike, GET /v1/sessions/{id}/frame).
 
-use super::episode::Env;
+use super::env::Env;
 use super::spec::PlantSpec;
 use crate::geometry::Pose;
 use nalgebra::{Point3, Vector3};

@@ -1,4 +1,4 @@
-//! The versioned env ids, `<Target>-<Plant>-v<N>` (DESIGN §4), and the spec each one builds.
+//! The versioned env ids, `<Target>-<Plant>-v<N>`, and the spec each one builds.
 //!
 //! v1, all targets: the papers' camera (600 px focal lengths, (320, 240), 640 x 480), the desired
 //! image at 0.5 m from the target as in the papers' set-ups scaled to an arm's workspace, initial
@@ -23,6 +23,19 @@ pub fn env_ids() -> Vec<String> {
         .iter()
         .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")))
         .collect()
+}
+
+/// The spec of a registered env id with the top-level fields of `config` replaced (the HTTP
+/// sessions' and the Python envs' `config`; see `EnvSpec::with_overrides`).
+pub fn make_spec_with(
+    id: &str,
+    config: Option<serde_json::Map<String, serde_json::Value>>,
+) -> Result<EnvSpec, SpecError> {
+    let spec = make_spec(id)?;
+    match config {
+        None => Ok(spec),
+        Some(patch) => spec.with_overrides(patch),
+    }
 }
 
 /// The spec of a registered env id.

@@ -1,7 +1,9 @@
 //! One episode of a controller on an env: the trace and the summary `servoarena run` prints.
 
 use super::controller::{Controller, Task};
-use super::episode::{Env, EnvError, Info, Observation, Reason, ResetOptions, Step};
+use super::env::{Env, EnvError};
+use super::observation::{Info, Observation, Reason, Step};
+use super::reset::ResetOptions;
 use serde::Serialize;
 
 /// One step of the trace.
@@ -13,7 +15,7 @@ pub struct TraceStep {
     pub e2: f64,
     pub s: Vec<f64>,
     pub q: Vec<f64>,
-    #[serde(serialize_with = "super::spec::hex")]
+    #[serde(serialize_with = "super::hash::hex")]
     pub state_hash: u64,
 }
 
@@ -21,7 +23,7 @@ pub struct TraceStep {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeSummary {
     pub env: String,
-    #[serde(serialize_with = "super::spec::hex")]
+    #[serde(serialize_with = "super::hash::hex")]
     pub spec_hash: u64,
     pub controller: String,
     pub seed: u64,
@@ -33,7 +35,7 @@ pub struct EpisodeSummary {
     pub final_e2: f64,
     /// Set when the controller failed to produce an action (the episode stops there).
     pub controller_error: Option<String>,
-    #[serde(serialize_with = "super::spec::hex")]
+    #[serde(serialize_with = "super::hash::hex")]
     pub state_hash: u64,
 }
 
@@ -52,22 +54,24 @@ pub enum Event<'a> {
 }
 
 /// How a driven episode ended.
-pub struct Driven {
+pub struct EpisodeEnd {
     pub info: Info,
     pub episode_return: f64,
     /// Set when the controller failed to produce an action (the episode stops there).
     pub controller_error: Option<String>,
 }
 
-/// Runs `controller` on `env` from `reset(seed)` to the end of the episode, telling `on` about the
-/// reset and every step: the one episode loop behind traces, `run` and evaluation suites.
+/// Runs `controller` on `env` from `reset(seed, options)` to the end of the episode, telling `on`
+/// about the reset and every step: the one episode loop behind traces, `run`, evaluation suites
+/// and the config runs of `simulate`. It stops early where the controller gives no action.
 pub fn drive(
     env: &mut Env,
     controller: &mut dyn Controller,
     seed: u64,
+    options: &ResetOptions,
     mut on: impl FnMut(&Env, Event),
-) -> Result<Driven, EnvError> {
-    let (mut obs, mut info) = env.reset(Some(seed), &ResetOptions::default())?;
+) -> Result<EpisodeEnd, EnvError> {
+    let (mut obs, mut info) = env.reset(Some(seed), options)?;
     on(env, Event::Reset(&obs, &info));
     let bounds = env.action_bounds();
     let task = Task::of(env, &bounds).expect("reset gives an episode");
@@ -90,7 +94,7 @@ pub fn drive(
             break;
         }
     }
-    Ok(Driven {
+    Ok(EpisodeEnd {
         info,
         episode_return: ret,
         controller_error,
@@ -100,7 +104,7 @@ pub fn drive(
 /// Runs `controller` on `env` from `reset(seed)` to the end of the episode, with its trace.
 pub fn run_episode(env: &mut Env, controller: &mut dyn Controller, seed: u64) -> Result<EpisodeRun, EnvError> {
     let mut trace = Vec::new();
-    let driven = drive(env, controller, seed, |_, event| {
+    let driven = drive(env, controller, seed, &ResetOptions::default(), |_, event| {
         if let Event::Step(action, step) = event {
             trace.push(TraceStep {
                 k: step.info.step,

@@ -1,12 +1,14 @@
-//! Runs a config's law on the FreeCamera, iteration by iteration.
+//! A config's case run as an episode of its env (`ServoConfig::spec`) under its law, through the
+//! one episode loop (`drive`), recorded iteration by iteration; and the first commands of a case.
 
-use super::config::{ConfigError, ServoConfig, depths};
-use crate::camera::{Camera, View};
+use super::config::{ConfigError, ServoConfig};
+use super::controller::{Controller, LawController, Task};
+use super::env::{Env, EnvError};
+use super::observation::{Observation, Reason};
+use super::reset::ResetOptions;
+use super::run::drive;
 use crate::geometry::{Pose, PoseVector, theta_u};
-use crate::law::{Interaction, LawOutput, ServoLaw, condition_number};
-use crate::plant::ArmConfig;
-use crate::plant::FreeCamera;
-use crate::target::Target;
+use crate::law::{Interaction, LawOutput, condition_number};
 use nalgebra::DMatrix;
 use nalgebra::Point3;
 use serde::Serialize;
@@ -51,22 +53,16 @@ impl Iteration {
     }
 }
 
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
-pub enum Outcome {
-    Converged,
-    MaxIterations,
-    TargetLost(String),
-    LawFailed(String),
-    Diverged,
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
     pub name: String,
     pub feature: String,
-    pub outcome: Outcome,
+    /// How the run ended: `success` when the law's own ||e||^2 fell below the threshold,
+    /// `time_limit` at the iteration cap, or the env's reason (`target_lost`, and on the arm
+    /// `collision` and `singular`). None when the law failed (`law_error`).
+    pub reason: Option<Reason>,
+    /// Why the law gave no command: it could not be computed, or it diverged.
+    pub law_error: Option<String>,
     /// Iterations run; for a converged run, the index at which ||e||^2 fell below the threshold.
     pub iterations: usize,
     pub final_e2: f64,
@@ -82,6 +78,25 @@ pub struct Summary {
     pub max_translation_speed: f64,
 }
 
+impl Summary {
+    pub fn converged(&self) -> bool {
+        self.reason == Some(Reason::Success)
+    }
+
+    /// How the run ended, in a word: the reason's code, or `law_failed`.
+    pub fn ending(&self) -> &'static str {
+        self.reason.as_ref().map_or("law_failed", Reason::code)
+    }
+
+    /// Whether the camera ran off: the iteration cap, or a law that diverged.
+    pub fn ran_away(&self) -> bool {
+        self.reason == Some(Reason::TimeLimit) || self.law_error.as_deref() == Some(DIVERGED)
+    }
+}
+
+/// The law error of a run whose ||e||^2 passed 1e12 or stopped being a number.
+pub const DIVERGED: &str = "the law diverged";
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Run {
     pub iterations: Vec<Iteration>,
@@ -94,131 +109,141 @@ fn cond_lv(l: &DMatrix<f64>) -> Option<f64> {
         .then(|| condition_number(&l.view((0, 0), (3, 3)).into_owned()))
 }
 
-/// A config's law closed around the FreeCamera: one `step` is one iteration of the loop (image,
-/// features, law, integration). `simulate` records it; `servoarena bench` times it.
-pub struct ServoLoop {
-    law: ServoLaw,
-    target: Target,
-    truth: Camera,
-    believed: Camera,
-    w_t_o: Pose,
-    pub camera: FreeCamera,
+/// Where a recorded law stopped the run by declining to act.
+enum Stop {
+    Converged,
+    Diverged,
+    Failed(String),
 }
 
-impl ServoLoop {
-    pub fn new(config: &ServoConfig) -> Result<Self, ConfigError> {
-        let target = config.target();
-        let law = config.law(&target)?;
-        Ok(Self {
-            law,
-            target,
-            truth: config.camera,
-            believed: config.believed_camera(),
-            // World frame = desired camera frame.
-            w_t_o: config.desired_pose(),
-            camera: FreeCamera::new(config.initial.to_pose(), config.dt),
-        })
-    }
-
-    /// The law's output at the current pose, without moving.
-    pub fn observe(&self) -> Result<LawOutput, Outcome> {
-        let c_t_o = self.camera.object_in_camera(&self.w_t_o);
-        let view = View::capture(&self.truth, &self.believed, &c_t_o, &self.target)
-            .map_err(|e| Outcome::TargetLost(e.to_string()))?;
-        self.law
-            .command(&view, &depths(&self.target, &c_t_o))
-            .map_err(|e| Outcome::LawFailed(e.to_string()))
-    }
-
-    /// Observes, then applies the command for one period.
-    pub fn step(&mut self) -> Result<LawOutput, Outcome> {
-        let out = self.observe()?;
-        self.camera.step(&out.v);
-        Ok(out)
-    }
-
-    /// Pixel coordinates of the target's points that the true camera can project.
-    fn pixels(&self) -> Vec<[f64; 2]> {
-        let c_t_o = self.camera.object_in_camera(&self.w_t_o);
-        let mut out: Vec<[f64; 2]> = self
-            .target
-            .points
-            .iter()
-            .filter_map(|p| self.truth.project(&(c_t_o * Point3::from(*p)).coords))
-            .map(|m| {
-                let px = self.truth.to_pixel(&m);
-                [px.x, px.y]
-            })
-            .collect();
-        // The centre of gravity of the ball's image (T-RO 2009 Fig. 14(c) plots its track).
-        if let Some(b) = self.target.ball {
-            let o = (c_t_o * Point3::from(b.centre)).coords;
-            if let Ok(m) = self.truth.sphere_moments(&o, b.radius) {
-                let px = m.to_pixel(&self.truth);
-                out.push([px.gx, px.gy]);
-            }
-        }
-        out
-    }
+/// The config's law, keeping every output: the papers' runs end when the law's own error (read
+/// with its own depth and radius estimates) is below the threshold, which only the law knows.
+struct Recorded {
+    law: LawController,
+    threshold: f64,
+    outputs: Vec<LawOutput>,
+    stop: Option<Stop>,
 }
 
-/// Runs the config's law from its initial pose until convergence, loss of the target, failure of
-/// the law, divergence or the iteration cap: on the free-flying camera, or on the arm when the
-/// config has one.
-pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
-    if let Some(arm) = &config.arm {
-        return simulate_on_arm(config, arm);
+impl Controller for Recorded {
+    fn name(&self) -> String {
+        self.law.name()
     }
-    let mut servo = ServoLoop::new(config)?;
-    let mut iterations = Vec::new();
-    let mut path_length = 0.0;
-    let outcome = loop {
-        let k = iterations.len();
-        let out = match servo.observe() {
-            Ok(o) => o,
-            Err(outcome) => break outcome,
+
+    fn reset(&mut self, task: &Task) -> Result<(), String> {
+        self.law.reset(task)
+    }
+
+    fn act(&mut self, obs: &Observation) -> Result<Vec<f64>, String> {
+        let out = self
+            .law
+            .output(obs)
+            .inspect_err(|e| self.stop = Some(Stop::Failed(e.clone())))?;
+        let (e2, v) = (out.error.norm_squared(), out.v.iter().copied().collect());
+        self.outputs.push(out);
+        self.stop = if !e2.is_finite() || e2 > 1e12 {
+            Some(Stop::Diverged)
+        } else if e2 < self.threshold {
+            Some(Stop::Converged)
+        } else {
+            return Ok(v);
         };
-        let e2 = out.error.norm_squared();
-        iterations.push(Iteration::of(k, &out, &servo.camera.w_t_c, servo.pixels()));
-        if !e2.is_finite() || e2 > 1e12 {
-            break Outcome::Diverged;
-        }
-        if e2 < config.threshold {
-            break Outcome::Converged;
-        }
-        if k + 1 >= config.max_iterations {
-            break Outcome::MaxIterations;
-        }
-        let before = servo.camera.w_t_c.translation.vector;
-        servo.camera.step(&out.v);
-        path_length += (servo.camera.w_t_c.translation.vector - before).norm();
-    };
-    let summary = summarize(
-        config,
-        servo.law.feature.name(),
-        outcome,
-        &iterations,
-        path_length,
-        &servo.camera.w_t_c,
-    );
-    Ok(Run { iterations, summary })
+        Err("the run is over".into())
+    }
 }
 
-/// The summary of a run that ended with `outcome` at c*Tc = `end`.
-fn summarize(
-    config: &ServoConfig,
-    feature: &str,
-    outcome: Outcome,
-    iterations: &[Iteration],
-    path_length: f64,
-    end: &Pose,
-) -> Summary {
+/// c*Tc now.
+fn camera_in_desired(env: &Env) -> Pose {
+    env.desired_camera_pose().inverse() * env.camera_pose().expect("an episode runs")
+}
+
+/// Pixel coordinates of the target's points that the true camera can project, then the centre
+/// of gravity of the ball's image (T-RO 2009 Fig. 14(c) plots its track).
+fn pixels(env: &Env) -> Vec<[f64; 2]> {
+    let (truth, target) = (&env.spec().camera, env.target());
+    let c_t_o = env.camera_pose().expect("an episode runs").inverse() * env.target_pose().expect("an episode runs");
+    let mut out: Vec<[f64; 2]> = target
+        .points
+        .iter()
+        .filter_map(|p| truth.project(&(c_t_o * Point3::from(*p)).coords))
+        .map(|m| truth.to_pixel(&m).into())
+        .collect();
+    if let Some(b) = target.ball {
+        let o = (c_t_o * Point3::from(b.centre)).coords;
+        if let Ok(m) = truth.sphere_moments(&o, b.radius) {
+            let px = m.to_pixel(truth);
+            out.push([px.gx, px.gy]);
+        }
+    }
+    out
+}
+
+/// Runs the config's law from its initial pose until convergence, loss of the target, failure or
+/// divergence of the law, or the iteration cap: on the free-flying camera, or on the arm when the
+/// config has one (the camera driven to c*Tc by IK, the law's twists mapped to joint velocities).
+pub fn simulate(config: &ServoConfig) -> Result<Run, ConfigError> {
+    let invalid = |e: EnvError| ConfigError::Invalid(e.to_string());
+    // A law that cannot be built at the desired view is refused as `first_commands` refuses it.
+    let feature = config.law(&config.target())?.feature.name().to_string();
+    let mut env = Env::new(config.spec()).map_err(invalid)?;
+    let mut law = Recorded {
+        law: LawController::new(config.feature.clone(), config.law.clone()),
+        threshold: config.threshold,
+        outputs: Vec::new(),
+        stop: None,
+    };
+    let options = ResetOptions {
+        initial: Some(config.initial),
+        ..Default::default()
+    };
+    let (mut poses, mut images) = (Vec::new(), Vec::new());
+    let driven = drive(&mut env, &mut law, 0, &options, |env, _| {
+        poses.push(camera_in_desired(env));
+        images.push(pixels(env));
+    });
+    let mut reason = match driven {
+        Ok(d) => d.info.reason,
+        // A start where the target is not in view.
+        Err(EnvError::BadOptions(why)) => Some(Reason::TargetLost(why)),
+        Err(e) => return Err(invalid(e)),
+    };
+    // At the iteration cap the law has not yet seen the last image.
+    if reason == Some(Reason::TimeLimit) {
+        let last = env.last_observation().expect("an episode ran").clone();
+        // It may converge, diverge or fail there (`stop`); otherwise the cap stands.
+        let _ = law.act(&last);
+    }
+    let law_error = match law.stop {
+        Some(Stop::Converged) => {
+            reason = Some(Reason::Success);
+            None
+        }
+        Some(Stop::Diverged) => Some(DIVERGED.to_string()),
+        Some(Stop::Failed(why)) => Some(why),
+        None => None,
+    };
+    if law_error.is_some() {
+        reason = None;
+    }
+    let iterations: Vec<Iteration> = law
+        .outputs
+        .iter()
+        .zip(poses.iter().zip(images))
+        .enumerate()
+        .map(|(k, (out, (pose, px)))| Iteration::of(k, out, pose, px))
+        .collect();
+    let path_length = poses
+        .windows(2)
+        .map(|w| (w[1].translation.vector - w[0].translation.vector).norm())
+        .sum();
+    let end = poses.last().copied().unwrap_or_else(|| config.initial.to_pose());
     let first = iterations.first();
     let speed = |v: &[f64; 6]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    Summary {
+    let summary = Summary {
         name: config.name.clone(),
-        feature: feature.to_string(),
-        outcome,
+        feature,
+        reason,
+        law_error,
         iterations: iterations.len().saturating_sub(1),
         final_e2: iterations.last().map_or(f64::NAN, |i| i.e2),
         final_translation_error: end.translation.vector.norm(),
@@ -227,7 +252,8 @@ fn summarize(
         initial_cond_l: first.map_or(f64::NAN, |i| i.cond_l),
         initial_cond_lv: first.and_then(|i| i.cond_lv),
         max_translation_speed: iterations.iter().map(|i| speed(&i.v)).fold(0.0, f64::max),
-    }
+    };
+    Ok(Run { iterations, summary })
 }
 
 /// The first command at the initial pose under each interaction choice.
@@ -263,8 +289,8 @@ pub fn first_commands(config: &ServoConfig) -> Result<FirstCommands, ConfigError
     let target = config.target();
     let law = config.law(&target)?;
     let c_t_o = config.initial_pose();
-    let view = View::capture(&config.camera, &config.believed_camera(), &c_t_o, &target)?;
-    let z = depths(&target, &c_t_o);
+    let view = crate::camera::View::capture(&config.camera, &config.believed_camera(), &c_t_o, &target)?;
+    let z = target.depths(&c_t_o);
     let at = |i| law.command_with(&view, &z, i).map_err(ConfigError::Law);
     let (cur, des, mean) = (
         at(Interaction::Current)?,
@@ -286,74 +312,4 @@ pub fn first_commands(config: &ServoConfig) -> Result<FirstCommands, ConfigError
             mean: mean.v.into(),
         },
     })
-}
-
-/// The config's law on the Rapier arm, through the env's episode code: the target is placed at
-/// c*To from the arm's home camera (the desired pose), the camera is driven to c*Tc by IK, and
-/// each iteration sends the law's camera twist, which the arm maps to joint velocities (damped
-/// least squares) under its joint limits. Iterations are recorded as on the free camera, with
-/// c*Tc read from the arm.
-fn simulate_on_arm(config: &ServoConfig, arm: &ArmConfig) -> Result<Run, ConfigError> {
-    let invalid = |e: super::EnvError| ConfigError::Invalid(e.to_string());
-    let mut spec = super::make_spec("ThreePoints-Arm-v1").expect("a registered id");
-    spec.id = format!("{}-on-the-arm", config.name);
-    spec.target = config.target.clone();
-    spec.plant = super::PlantSpec::Arm(Box::new(ArmConfig {
-        control_period: config.dt,
-        ..arm.clone()
-    }));
-    spec.camera = config.camera;
-    spec.calibration_error = config.calibration_error;
-    spec.feature = config.feature.clone();
-    spec.desired = config.desired;
-    spec.threshold = config.threshold;
-    spec.max_steps = config.max_iterations;
-    spec.max_range = spec
-        .max_range
-        .max(2.0 * config.desired.to_pose().translation.vector.norm());
-    let mut env = super::Env::new(spec).map_err(invalid)?;
-    let target = config.target();
-    let law = config.law(&target)?;
-    let options = super::ResetOptions {
-        initial: Some(config.initial),
-        ..Default::default()
-    };
-    let (mut obs, _) = env.reset(Some(0), &options).map_err(invalid)?;
-    let desired = env.desired_camera_pose();
-    let c_star_t_c = |env: &super::Env| desired.inverse() * env.camera_pose().expect("an episode runs");
-    let mut iterations = Vec::new();
-    let mut path_length = 0.0;
-    let outcome = loop {
-        let k = iterations.len();
-        let out = match law.command(&obs.view, &obs.depths) {
-            Ok(o) => o,
-            Err(e) => break Outcome::LawFailed(e.to_string()),
-        };
-        let e2 = out.error.norm_squared();
-        let pose = c_star_t_c(&env);
-        let pixels = obs
-            .view
-            .points
-            .iter()
-            .map(|m| obs.view.camera.to_pixel(m).into())
-            .collect();
-        iterations.push(Iteration::of(k, &out, &pose, pixels));
-        if e2 < config.threshold {
-            break Outcome::Converged;
-        }
-        let step = env.step(out.v.as_slice()).map_err(invalid)?;
-        path_length += (c_star_t_c(&env).translation.vector - pose.translation.vector).norm();
-        obs = step.obs;
-        match step.info.reason {
-            Some(super::Reason::TargetLost(why)) => break Outcome::TargetLost(why),
-            Some(super::Reason::Collision(with)) => break Outcome::LawFailed(format!("the arm hit {with}")),
-            Some(super::Reason::Singular) => break Outcome::LawFailed("the arm's Jacobian is singular".into()),
-            Some(super::Reason::TimeLimit) => break Outcome::MaxIterations,
-            // Success on the env's side is the same test as ours, made at the next iteration.
-            Some(super::Reason::Success) | None => {}
-        }
-    };
-    let end = c_star_t_c(&env);
-    let summary = summarize(config, law.feature.name(), outcome, &iterations, path_length, &end);
-    Ok(Run { iterations, summary })
 }

@@ -1,9 +1,10 @@
 //! An env spec: everything that defines a versioned scenario, and its hash.
 //!
 //! A spec is data (JSON in and out). Any change to what it builds — dynamics, reward,
-//! observation, limits, termination — is a new version of the env id (DESIGN §4); the hash of
+//! observation, limits, termination — is a new version of the env id (`registry`); the hash of
 //! the spec's canonical JSON goes into every result so that runs of different specs never mix.
 
+use super::hash::Fnv1a;
 use crate::camera::{Camera, Intrinsics};
 use crate::features::FeatureSet;
 use crate::geometry::PoseVector;
@@ -247,28 +248,5 @@ impl EnvSpec {
             h.write(UR5E_URDF.as_bytes());
         }
         h.0
-    }
-}
-
-/// Serialises a 64-bit hash as 16 hex digits.
-pub(crate) fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(&format!("{h:016x}"))
-}
-
-/// FNV-1a, 64 bit: small, stable across platforms and Rust versions (unlike `DefaultHasher`).
-pub struct Fnv1a(pub u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    pub fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 ^= *b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
     }
 }

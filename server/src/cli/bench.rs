@@ -1,8 +1,8 @@
-//! `servoarena bench`: ns per feature + L evaluation and per FreeCamera law step, for every
-//! feature set. Figures are printed, never asserted (DESIGN §5).
+//! `servoarena bench`: ns per feature + L evaluation and per FreeCamera env step under the law,
+//! for every feature set. Figures are printed, never asserted (DESIGN §5).
 
 use servoarena_env::camera::View;
-use servoarena_env::task::{ServoConfig, ServoLoop};
+use servoarena_env::task::{Controller, Env, LawController, ResetOptions, ServoConfig, Task};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -71,21 +71,32 @@ pub fn run(iterations: usize) -> Result<(), Box<dyn std::error::Error>> {
         let pose = config.initial_pose();
         let view = View::capture(&cam, &cam, &pose, &target)?;
         let law = config.law(&target)?;
-        let est = law.estimates(&servoarena_env::task::depths(&target, &pose));
+        let est = law.estimates(&target.depths(&pose));
         let measure = time(iterations, || {
             black_box(feature.measure(black_box(&view), &reference, &est).ok());
         });
-        // A full step: image formation, features, L, law, saturation, exp-map integration. The
-        // loop restarts from the initial pose every 200 steps so it never sits at convergence.
-        let mut servo = ServoLoop::new(&config)?;
-        let start = servo.camera.clone();
+        // A full step of the case's env under its law: image formation, features, L, law,
+        // saturation, exp-map integration. It restarts from the initial pose every 200 steps so
+        // that it never sits at convergence.
+        let mut env = Env::new(config.spec())?;
+        let mut controller = LawController::new(config.feature.clone(), config.law.clone());
+        let start = ResetOptions {
+            initial: Some(config.initial),
+            ..Default::default()
+        };
+        let mut obs = env.reset(Some(0), &start)?.0;
+        let bounds = env.action_bounds();
+        controller.reset(&Task::of(&env, &bounds).expect("reset"))?;
         let (mut k, mut failed) = (0, 0);
         let step = time(iterations, || {
             k += 1;
             if k % 200 == 0 {
-                servo.camera = start.clone();
+                obs = env.reset(Some(0), &start).expect("the start was taken before").0;
             }
-            failed += black_box(servo.step()).is_err() as usize;
+            match controller.act(&obs).map(|a| env.step(&a)) {
+                Ok(Ok(s)) => obs = black_box(s).obs,
+                _ => failed += 1,
+            }
         });
         if failed > 0 || feature.measure(&view, &reference, &est).is_err() {
             return Err(format!("{label}: {failed} failed steps; a failing step is not a timing").into());

@@ -3,7 +3,7 @@
 
 use super::sweeps::{Draw, poses};
 use servoarena_env::features::{FeatureSet, Marks};
-use servoarena_env::task::{Outcome, Run, ServoConfig};
+use servoarena_env::task::{Run, ServoConfig};
 
 /// What a case runs.
 pub enum Runs {
@@ -43,7 +43,7 @@ macro_rules! config {
 }
 
 fn converged(r: &Run) -> bool {
-    matches!(r.summary.outcome, Outcome::Converged)
+    r.summary.converged()
 }
 
 /// A run on the arm converged, near the desired pose.
@@ -53,8 +53,11 @@ fn arm_converges(runs: &[(String, Run)], claim: &'static str) -> Check {
         claim,
         holds: converged(&runs[0].1) && sp.final_translation_error < 0.02,
         measured: format!(
-            "{:?} in {} iterations, final ‖c*t_c‖ {:.4} m, path {:.3} m",
-            sp.outcome, sp.iterations, sp.final_translation_error, sp.path_length
+            "{} in {} iterations, final ‖c*t_c‖ {:.4} m, path {:.3} m",
+            sp.ending(),
+            sp.iterations,
+            sp.final_translation_error,
+            sp.path_length
         ),
     }
 }
@@ -213,8 +216,10 @@ fn no_translation(runs: &[(String, Run)]) -> Check {
         claim: "s_sp converges without translating the camera (v = 0 at every iteration)",
         holds: converged(&runs[0].1) && sp.max_translation_speed < 1e-9,
         measured: format!(
-            "s_sp: {:?} in {} iterations, max ‖v‖ = {:.1e} m/s",
-            sp.outcome, sp.iterations, sp.max_translation_speed
+            "s_sp: {} in {} iterations, max ‖v‖ = {:.1e} m/s",
+            sp.ending(),
+            sp.iterations,
+            sp.max_translation_speed
         ),
     }
 }
@@ -360,8 +365,8 @@ pub const CASES: &[Case] = &[
                 claim: "s_sp converges with the depths underestimated by half",
                 holds: converged(&runs[0].1),
                 measured: format!(
-                    "{:?} in {} iterations, cond(L_v) at the start {:.0}",
-                    sp.outcome,
+                    "{} in {} iterations, cond(L_v) at the start {:.0}",
+                    sp.ending(),
                     sp.iterations,
                     sp.initial_cond_lv.unwrap_or(f64::NAN)
                 ),
@@ -387,8 +392,10 @@ pub const CASES: &[Case] = &[
                 claim: "s_sp converges on the arm, its translation command all but zero",
                 holds: converged(&runs[0].1) && sp.max_translation_speed < 1e-5,
                 measured: format!(
-                    "{:?} in {} iterations, max ‖v‖ = {:.1e} m/s",
-                    sp.outcome, sp.iterations, sp.max_translation_speed
+                    "{} in {} iterations, max ‖v‖ = {:.1e} m/s",
+                    sp.ending(),
+                    sp.iterations,
+                    sp.max_translation_speed
                 ),
             }
         },
@@ -474,11 +481,11 @@ pub const CASES: &[Case] = &[
                     && it(0) < it(2)
                     && !converged(&runs[3].1),
                 measured: format!(
-                    "iterations: 10R {}, R {}, 0.1R {}; -R: {:?} after {} iterations",
+                    "iterations: 10R {}, R {}, 0.1R {}; -R: {} after {} iterations",
                     it(1),
                     it(0),
                     it(2),
-                    runs[3].1.summary.outcome,
+                    runs[3].1.summary.ending(),
                     it(3)
                 ),
             }
@@ -513,10 +520,10 @@ pub const CASES: &[Case] = &[
             claim: "converges with the four calibration errors; diverges with p^_x < 0",
             holds: converged(&runs[0].1) && !converged(&runs[1].1),
             measured: format!(
-                "errors: {:?} in {} iterations; p^_x < 0: {:?} after {} iterations",
-                runs[0].1.summary.outcome,
+                "errors: {} in {} iterations; p^_x < 0: {} after {} iterations",
+                runs[0].1.summary.ending(),
                 runs[0].1.summary.iterations,
-                runs[1].1.summary.outcome,
+                runs[1].1.summary.ending(),
                 runs[1].1.summary.iterations
             ),
         },
@@ -578,8 +585,10 @@ pub const CASES: &[Case] = &[
             claim: "s_n converges with R^ = 2R and the four calibration errors",
             holds: converged(&runs[0].1),
             measured: format!(
-                "{:?} in {} iterations, final |c*t_c| {:.4} m",
-                runs[0].1.summary.outcome, runs[0].1.summary.iterations, runs[0].1.summary.final_translation_error
+                "{} in {} iterations, final |c*t_c| {:.4} m",
+                runs[0].1.summary.ending(),
+                runs[0].1.summary.iterations,
+                runs[0].1.summary.final_translation_error
             ),
         },
         differs: None,

@@ -8,7 +8,7 @@ use crate::plot;
 
 use cases::{CASES, Case, Runs};
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::task::{Outcome, Run, ServoConfig, simulate};
+use servoarena_env::task::{Run, ServoConfig, simulate};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -147,7 +147,7 @@ fn figures(dir: &Path, case: &Case, runs: &[(String, Run)]) -> Result<Vec<String
     // A run that ran away (R^ < 0) would squash the others: it is left out of the 3-D plot.
     let paths: Vec<(String, Vec<[f64; 3]>)> = runs
         .iter()
-        .filter(|(_, r)| !matches!(r.summary.outcome, Outcome::MaxIterations | Outcome::Diverged))
+        .filter(|(_, r)| !r.summary.ran_away())
         .map(|(label, r)| (label.to_string(), r.iterations.iter().map(|i| i.pose.t).collect()))
         .collect();
     std::fs::write(
@@ -211,10 +211,7 @@ fn report(done: &[Done]) -> String {
             );
             for (label, r) in &d.runs {
                 let s = &r.summary;
-                let outcome = serde_json::to_value(&s.outcome)
-                    .ok()
-                    .and_then(|v| v["kind"].as_str().map(String::from))
-                    .unwrap_or_default();
+                let outcome = s.ending();
                 let _ = writeln!(
                     md,
                     "| {label} | {outcome} | {} | {:.3} | {:.3} | {:.3} | {:.2e} | {} |",

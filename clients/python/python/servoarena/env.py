@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._native import NativeEnv, action_vector
+from ._native import NativeEnv, action_vector, max_seed
 
 
 class _NativeBackend:
@@ -41,8 +41,8 @@ def check_seed(seed, members=1):
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"a seed is an int, got {type(seed).__name__}")
     seed = int(seed)
-    if not 0 <= seed <= 2**64 - members:
-        raise ValueError(f"a seed is an int in [0, 2**64 - {members}], got {seed}")
+    if not 0 <= seed <= max_seed(members):
+        raise ValueError(f"a seed is an int in [0, {max_seed(members)}], got {seed}")
     return seed
 
 

@@ -1,8 +1,12 @@
 //! n envs of one spec stepped together, with gymnasium's vector-env autoreset modes: the one
-//! implementation behind the server's /v1/batches and Python's in-process vector env.
+//! implementation behind the server's /v1/batches and Python's in-process vector env. Members
+//! are stepped in parallel, in fixed chunks, on rayon's pool or on the warm crew (`crew`).
 
-use super::crew;
-use super::episode::{Env, EnvError, Info, PreparedReset, ResetOptions};
+mod crew;
+
+use super::env::{Env, EnvError};
+use super::observation::Info;
+use super::reset::{PreparedReset, ResetOptions};
 use super::spec::{EnvSpec, PlantSpec};
 use crate::plant::Dynamics;
 use serde::{Deserialize, Serialize};
@@ -73,9 +77,8 @@ pub struct VectorEnv {
     keep_warm: bool,
     /// The last step's results, one per member, lent to the caller until the next step. Each is
     /// replaced, and the one before it dropped, on the thread that steps that member, which
-    /// made it, so that glibc's per-thread caches get back what they gave. Results handed to
-    /// the caller and freed there cost four Arm envs on two cores about 7%: 1.63x-1.67x the
-    /// single env inside Rust before, 1.71x-1.79x after (best of 30 interleaved rounds, six runs).
+    /// made it, so that glibc's per-thread caches get back what they gave (results freed on the
+    /// caller's thread measurably slowed the step).
     last: Vec<MemberStep>,
     /// A member's refusal at the last step, taken when the step returns.
     failed: Vec<Option<EnvError>>,
@@ -89,6 +92,12 @@ pub const MAX_MEMBERS: usize = 1024;
 /// of the ArmDynamic envs take one each; a member that asks for 1000 a period (the most one
 /// may) leaves room for 15 others.
 pub const MAX_STEP_PASSES: usize = 16 * 1024;
+
+/// The largest seed a reset of `members` envs takes: gymnasium gives member i the seed
+/// seed + i, and past 2^64 - 1 there is no such seed. Every transport checks seeds with it.
+pub fn max_seed(members: usize) -> u64 {
+    u64::MAX - (members.max(1) as u64 - 1)
+}
 
 impl VectorEnv {
     /// `n` members (1..=`MAX_MEMBERS`) of `spec`.
@@ -160,8 +169,7 @@ impl VectorEnv {
                 got: v.len(),
             }),
             (Some(v), None) => Ok(v.iter().map(|s| Some(*s)).collect()),
-            // gymnasium gives member i the seed seed + i; past u64 there is no such seed.
-            (None, Some(s)) if s.checked_add(n as u64 - 1).is_none() => Err(VectorError::SeedRange(s, n)),
+            (None, Some(s)) if s > max_seed(n) => Err(VectorError::SeedRange(s, n)),
             (None, Some(s)) => Ok((0..n as u64).map(|i| Some(s + i)).collect()),
             (None, None) => Ok(vec![None; n]),
         }
@@ -250,8 +258,7 @@ impl VectorEnv {
         let mode = self.mode;
         // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
         // member on one thread from step to step, its state in that core's cache (members
-        // claimed one at a time measured slower: 1.51x the single env against 1.63x-1.73x,
-        // four ArmDynamic envs on two cores).
+        // claimed one at a time measured slower).
         let threads = if self.keep_warm {
             crew::workers() + 1
         } else {
@@ -384,9 +391,7 @@ fn in_parallel<P: Send>(
         // The other parts take about as long as this one: wait for them here rather than on
         // the scope's condvar, so that leaving the scope does not wait for a wake-up; but yield
         // the core while waiting, since the worker with the last part may be queued behind this
-        // thread on it. A bare spin did that on this project's 2-core VM: 64 FreeCamera envs
-        // of a server batch stepped at about half the rate (bench-http, 63k-90k env steps/s
-        // against 116k-169k with the yield).
+        // thread on it (a bare spin halved a server batch's rate on two cores).
         while pending.load(Ordering::Acquire) > 0 {
             std::thread::yield_now();
         }

@@ -2,12 +2,14 @@
 //! back to back (an in-process training loop), so that each step hands its parts to threads
 //! that are already running.
 //!
-//! Why not a rayon scope, which it replaced: a scope entered from outside the pool waits on a
-//! mutex and condvar, and the worker signals them with a futex syscall at every step. On this
-//! project's 2-core VM that was about one syscall per vector step on the critical path (strace:
-//! 1,209 FUTEX_WAKEs in 1,000 steps of 4 arm envs). Here a step is a counter bumped by the
-//! caller and a counter bumped back by the worker, both spun on; a worker only sleeps (and costs
-//! a wake-up) after `AWAKE` without work.
+//! Why not a rayon scope: a scope entered from outside the pool waits on a mutex and condvar,
+//! and the worker signals them with a futex syscall at every step, on the step's critical path.
+//! Here a step is a counter bumped by the caller and a counter bumped back by the worker, both
+//! spun on; a worker only sleeps (and costs a wake-up) after `AWAKE` without work.
+//!
+//! Its `unsafe` has one purpose: a posted job's lifetime is erased to `'static` so that a worker thread
+//! (which outlives any step) can hold a pointer to it. `run` does not return, nor unwind, before
+//! every worker has counted its part finished, so the job outlives every use of the pointer.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};

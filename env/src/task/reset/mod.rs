@@ -1,0 +1,149 @@
+//! How an episode starts: the reset options, then a start drawn from the spec's distribution
+//! (`draw`), placed on the plant (`place`) and rejected until the target is fully in view; or an
+//! explicit start taken as it is, if it is valid. Scenario start distributions plug in here.
+
+mod draw;
+mod place;
+
+pub(super) use place::home_of;
+
+use super::env::{Env, EnvError};
+use super::episode::{Episode, Plant, empty_observation};
+use super::spec::{MAX_PIXEL_NOISE, PlantSpec};
+use crate::camera::View;
+use crate::geometry::PoseVector;
+use crate::plant::{Arm, FreeCamera};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// What `reset` may override for one episode.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResetOptions {
+    /// c*Tc: an explicit initial camera pose in the desired frame (instead of a draw).
+    #[serde(default)]
+    pub initial: Option<PoseVector>,
+    /// An explicit initial joint configuration (arm).
+    #[serde(default)]
+    pub q: Option<Vec<f64>>,
+    /// c*To for this episode.
+    #[serde(default)]
+    pub desired: Option<PoseVector>,
+    /// Pixel noise (px) for this episode.
+    #[serde(default)]
+    pub pixel_noise: Option<f64>,
+}
+
+/// A reset worked out by `Env::prepare_reset`, for `Env::apply_reset`.
+pub struct PreparedReset {
+    pub(super) rng: ChaCha8Rng,
+    pub(super) episode: Episode,
+}
+
+/// Seeded draws give up after this many rejected initial poses.
+const MAX_DRAWS: usize = 1000;
+
+/// The episode a reset of `env` with `seed` and `options` would start; `env` is not touched.
+pub(super) fn prepare(env: &Env, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
+    let noise = options.pixel_noise.unwrap_or(env.spec.pixel_noise);
+    if !(0.0..=MAX_PIXEL_NOISE).contains(&noise) {
+        return Err(EnvError::BadOptions("pixel_noise must be in [0, 100] px".into()));
+    }
+    if options.q.is_some() && env.arm_model.is_none() {
+        return Err(EnvError::BadOptions("q applies to an arm".into()));
+    }
+    if options.q.is_some() && options.initial.is_some() {
+        return Err(EnvError::BadOptions("give q or initial, not both".into()));
+    }
+    for p in [&options.initial, &options.desired].into_iter().flatten() {
+        if !p.t.iter().chain(&p.tu).all(|x| x.is_finite()) {
+            return Err(EnvError::BadOptions("poses must be finite".into()));
+        }
+    }
+    let mut rng = match (seed, &env.rng) {
+        (Some(s), _) => ChaCha8Rng::seed_from_u64(s),
+        (None, Some(r)) => r.clone(),
+        (None, None) => ChaCha8Rng::from_os_rng(),
+    };
+    let episode = start(env, &mut rng, options, noise)?;
+    Ok(PreparedReset { rng, episode })
+}
+
+/// The first state of an episode: the desired view, the plant, and an initial pose drawn (and
+/// redrawn while rejected) or given.
+fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) -> Result<Episode, EnvError> {
+    let spec = &env.spec;
+    let c_t_o_desired = options.desired.unwrap_or(spec.desired).to_pose();
+    if c_t_o_desired.translation.vector.norm() > spec.max_range {
+        return Err(EnvError::BadOptions(
+            "the desired pose is farther from the target than max_range".into(),
+        ));
+    }
+    let (reference, desired_depths, s_star) = env.desired_at(&c_t_o_desired).map_err(EnvError::BadOptions)?;
+    let w_t_o = env.w_t_desired * c_t_o_desired;
+    let mut plant = match (&spec.plant, &env.arm_model) {
+        (PlantSpec::FreeCamera { dt }, _) => Plant::Free(FreeCamera::new(env.w_t_desired, *dt)),
+        (PlantSpec::Arm(config), Some(model)) => {
+            let home = home_of(config.home.as_deref(), &config.urdf, model.dof())?;
+            let obstacles = [place::target_obstacle(&env.target, &w_t_o)];
+            Plant::Arm(Box::new(
+                Arm::new(model.clone(), (**config).clone(), &obstacles, &home)
+                    .map_err(|e| EnvError::Spec(e.to_string()))?,
+            ))
+        }
+        (PlantSpec::Arm(_), None) => unreachable!("an arm spec has a model"),
+    };
+    // Where the episode starts: the target in view, `margin` px inside the border for draws.
+    let explicit = options.initial.is_some() || options.q.is_some();
+    let m = if explicit { 0.0 } else { spec.initial.margin };
+    let mut inner = env.truth;
+    inner.intrinsics.u0 -= m;
+    inner.intrinsics.v0 -= m;
+    inner.width -= 2.0 * m;
+    inner.height -= 2.0 * m;
+    let mut why = String::new();
+    for _ in 0..if explicit { 1 } else { MAX_DRAWS } {
+        let placed = match (&mut plant, &options.q) {
+            (Plant::Arm(arm), Some(q)) => place::place_joints(arm, q),
+            (plant, _) => {
+                let c_star_t_c = match options.initial {
+                    Some(p) => p.to_pose(),
+                    None => draw::draw(&spec.initial, rng),
+                };
+                place::place_camera(plant, &(env.w_t_desired * c_star_t_c))
+            }
+        };
+        match placed.and_then(|_| {
+            let c_t_o = plant.camera_pose().inverse() * w_t_o;
+            View::capture(&inner, &inner, &c_t_o, &env.target)
+                .map(|_| ())
+                .map_err(|e| format!("target not visible: {e}"))
+        }) {
+            Ok(()) => {
+                let mut episode = Episode {
+                    plant,
+                    w_t_o,
+                    reference,
+                    s_star,
+                    desired_depths,
+                    pixel_noise: noise,
+                    k: 0,
+                    done: false,
+                    last: empty_observation(),
+                    e_norm: f64::NAN,
+                };
+                (episode.last, episode.e_norm) = env
+                    .observe(&episode, rng)
+                    .map_err(|e| EnvError::NoInitialPose(format!("the feature cannot be computed: {e}")))?;
+                return Ok(episode);
+            }
+            Err(e) => why = e,
+        }
+    }
+    Err(if explicit {
+        EnvError::BadOptions(why)
+    } else {
+        EnvError::NoInitialPose(format!("{MAX_DRAWS} draws rejected; last: {why}"))
+    })
+}
