@@ -153,3 +153,59 @@ def test_a_remote_env_goes_on_after_the_server_closes_its_idle_connection(tmp_pa
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def _json_kind_matches(local, wire):
+    """Whether a value off the wire (parsed JSON) has the kind of the in-process value."""
+    if isinstance(local, dict):
+        return isinstance(wire, dict) and local.keys() == wire.keys() and all(
+            _json_kind_matches(local[k], wire[k]) for k in local
+        )
+    if isinstance(local, np.ndarray):
+        return isinstance(wire, list) and len(wire) == local.size and all(
+            _json_kind_matches(x.item(), y) for x, y in zip(local.ravel(), wire)
+        )
+    if local is None or isinstance(local, (bool, int, str)):
+        return type(wire) is type(local)
+    return isinstance(local, float) and type(wire) is float
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-FreeCamera-v1", "Sphere-Arm-v1", "SpecialSphere-ArmDynamic-v1"])
+def test_the_info_has_one_schema_on_every_transport(server_url, env_id):
+    """At every step the in-process dict, the server's JSON and the remote env's dict have the same
+    keys, and each value the same kind (the wire's lists being the in-process numpy arrays)."""
+    import http.client
+    from urllib.parse import urlparse
+
+    u = urlparse(server_url)
+    conn = http.client.HTTPConnection(u.hostname, u.port)
+
+    def call(method, path, body=None):
+        conn.request(method, path, json.dumps(body) if body is not None else None, {"content-type": "application/json"})
+        return json.loads(conn.getresponse().read() or "null")
+
+    sid = call("POST", "/v1/sessions", {"env_id": env_id})["session_id"]
+    local = servoarena.make(env_id, normalize_actions=False)
+    far = servoarena.remote(server_url, env_id, normalize_actions=False)
+    rng = np.random.default_rng(3)
+    _, ia = local.reset(seed=4)
+    _, ib = far.reset(seed=4)
+    wire = call("POST", f"/v1/sessions/{sid}/reset", {"seed": 4})["info"]
+    steps = 0
+    while True:
+        assert same(ia, ib)
+        assert _json_kind_matches(ia, wire), (ia, wire)
+        if steps == 60:
+            break
+        action = rng.uniform(-0.05, 0.05, size=local.action_space.shape)
+        ra, rb = local.step(action), far.step(action)
+        answer = call("POST", f"/v1/sessions/{sid}/step", {"action": action.tolist()})
+        ia, ib, wire = ra[4], rb[4], answer["info"]
+        steps += 1
+        if ra[2] or ra[3]:
+            assert same(ia, ib) and _json_kind_matches(ia, wire)
+            break
+    assert steps > 1
+    call("DELETE", f"/v1/sessions/{sid}")
+    local.close()
+    far.close()
