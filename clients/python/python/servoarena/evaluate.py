@@ -2,8 +2,7 @@
 score, the client only sends actions. The run lands on the server's leaderboard when the last
 episode ends; an evaluation abandoned half-way stores nothing."""
 
-import numpy as np
-
+from ._native import action_vector
 from .http import Client, RemoteError, _info, _obs
 
 
@@ -24,7 +23,8 @@ def evaluate(
     ``servoarena token create`` printed, and returns the stored run as ``GET /v1/runs/{id}`` gives
     it (``run``, ``controller_config``, ``episodes``).
 
-    Actions are in the env's physical units, or in [-1, 1] with ``normalize_actions=True``.
+    Actions are in the env's physical units, or in [-1, 1] with ``normalize_actions=True``, read as
+    the envs read them (a 1-D array or sequence of numbers; the server clips and flags them).
     ``on_reset(episode, seed, obs, info)`` is called when each episode starts (``seed`` is None on
     the hidden suite). An exception from the policy abandons the evaluation (nothing is stored).
     """
@@ -39,7 +39,7 @@ def evaluate(
         client.close()
         raise
     path = f"/v1/evaluations/{created['evaluation_id']}"
-    high = np.asarray(created["action_space"]["high"], dtype=np.float64)
+    scale = [float(h) for h in created["action_space"]["high"]] if normalize_actions else None
     keep = False
     try:
         for _ in range(created["episodes"]):
@@ -48,10 +48,9 @@ def evaluate(
             if on_reset is not None:
                 on_reset(r["episode"], r["seed"], obs, info)
             while True:
-                a = np.asarray(policy(obs, info), dtype=np.float64).reshape(-1)
-                if normalize_actions:
-                    a = np.clip(a, -1.0, 1.0) * high
-                s = client.request("POST", f"{path}/step", {"action": [float(x) for x in a]})
+                # Read as the envs read actions, so that an evaluation takes what they take.
+                a = action_vector(policy(obs, info), scale)
+                s = client.request("POST", f"{path}/step", {"action": a})
                 obs, info = _obs(s["obs"]), _info(s["info"])
                 if s["terminated"] or s["truncated"]:
                     break
