@@ -198,10 +198,16 @@ impl EnvSpec {
             return bad("twist_bounds must be positive");
         }
         let i = &self.initial;
-        if !(i.translation.iter().all(|t| *t >= 0.0 && t.is_finite())
+        // A start beyond max_range could never keep the target in range; the bound also keeps
+        // the draw's range finite (a box of 1e308 m overflowed).
+        if !(i.translation.iter().all(|t| (0.0..=self.max_range).contains(t))
             && (0.0..=std::f64::consts::PI).contains(&i.rotation))
         {
-            return bad("initial.translation must be non-negative and initial.rotation in [0, pi]");
+            return bad("initial.translation must be in [0, max_range] and initial.rotation in [0, pi]");
+        }
+        // A margin that leaves no image inside it would reject every draw.
+        if !(0.0..self.camera.width.min(self.camera.height) / 2.0).contains(&i.margin) {
+            return bad("initial.margin must be in [0, half the image's smaller side) px");
         }
         if let PlantSpec::FreeCamera { dt } = self.plant {
             if !(dt > 0.0 && dt <= 1.0) {
