@@ -1,5 +1,8 @@
 //! The papers' simulations, each with what the paper reports and a check of the claims it
 //! proves. The configs are the repository's `configs/` files, built into the binary.
+//!
+//! One file past 500 lines on purpose: it is the table of cases, one entry per figure of the
+//! papers, read top to bottom beside them; its functions are the few checks the entries share.
 
 use super::sweeps::{Draw, poses};
 use servoarena_env::features::{FeatureSet, Marks};

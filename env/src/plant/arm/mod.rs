@@ -6,6 +6,11 @@
 //! (`kinematic`, as ViSP's simulated Viper850) or hands them to torque-limited velocity motors
 //! and steps the physics under gravity (`dynamic`). Collisions of the moving links with the
 //! table and the target are detected after each period.
+//!
+//! Past 500 lines on purpose: `Arm` is one Rapier world and the one period that steps it; its
+//! command shaping, motor set-up and limit rows share the world's handles and the invariants of
+//! a period, which a split would scatter. Its config, model, Jacobian, collisions and IK have
+//! their own files.
 
 mod collision;
 mod config;
