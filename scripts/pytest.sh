@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 VENV="${PY_VENV:-target/py-venv}"
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/python" -c 'import maturin, numpy, gymnasium, pytest' 2>/dev/null \
-    || "$VENV/bin/pip" install -q "maturin>=1.9.4,<2" numpy "gymnasium>=1.0,<2" pytest
+    || "$VENV/bin/pip" install -q "maturin>=1.9.4,<2" numpy "gymnasium>=1.1,<2" pytest
 PATH="$PWD/$VENV/bin:$PATH" "$VENV/bin/pip" install -q --no-build-isolation ./clients/python
 # The web page's test drives Debian's Chromium, headless.
 if ! command -v chromium > /dev/null; then
