@@ -156,11 +156,7 @@ impl ServoConfig {
             pixel_noise: 0.0,
             feature: self.feature.clone(),
             desired: self.desired,
-            initial: InitialPoses {
-                translation: [0.0; 3],
-                rotation: 0.0,
-                margin: 0.0,
-            },
+            initial: InitialPoses::boxed([0.0; 3], 0.0, 0.0),
             depths: DepthInfo::True,
             action: ActionSpec::CameraTwist,
             twist_bounds,

@@ -16,9 +16,9 @@ use super::hash::state_hash;
 use super::observation::{Info, Observation, Reason, Step};
 use super::reset::{self, PreparedReset, ResetOptions, home_of};
 use super::reward::reward;
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, PlantSpec, SpecError};
+use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, SpecError};
 use crate::camera::{Camera, View};
-use crate::features::{Estimates, Feature, Ranges};
+use crate::features::{Estimates, Feature, FeatureSet, Ranges};
 use crate::geometry::Pose;
 use crate::plant::{Arm, ArmCommand, ArmModel, ArmReport};
 use crate::target::Target;
@@ -65,6 +65,9 @@ pub struct Env {
     ranges: Ranges,
     pub(super) rng: Option<ChaCha8Rng>,
     episode: Option<Episode>,
+    /// The privileged reference that certifies drawn starts (`initial.certified`): this env
+    /// with ground-truth PBVS observed, without noise or calibration errors.
+    pub(super) oracle: Option<Box<Env>>,
 }
 
 impl Env {
@@ -89,6 +92,20 @@ impl Env {
         };
         let spec_hash = spec.hash();
         let ranges = ranges(&spec, &truth, &believed, &target);
+        let oracle = match spec.initial.certified {
+            false => None,
+            true => Some(Box::new(Env::new(EnvSpec {
+                feature: FeatureSet::Pbvs,
+                pixel_noise: 0.0,
+                calibration_error: None,
+                depths: DepthInfo::True,
+                initial: InitialPoses {
+                    certified: false,
+                    ..spec.initial.clone()
+                },
+                ..spec.clone()
+            })?)),
+        };
         let env = Self {
             spec: Arc::new(spec),
             spec_hash,
@@ -101,6 +118,7 @@ impl Env {
             ranges,
             rng: None,
             episode: None,
+            oracle,
         };
         // A spec whose own desired pose gives no s* could never reset: refused here, not at
         // every reset.
@@ -124,6 +142,7 @@ impl Env {
             ranges: self.ranges.clone(),
             rng: None,
             episode: None,
+            oracle: self.oracle.as_ref().map(|o| Box::new(o.twin())),
         }
     }
 

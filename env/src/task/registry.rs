@@ -105,11 +105,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
             t: [0.0, 0.0, depth],
             tu: [0.0; 3],
         },
-        initial: InitialPoses {
-            translation: [0.05, 0.05, 0.1],
-            rotation: 20f64.to_radians(),
-            margin: 20.0,
-        },
+        initial: InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
         depths: DepthInfo::True,
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],

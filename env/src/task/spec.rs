@@ -42,10 +42,13 @@ pub enum ActionSpec {
 }
 
 /// The seeded distribution of initial poses: c*Tc = (t, theta-u) with t uniform in
-/// [-translation, translation] per axis and a rotation about a uniformly random axis by an
-/// angle uniform in [0, rotation]. Draws where the target is not fully visible at least
-/// `margin` pixels inside the image border, or (arm) the pose is out of reach, outside the
-/// joint limits or in contact, are rejected and redrawn.
+/// [-translation, translation] per axis and a rotation of angle at most `rotation`, about a
+/// uniformly random axis by an angle uniform in [0, rotation] (`axis_angle`) or uniform over
+/// the rotations of that angle at most (`uniform`: with `rotation` = pi, any orientation). Draws
+/// where the target is not fully visible at least `margin` pixels inside the image border, or
+/// (arm) the pose is out of reach, outside the joint limits or in contact, are rejected and
+/// redrawn; so are, where asked, draws off the visibility boundary (`near_boundary`) and draws
+/// from which the privileged reference does not reach the desired pose (`certified`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialPoses {
@@ -56,6 +59,62 @@ pub struct InitialPoses {
     /// px.
     #[serde(default = "margin")]
     pub margin: f64,
+    #[serde(default, skip_serializing_if = "Rotations::is_axis_angle")]
+    pub orientation: Rotations,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub near_boundary: Option<NearBoundary>,
+    /// Keep a drawn start only if ground-truth PBVS (the true pose, on the same plant and
+    /// limits, the target kept in view) reaches the desired pose from it: a failure from a
+    /// certified start is the controller's, never the task's.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub certified: bool,
+}
+
+impl InitialPoses {
+    /// v1's distribution: a box of translations, rotations about a random axis, no other
+    /// rejection than visibility and the arm's.
+    pub fn boxed(translation: [f64; 3], rotation: f64, margin: f64) -> Self {
+        Self {
+            translation,
+            rotation,
+            margin,
+            orientation: Rotations::AxisAngle,
+            near_boundary: None,
+            certified: false,
+        }
+    }
+}
+
+/// How the rotation of a start is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rotations {
+    /// A uniformly random axis, an angle uniform in [0, rotation] (v1).
+    #[default]
+    AxisAngle,
+    /// Uniform over the rotations of angle at most `rotation` (Haar measure, rejected above).
+    Uniform,
+}
+
+impl Rotations {
+    fn is_axis_angle(&self) -> bool {
+        *self == Rotations::AxisAngle
+    }
+}
+
+/// A share of starts drawn near the visibility boundary: each such start sees the target inside
+/// the `margin` border but not inside a border `within` pixels wider.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NearBoundary {
+    /// The share of starts, in [0, 1].
+    pub share: f64,
+    /// px.
+    pub within: f64,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn margin() -> f64 {
@@ -206,8 +265,14 @@ impl EnvSpec {
             return bad("initial.translation must be in [0, max_range] and initial.rotation in [0, pi]");
         }
         // A margin that leaves no image inside it would reject every draw.
-        if !(0.0..self.camera.width.min(self.camera.height) / 2.0).contains(&i.margin) {
+        let half = self.camera.width.min(self.camera.height) / 2.0;
+        if !(0.0..half).contains(&i.margin) {
             return bad("initial.margin must be in [0, half the image's smaller side) px");
+        }
+        if let Some(n) = &i.near_boundary
+            && !((0.0..=1.0).contains(&n.share) && n.within > 0.0 && i.margin + n.within < half)
+        {
+            return bad("initial.near_boundary needs a share in [0, 1] and 0 < within < half the image - margin px");
         }
         if let PlantSpec::FreeCamera { dt } = self.plant {
             if !(dt > 0.0 && dt <= 1.0) {

@@ -7,13 +7,17 @@ mod place;
 
 pub(super) use place::home_of;
 
+use super::controller::LawController;
 use super::env::{Env, EnvError};
 use super::episode::{Episode, Plant, empty_observation};
+use super::observation::Reason;
+use super::run::drive;
 use super::spec::{MAX_PIXEL_NOISE, PlantSpec};
-use crate::camera::View;
-use crate::geometry::PoseVector;
+use crate::camera::{Camera, View};
+use crate::features::FeatureSet;
+use crate::geometry::{Pose, PoseVector};
 use crate::plant::{Arm, FreeCamera};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -97,11 +101,13 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
     // Where the episode starts: the target in view, `margin` px inside the border for draws.
     let explicit = options.initial.is_some() || options.q.is_some();
     let m = if explicit { 0.0 } else { spec.initial.margin };
-    let mut inner = env.truth;
-    inner.intrinsics.u0 -= m;
-    inner.intrinsics.v0 -= m;
-    inner.width -= 2.0 * m;
-    inner.height -= 2.0 * m;
+    let inner = shrunk(&env.truth, m);
+    // Whether this start must lie near the visibility boundary: decided once per reset, and
+    // only drawn for a spec that asks (v1 draws stay as they were).
+    let near = match spec.initial.near_boundary {
+        Some(n) if !explicit => rng.random_bool(n.share).then_some(n.within),
+        _ => None,
+    };
     let mut why = String::new();
     for _ in 0..if explicit { 1 } else { MAX_DRAWS } {
         let placed = match (&mut plant, &options.q) {
@@ -114,12 +120,23 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
                 place::place_camera(plant, &(env.w_t_desired * c_star_t_c))
             }
         };
-        match placed.and_then(|_| {
-            let c_t_o = plant.camera_pose().inverse() * w_t_o;
-            View::capture(&inner, &inner, &c_t_o, &env.target)
-                .map(|_| ())
-                .map_err(|e| format!("target not visible: {e}"))
-        }) {
+        match placed
+            .and_then(|_| {
+                let c_t_o = plant.camera_pose().inverse() * w_t_o;
+                View::capture(&inner, &inner, &c_t_o, &env.target)
+                    .map(|_| ())
+                    .map_err(|e| format!("target not visible: {e}"))?;
+                match near {
+                    Some(within) if View::capture(&shrunk(&inner, within), &inner, &c_t_o, &env.target).is_ok() => {
+                        Err(format!("the target is more than {within} px inside the border"))
+                    }
+                    _ => Ok(()),
+                }
+            })
+            .and_then(|_| match &env.oracle {
+                Some(oracle) if !explicit => certify(oracle, &plant, env.w_t_desired, options.desired),
+                _ => Ok(()),
+            }) {
             Ok(()) => {
                 let mut episode = Episode {
                     plant,
@@ -146,4 +163,42 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
     } else {
         EnvError::NoInitialPose(format!("{MAX_DRAWS} draws rejected; last: {why}"))
     })
+}
+
+/// The camera's image less a border of `m` px.
+fn shrunk(camera: &Camera, m: f64) -> Camera {
+    let mut inner = *camera;
+    inner.intrinsics.u0 -= m;
+    inner.intrinsics.v0 -= m;
+    inner.width -= 2.0 * m;
+    inner.height -= 2.0 * m;
+    inner
+}
+
+/// Whether the privileged reference (ground-truth PBVS on a twin of the plant, `oracle`) reaches
+/// the desired pose from the start the plant is in.
+fn certify(oracle: &Env, plant: &Plant, w_t_desired: Pose, desired: Option<PoseVector>) -> Result<(), String> {
+    let mut env = oracle.twin();
+    let options = match plant {
+        Plant::Arm(arm) => ResetOptions {
+            q: Some(arm.q().to_vec()),
+            desired,
+            ..Default::default()
+        },
+        Plant::Free(camera) => ResetOptions {
+            initial: Some(PoseVector::from_pose(&(w_t_desired.inverse() * camera.w_t_c))),
+            desired,
+            ..Default::default()
+        },
+    };
+    let mut reference = LawController::default_for(FeatureSet::Pbvs);
+    let end = drive(&mut env, &mut reference, 0, &options, |_, _| {}).map_err(|e| e.to_string())?;
+    match (end.info.is_success, end.info.reason, end.controller_error) {
+        (true, _, _) => Ok(()),
+        (_, _, Some(e)) => Err(format!("the reference fails from it: {e}")),
+        (_, reason, _) => Err(format!(
+            "the reference does not reach the desired pose from it ({})",
+            reason.as_ref().map_or("running", Reason::code)
+        )),
+    }
 }
