@@ -1,5 +1,9 @@
 #!/usr/bin/env python3
-"""Writes env/assets/ur5e.urdf, the project's UR5e-class arm, from the published facts in DESIGN §3.
+"""Writes env/assets/ur5e.urdf, the project's UR5e-class arm, from Universal Robots' published facts.
+
+The UR5e's DH parameters, link masses, joint speed limit (180 deg/s) and torque limits (150 N m on
+joints 1-3, 28 N m on 4-6) are Universal Robots' own figures; the collision radii, the camera body
+and the software joint limits are this project's choices.
 
 Standard DH (Universal Robots' table): frame_i = frame_{i-1} Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 URDF link i is frame_{i-1} after Rz(q_i), so joint i+1 sits at Tz(d_i) Tx(a_i) Rx(alpha_i) in link i.

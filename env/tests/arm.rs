@@ -36,7 +36,7 @@ fn arm(dynamics: Dynamics, q: &[f64]) -> Arm {
     Arm::new(model(), config, &[], q).unwrap()
 }
 
-/// The UR5e flange pose from Universal Robots' standard DH table (DESIGN §3), in f64.
+/// The UR5e flange pose from Universal Robots' published (standard) DH parameters, in f64.
 fn dh_flange(q: &[f64]) -> Matrix4<f64> {
     let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
     let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];

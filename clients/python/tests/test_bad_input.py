@@ -117,7 +117,7 @@ def urdf_loop(kind):
 
 @pytest.mark.parametrize("kind", ["revolute", "fixed"])
 def test_a_urdf_whose_joints_loop_is_refused_at_once(server_url, kind):
-    """Such a URDF once took the whole server down (memory) or hung a worker."""
+    """Refused before it is built: following its loop would exhaust memory or never end."""
     plant = {"kind": "arm", "urdf": {"text": urdf_loop(kind)}}
     for transport in TRANSPORTS:
         with pytest.raises(ValueError, match="loop"):

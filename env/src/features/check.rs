@@ -1,5 +1,5 @@
 //! Test harness: every interaction matrix against central differences of its feature under small
-//! camera twists, on seeded random poses (the quality bar of DESIGN §5).
+//! camera twists, on seeded random poses.
 
 use super::{Estimates, Feature};
 use crate::camera::{Camera, View};

@@ -1,6 +1,6 @@
 //! SE(3) and SO(3) tools in f64: poses, the theta-u parameterisation, the twist exponential.
 //!
-//! Conventions (DESIGN §2): a twist is `(v, omega)` expressed in the moving (camera) frame;
+//! Conventions (docs/conventions.md): a twist is `(v, omega)` expressed in the moving (camera) frame;
 //! `aTb` maps coordinates in frame `b` to frame `a`.
 
 mod pose;

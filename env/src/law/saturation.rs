@@ -4,7 +4,7 @@ use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 
 /// Per-axis bounds: |v_i| <= v_max (m/s) and |w_i| <= w_max (rad/s), as ViSP's
-/// vpRobot::saturateVelocities; defaults 1 m/s and 90 deg/s (DESIGN §2).
+/// vpRobot::saturateVelocities; defaults 1 m/s and 90 deg/s, the action bounds of every v1 env.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Saturation {

@@ -7,7 +7,7 @@ use nalgebra::Vector6;
 #[derive(Clone, Debug, PartialEq)]
 pub struct FreeCamera {
     pub w_t_c: Pose,
-    /// Control period (s); DESIGN §2 default 0.04 s.
+    /// Control period (s): 0.04 s in every FreeCamera env and config unless one sets another.
     pub dt: f64,
 }
 

@@ -1,5 +1,5 @@
 //! What moves the camera. FreeCamera: the camera is the robot (both papers' simulations). Arm: a
-//! Rapier multibody with joint limits carrying the camera (DESIGN §3).
+//! Rapier multibody with joint limits carrying the camera (docs/envs.md, The arm).
 
 pub mod arm;
 mod free_camera;

@@ -47,8 +47,8 @@ impl TaskJacobian {
             g[(b, a)] = x;
         };
         if n == 6 {
-            // The same dot products as the general case's columns, on fixed-size columns: it
-            // runs three times per arm step, 1.4k instructions fewer per step than on J's own.
+            // The same dot products as the general case, on fixed-size columns, cheaper than
+            // J's dynamically sized ones: this runs three times per arm step.
             let j = Matrix6::from_column_slice(self.j.as_slice());
             for a in 0..6 {
                 for b in a..6 {
@@ -122,9 +122,8 @@ impl TaskJacobian {
 /// The eigenvalues of the symmetric matrix in the top-left m x m of `g` (m <= 6), in the first
 /// m entries: Householder reduction to tridiagonal form, then implicit symmetric QR steps with
 /// Wilkinson's shift (Golub and Van Loan, Matrix Computations, algorithms 8.3.1 and 8.3.2),
-/// values only, on plain arrays. It runs after every arm step: with it, cond(J) and the
-/// manipulability of the 6 x 6 Gram matrix take 7.3k instructions instead of nalgebra's 9.9k
-/// (callgrind). Entries that are not finite give NaN eigenvalues.
+/// values only, on plain arrays: it runs after every arm step, and a general eigensolver does
+/// more work than the values need. Entries that are not finite give NaN eigenvalues.
 fn symmetric_eigenvalues(g: Matrix6<f64>, m: usize) -> [f64; 6] {
     let mut a: [[f64; 6]; 6] = g.into();
     let (mut d, mut e) = ([0.0f64; 6], [0.0f64; 6]);

@@ -1,5 +1,5 @@
 //! The arm plant: a Rapier reduced-coordinates multibody (read from a URDF) carrying the camera
-//! on its flange, with joint position, velocity and torque limits (DESIGN §3).
+//! on its flange, with joint position, velocity and torque limits (docs/envs.md, The arm).
 //!
 //! One control period takes joint velocities (a camera twist is mapped to them first, see
 //! [`jacobian`]), shapes them to the limits, and then either integrates them exactly
@@ -604,8 +604,7 @@ impl Arm {
 /// and the row bounds its impulse to zero unless the joint starts the step outside its limits;
 /// the limits also cap the motor's target velocity at what reaches them within the step. Where
 /// neither holds (`c` strictly inside, `target_vel` strictly inside that cap, both computed as
-/// Rapier computes them) the row adds exactly nothing, and leaving it out saves 5% of an
-/// ArmDynamic step's instructions (callgrind, 10,000 steps of `bench-envs`).
+/// Rapier computes them) the row adds exactly nothing, and leaving it out saves its solve.
 fn limit_row_where_it_acts(data: &mut GenericJoint, [lo, hi]: [f32; 2], c: f32, target_vel: f32, inv_dt: f32) {
     let inert = lo < c && c < hi && (lo - c) * inv_dt < target_vel && target_vel < (hi - c) * inv_dt;
     if inert {

@@ -7,11 +7,12 @@ use rapier3d::prelude::{RigidBodyBuilder, RigidBodyType};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfRobot, urdf_rs};
 use serde::{Deserialize, Serialize};
 
-/// The project's UR5e-class arm (written by scripts/make-urdf.py from DESIGN §3).
+/// The project's UR5e-class arm, written by scripts/make-urdf.py from Universal Robots' published
+/// UR5e DH parameters, link masses, joint speed and torque limits.
 pub const UR5E_URDF: &str = include_str!("../../../assets/ur5e.urdf");
 
 /// The largest URDF text read, its most joints, and the most joints the camera may ride on: a
-/// step's and a reset's work grow with the joints (a 60-joint chain once took 49 s for a step).
+/// step's and a reset's work grow with the joints, so a long chain must not stall a server.
 pub const MAX_URDF_BYTES: usize = 256 * 1024;
 pub const MAX_JOINTS: usize = 64;
 pub const MAX_DOF: usize = 12;
