@@ -83,7 +83,7 @@ def physical_actions(env, actions):
 def warm_in_rust(env, physical, seed):
     """Steps the first 500 physical actions inside Rust, then resets to `seed`."""
     env.reset(seed=seed)
-    env.native.time_actions(physical[:500])
+    env.native._time_actions(physical[:500])
     env.reset(seed=seed)
 
 
@@ -100,7 +100,7 @@ def ours(env_id, steps, seed):
     python = steps / loop(env, actions, seed)
     physical = physical_actions(env, actions)
     warm_in_rust(env, physical, seed)
-    rust = steps / env.native.time_actions(physical)
+    rust = steps / env.native._time_actions(physical)
     env.close()
     return gym, python, rust
 
@@ -120,15 +120,15 @@ def vector(env_id, n, steps, seed):
     native = env.unwrapped._backend.native
     physical = actions.astype(np.float64) * env.unwrapped._bounds
     env.reset(seed=seed)
-    native.time_actions(physical[:50])
-    rust = len(actions) * n / native.time_actions(physical)
+    native._time_actions(physical[:50])
+    rust = len(actions) * n / native._time_actions(physical)
     env.close()
     return python, rust
 
 
 def pair(env_id, steps, seed):
     """Env steps/s of two single envs stepped inside Rust at the same time, one per thread
-    (``time_actions`` releases the GIL): the most two threads of this machine give this work
+    (``_time_actions`` releases the GIL): the most two threads of this machine give this work
     just now, with nothing shared between them. The vector env's figures are read against it."""
     envs = [servoarena.make(env_id) for _ in range(2)]
     physical = physical_actions(envs[0], twists((steps, envs[0].action_space.shape[0]), seed))
@@ -140,7 +140,7 @@ def pair(env_id, steps, seed):
     def work(env):
         go.wait()
         try:
-            env.native.time_actions(physical)
+            env.native._time_actions(physical)
         except Exception as e:  # raised below, on the main thread: no figure from a failed run
             failed.append(e)
 

@@ -202,7 +202,7 @@ impl NativeEnv {
     /// Seconds to step through `actions` (n x k, physical units) inside Rust, resetting (without
     /// a seed) where an episode ends: the same work as a Python loop of `step`, minus the
     /// Python boundary, for the benchmark that measures that boundary.
-    fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
+    fn _time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
         if self.closed {
             return Err(closed_err());
         }
@@ -396,7 +396,7 @@ impl NativeVectorEnv {
     /// Seconds to step through `actions` (steps x n x k, physical units) inside Rust: the same
     /// work as a Python loop of `step`, minus the Python boundary, for the benchmark that
     /// measures what the boundary costs a vector step.
-    fn time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f64>) -> PyResult<f64> {
+    fn _time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f64>) -> PyResult<f64> {
         if self.closed {
             return Err(closed_err());
         }
