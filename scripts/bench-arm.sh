@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
-# Measures gymnasium's Reacher-v5 (the peer) and, when built, servoarena's envs in the same run,
-# then prints each servoarena env's rate as a multiple of the peer's.
-# Usage: scripts/bench-arm.sh [--steps N] [--seed S]   (arguments go to bench_peer.py)
+# Runs `servoarena bench-envs` between two runs of gymnasium's MuJoCo Reacher-v5 (the peer, in a
+# virtualenv this script makes), prints each servoarena env's rate as a multiple of the peer's,
+# and writes the figures with the machine and the commit to docs/benchmarks/bench-envs.md
+# (BENCH_OUT=FILE writes FILE instead, BENCH_OUT= nothing). The binary is this checkout's release
+# build (built first), or $SERVOARENA.
+# Usage: scripts/bench-arm.sh [--steps N] [--seed S] [--envs-steps M]
+#   N, S: the peer's steps (default 20000) and seed; M: steps of each bench-envs figure (100000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,44 +16,10 @@ if ! "$PY" -c 'import gymnasium, mujoco, numpy' 2>/dev/null; then
     "$PY" -m pip install -q "gymnasium[mujoco]" numpy
 fi
 
-# The peer runs before and after ours; the ratio uses the mean of the two (this machine's rate
-# drifts between runs).
-peer="$("$PY" scripts/bench_peer.py "$@")"
-echo "$peer"
-
-BIN="${SERVOARENA:-target/release/servoarena}"
-if [ ! -x "$BIN" ]; then
-    echo "($BIN not built: peer only; build with cargo build --release)" >&2
-    exit 0
+[ $# -gt 0 ] || set -- --steps 20000 --envs-steps 100000
+if [ -z "${SERVOARENA:-}" ]; then
+    cargo build --release -q --workspace --bins  # the test command's features: nothing rebuilt after it
 fi
-if ! ours="$("$BIN" bench-envs --json)"; then
-    echo "error: '$BIN bench-envs --json' failed (is the subcommand in this build?)" >&2
-    exit 1
-fi
-echo "$ours"
-peer2="$("$PY" scripts/bench_peer.py "$@")"
-echo "$peer2"
-
-PEER_JSON="$peer" PEER2_JSON="$peer2" OURS="$ours" "$PY" - <<'EOF'
-import json, os
-peer = json.loads(os.environ["PEER_JSON"])
-peer2 = json.loads(os.environ["PEER2_JSON"])
-peer["steps_per_s"] = (peer["steps_per_s"] + peer2["steps_per_s"]) / 2
-single = {}
-for line in os.environ["OURS"].splitlines():
-    try:
-        row = json.loads(line)
-    except ValueError:
-        continue
-    if isinstance(row, dict) and "env" in row and "steps_per_s" in row:
-        if row.get("actions") in ("vector4", "pair"):
-            # Four envs on the machine's cores, and two envs on two threads (the most the
-            # cores give): against the same env alone, not the peer.
-            ratio = row["steps_per_s"] / single[row["env"]]
-            print(f'{row["env"]} ({row["actions"]}): {row["steps_per_s"]:.0f} env steps/s = {ratio:.2f}x the single env')
-            continue
-        single[row["env"]] = row["steps_per_s"] if row.get("actions") == "random" else single.get(row["env"], 0)
-        ratio = row["steps_per_s"] / peer["steps_per_s"]
-        print(f'{row["env"]} ({row.get("actions", "")}): {row["steps_per_s"]:.0f} steps/s = {ratio:.2f}x '
-              f'{peer["peer"]} ({peer["steps_per_s"]:.0f})')
-EOF
+BIN="${SERVOARENA:-${CARGO_TARGET_DIR:-target}/release/servoarena}"
+"$PY" scripts/bench_arm.py --bin "$BIN" --out "${BENCH_OUT-docs/benchmarks/bench-envs.md}" \
+    --command "scripts/bench-arm.sh $*" "$@"

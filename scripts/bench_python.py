@@ -3,16 +3,14 @@
 
 Every env steps through pre-generated actions, resetting where an episode ends. The figures
 are taken in rounds that interleave every env and the peer, and each is the best of its rounds
-(as timeit does). The rounds are short and many: on this project's shared 2-core VM, slow
-spells of up to 40% come and go within seconds, and a round of a few tens of milliseconds falls
-between them more often than one of a third of a second (on 2026-12-13, Reacher's best of 7
-rounds of 10,000 steps ranged over 23.0k-30.4k steps/s in fourteen runs; its best of 35 rounds of
-2,000 steps over 27.8k-31.3k in sixteen). Prints one JSON line per figure:
-the peer, each servoarena plant in-process, the Python-boundary cost per step (the same actions
-stepped inside Rust, subtracted), and a 4-env in-process vector env against the single env, with
-the same figures inside Rust (what the members' parallel step gives before Python's share), and
-what two single envs stepped at once on two threads give (the machine's own ceiling for the
-vector figures in that run). Then one line per target of the issue, with whether this run meets it.
+(as timeit does). The rounds are short and many: on a shared machine slow spells come and go
+within seconds, and a round of a few tens of milliseconds falls between them more often than a
+long one. Prints one JSON line per figure: the peer, each servoarena plant in-process, the
+Python-boundary cost per step (the same actions stepped inside Rust, subtracted), and a 4-env
+in-process vector env against the single env, with the same figures inside Rust (what the
+members' parallel step gives before Python's share), and what two single envs stepped at once on
+two threads give (the machine's own ceiling for the vector figures in that run). Then one line
+per target, with whether this run meets it.
 
 ``--runs K`` makes K such runs, each in a fresh process, and ends with each target's figure over
 them (min, median, max, and in how many runs it was met): on a shared machine a single run can
@@ -24,6 +22,9 @@ thread of it kept off its core holds up the whole step.
 The peer and ours are both made by ``gymnasium.make``, so both pay gymnasium's default wrappers
 (Reacher-v5: TimeLimit, OrderEnforcing, PassiveEnvChecker; ours: the last two). The boundary is
 measured on ``servoarena.make``'s env, without wrappers: it is the binding's own cost.
+
+``--write FILE`` writes the figures, with the machine, the commit and the load during the run,
+to FILE (scripts/bench-python.sh writes docs/benchmarks/bench-python.md).
 """
 
 import argparse
@@ -40,9 +41,11 @@ import numpy as np
 
 import servoarena
 
+import bench_report
+
 PLANTS = ["ThreePoints-FreeCamera-v1", "ThreePoints-Arm-v1", "ThreePoints-ArmDynamic-v1"]
 VECTOR = ["ThreePoints-ArmDynamic-v1", "ThreePoints-Arm-v1"]
-# Members of the vector env: four on this project's two cores, as the issue's target says.
+# Members of the vector env: four, two per core of a 2-core machine.
 MEMBERS = 4
 
 
@@ -188,7 +191,8 @@ def machine(before, after):
     }
 
 
-# The issue's targets: (the line's env, whether it is the vector line, figure, comparison, bound).
+# The targets the figures are held to: (the line's env, whether it is the vector line, figure,
+# comparison, bound).
 TARGETS = [
     ("ThreePoints-FreeCamera-v1", False, "x_reacher", ">=", 10.0),
     ("ThreePoints-ArmDynamic-v1", False, "x_reacher", ">=", 2.0),
@@ -279,13 +283,14 @@ def many_runs(args):
             print(json.dumps({"run": i, **x}), flush=True)
         runs.append([x["target"] for x in lines if "target" in x])
         machines.append(next(x["machine"] for x in lines if "machine" in x))
+    summary = []
     for key in ("steal_pct", "other_processes_pct"):
         values = [m[key] for m in machines if key in m]
         if values:
-            print(json.dumps({"machine": key, "runs": len(values), "min": min(values), "max": max(values)}))
+            summary.append({"machine": key, "runs": len(values), "min": min(values), "max": max(values)})
     for k, first in enumerate(runs[0]):
         values = sorted(r[k]["value"] for r in runs)
-        print(json.dumps({
+        summary.append({
             "figure": first["figure"],
             "runs": len(values),
             "min": values[0],
@@ -293,7 +298,58 @@ def many_runs(args):
             "max": values[-1],
             "target": first["target"],
             "met_in_runs": sum(r[k]["met"] for r in runs),
-        }))
+        })
+    for x in summary:
+        print(json.dumps(x))
+    return summary
+
+
+ABOUT = """
+`scripts/bench_python.py`: servoarena's Python package against gymnasium's MuJoCo Reacher-v5 in
+one process, every env stepping through pre-generated actions and resetting where an episode
+ends. Each figure is the best of its rounds, the rounds interleaving every env and the peer.
+Reacher-v5 and ours are both made by `gymnasium.make`, so both step through gymnasium's default
+wrappers. The boundary is the time per step of `servoarena.make`'s env (no wrappers) minus that
+of the same actions stepped inside Rust (`NativeEnv._time_actions`). The vector env is
+`gymnasium.make_vec(..., 4)` (in-process, next_step autoreset) read against the single env
+without wrappers; its actions are also stepped inside Rust (`NativeVectorEnv._time_actions`),
+and two single envs stepped at once inside Rust, one per thread, give the machine's own ceiling
+for the vector figures in the same run. Written by `scripts/bench-python.sh` on each run.
+"""
+
+
+def one_run_sections(lines, checks):
+    fmt, table = bench_report.fmt, bench_report.table
+    reacher = next(x for x in lines if "peer" in x)
+    single = [[x["env"], fmt(x["gymnasium_make_steps_per_s"]), f'{x["x_reacher"]:.2f}x',
+               fmt(x["python_steps_per_s"]), fmt(x["rust_steps_per_s"]), f'{x["boundary_us_per_step"]:.2f}']
+              for x in lines if "env" in x and "members" not in x]
+    vector = [[x["env"], x["members"], fmt(x["vector_env_steps_per_s"]), f'{x["x_single"]:.2f}x',
+               fmt(x["rust_vector_env_steps_per_s"]), f'{x["rust_x_single"]:.2f}x',
+               f'{x["two_threads_x_single"]:.2f}x', f'{x["boundary_us_per_vector_step"]:.2f}']
+              for x in lines if "members" in x]
+    targets = [[c["figure"], c["value"], c["target"], "yes" if c["met"] else "no"] for c in checks]
+    return [
+        ("Single envs", f'Reacher-v5 (gymnasium.make): {fmt(reacher["steps_per_s"])} steps/s.\n\n' + table(
+            ["env", "gymnasium.make steps/s", "× Reacher-v5", "servoarena.make steps/s",
+             "inside Rust steps/s", "boundary (µs/step)"], single)),
+        ("Vector env", table(
+            ["env", "members", "env steps/s", "× single env", "inside Rust, env steps/s",
+             "inside Rust × single", "two threads × single (ceiling)", "boundary (µs/vector step)"],
+            vector)),
+        ("Targets", table(["figure", "value", "target", "met"], targets)),
+    ]
+
+
+def runs_sections(summary):
+    table = bench_report.table
+    machine = [[x["machine"], x["min"], x["max"]] for x in summary if "machine" in x]
+    figures = [[x["figure"], x["min"], x["median"], x["max"], x["target"], f'{x["met_in_runs"]} of {x["runs"]}']
+               for x in summary if "figure" in x]
+    return [
+        ("Targets over the runs", table(["figure", "min", "median", "max", "target", "met in"], figures)),
+        ("Load, run by run", table(["% of all CPUs' time", "min", "max"], machine)),
+    ]
 
 
 def main():
@@ -303,16 +359,32 @@ def main():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--runs", type=int, default=1,
                    help="runs in fresh processes, then each target's figure over them")
+    p.add_argument("--write", default="", help="the file to write the figures to (none when empty)")
+    p.add_argument("--command", default="", help="the command to name in that file")
     args = p.parse_args()
+    load = bench_report.Load()
     if args.runs > 1:
-        many_runs(args)
-        return
-    print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
-    lines = one_run(args)
-    for x in lines:
-        print(json.dumps(x))
-    for x in verdicts(lines):
-        print(json.dumps({"target": x}))
+        sections = runs_sections(many_runs(args))
+    else:
+        print(json.dumps({"gymnasium": gymnasium.__version__, "rounds": args.rounds}))
+        lines = one_run(args)
+        for x in lines:
+            print(json.dumps(x))
+        checks = verdicts(lines)
+        for x in checks:
+            print(json.dumps({"target": x}))
+        sections = one_run_sections(lines, checks)
+    try:
+        from importlib.metadata import version
+        mujoco = f", MuJoCo {version('mujoco')}"
+    except Exception:  # the version is only named in the file
+        mujoco = ""
+    about = ABOUT + (f"\nRounds: {args.rounds} of {args.steps} Reacher steps (ten times as many "
+                     "FreeCamera steps, twice as many arm steps)"
+                     + (f", in each of {args.runs} runs in fresh processes" if args.runs > 1 else "")
+                     + f"; gymnasium {gymnasium.__version__}{mujoco}.")
+    command = args.command or f"scripts/bench_python.py --steps {args.steps} --rounds {args.rounds} --runs {args.runs}"
+    bench_report.write(args.write, "The Python package beside MuJoCo Reacher-v5", about, command, load, sections)
 
 
 if __name__ == "__main__":

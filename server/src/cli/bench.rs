@@ -1,5 +1,6 @@
 //! `servoarena bench`: ns per feature + L evaluation and per FreeCamera law step, for every
-//! feature set. Figures are printed, never asserted (DESIGN §5).
+//! feature set. Figures are printed, never asserted: speed is measured here, not by timed tests.
+//! `scripts/bench.sh` writes them, with the machine and the commit, to docs/benchmarks/bench.md.
 
 use servoarena_env::camera::View;
 use servoarena_env::task::{ServoConfig, ServoLoop};

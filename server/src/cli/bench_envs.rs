@@ -1,7 +1,7 @@
 //! `servoarena bench-envs`: single-threaded env steps per second in-process, per plant, the heap
 //! an env instance holds, and a 4-env vector env on the arm (members in parallel). Printed, never
-//! asserted (DESIGN §5). `scripts/bench-arm.sh` runs it beside gymnasium's MuJoCo Reacher-v5
-//! and prints the ratios.
+//! asserted. `scripts/bench-arm.sh` runs it beside gymnasium's MuJoCo Reacher-v5, prints the
+//! ratios and writes them, with the machine and the commit, to docs/benchmarks/bench-envs.md.
 
 use crate::alloc_count::live_bytes;
 use rand::{Rng, SeedableRng};

@@ -2,7 +2,8 @@
 //! command starts on a loopback port — the echo endpoint (the floor: HTTP and JSON only) and
 //! FreeCamera steps, from a Rust client and from Python's http.client; steps of a scored
 //! evaluation beside plain session steps; a batch of 64 FreeCamera envs; and the resident memory
-//! with 1,000 idle sessions. Printed, never asserted.
+//! with 1,000 idle sessions. Printed, never asserted; `scripts/bench-http.sh` writes the figures,
+//! with the machine and the commit, to docs/benchmarks/bench-http.md.
 
 use crate::http::{ConnectionLimits, ServeConfig, serve_on};
 use serde_json::{Value, json};
