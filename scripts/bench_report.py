@@ -162,10 +162,11 @@ def fmt(x, digits=0):
 
 
 BENCH_ABOUT = """
-`servoarena bench`: for every feature set, the mean time of one feature + interaction-matrix
-evaluation (s and L from an image) and of one full free-camera law step (image formation,
-features, L, law, saturation, exp-map integration), each the best of three rounds of the given
-number of calls on one thread. Written by `scripts/bench.sh` on each run.
+`servoarena bench`: for every feature set, on its natural target, the mean time of one feature +
+interaction-matrix evaluation (s and L from an image) and of one full free-camera step under the
+law (image formation, features, L, law, saturation, exp-map integration; restarted from the
+initial pose every 200 steps, so that it never sits at convergence), each the best of three
+rounds of the given number of calls on one thread. Written by `scripts/bench.sh` on each run.
 """
 
 
