@@ -19,7 +19,7 @@ for path in sorted(glob.glob("configs/tro2011/*.json")) + sorted(glob.glob("conf
         s["max_translation_speed"], "—" if cond is None else f"{cond:.1f}"))
 
 with open("docs/core-results.md", "w") as f:
-    f.write("# Core cases on the free-flying camera\n\n")
+    f.write("# Core cases: every shipped config\n\n")
     f.write("Written by `scripts/core-results.py` (`servoarena simulate` on every file of `configs/`).\n")
     f.write("Final errors are those of c*Tc when the run ends: a run that converges in the image but far\n")
     f.write("from the desired pose has reached another global minimum of the features. The sphere's s\n")

@@ -385,7 +385,7 @@ fn loop_of(kind: &str) -> UrdfSource {
     ))
 }
 
-/// Each bad URDF is refused with an error, in a bounded time (a loop once ran without end).
+/// Each bad URDF is refused with an error, in a bounded time (a joint loop must not hang the parse).
 #[test]
 fn bad_urdfs_are_errors_not_panics() {
     // TWO_LINK with one edit.

@@ -218,7 +218,7 @@ pub enum SpecError {
 }
 
 /// The largest pixel noise (std, px): already far past any image's size, and small enough that
-/// squaring it stays finite (1e155 px once made every observation NaN).
+/// squaring it stays finite (past about 1e154 px it overflows and the observation is NaN).
 pub const MAX_PIXEL_NOISE: f64 = 100.0;
 
 impl EnvSpec {
