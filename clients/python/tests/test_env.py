@@ -17,7 +17,8 @@ from conftest import BINARY
 
 
 def test_every_env_id_is_registered():
-    assert len(IDS) == 15
+    # 5 targets x 3 plants, then the wide tier on the free camera.
+    assert len(IDS) == 20 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:])
     for env_id in IDS:
         assert f"servoarena/{env_id}" in gymnasium.registry
 

@@ -1,4 +1,5 @@
-//! The versioned env ids, `<Target>-<Plant>-v<N>`, and the spec each one builds.
+//! The versioned env ids, `<Target>-<Plant>-v<N>` for the base scenarios and
+//! `<Target>-<Plant>-<Tier>-v<N>` for the tiers, and the spec each one builds.
 //!
 //! v1, all targets: the papers' camera (600 px focal lengths, (320, 240), 640 x 480), the desired
 //! image at 0.5 m from the target as in the papers' set-ups scaled to an arm's workspace, initial
@@ -7,7 +8,9 @@
 //! success, 20 s before truncation (500 steps of 0.04 s; the dynamic arm is servoed at 50 Hz,
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, RewardSpec, SpecError};
+use super::spec::{
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, PlantSpec, RewardSpec, Rotations, SpecError,
+};
 use crate::camera::Camera;
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::geometry::PoseVector;
@@ -17,12 +20,20 @@ use crate::target::TargetSpec;
 const TARGETS: [&str; 5] = ["ThreePoints", "FourPoints", "Sphere", "CCTarget", "SpecialSphere"];
 const PLANTS: [&str; 3] = ["FreeCamera", "Arm", "ArmDynamic"];
 
-/// Every registered env id, in a fixed order.
+/// The tiers beside v1's base scenarios, and the plants each is registered on.
+const TIERS: [(&str, &[&str]); 1] = [("Wide", &["FreeCamera"])];
+
+/// Every registered env id, in a fixed order: the v1 base scenarios, then each tier's.
 pub fn env_ids() -> Vec<String> {
-    TARGETS
+    let base = TARGETS
         .iter()
-        .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")))
-        .collect()
+        .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")));
+    let tiers = TIERS.iter().flat_map(|(tier, plants)| {
+        TARGETS
+            .iter()
+            .flat_map(move |t| plants.iter().map(move |p| format!("{t}-{p}-{tier}-v1")))
+    });
+    base.chain(tiers).collect()
 }
 
 /// The spec of a registered env id with the top-level fields of `config` replaced (the HTTP
@@ -41,15 +52,14 @@ pub fn make_spec_with(
 /// The spec of a registered env id.
 pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let unknown = || SpecError::UnknownId(id.to_string());
-    let mut parts = id.split('-');
-    let (target, plant, version) = (
-        parts.next().ok_or_else(unknown)?,
-        parts.next().ok_or_else(unknown)?,
-        parts.next().ok_or_else(unknown)?,
-    );
-    if parts.next().is_some() || version != "v1" {
-        return Err(unknown());
-    }
+    let parts: Vec<&str> = id.split('-').collect();
+    let (target, plant, tier) = match parts[..] {
+        [target, plant, "v1"] => (target, plant, None),
+        [target, plant, tier, "v1"] if TIERS.iter().any(|(t, plants)| *t == tier && plants.contains(&plant)) => {
+            (target, plant, Some(tier))
+        }
+        _ => return Err(unknown()),
+    };
     let (target_spec, feature, depth) = match target {
         // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
         "ThreePoints" => (
@@ -93,6 +103,10 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         PlantSpec::FreeCamera { dt } => *dt,
         PlantSpec::Arm(a) => a.control_period,
     };
+    let initial = match tier {
+        None => InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
+        Some(_) => wide(),
+    };
     Ok(EnvSpec {
         id: id.to_string(),
         target: target_spec,
@@ -105,7 +119,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
             t: [0.0, 0.0, depth],
             tu: [0.0; 3],
         },
-        initial: InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
+        initial,
         depths: DepthInfo::True,
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
@@ -116,4 +130,21 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         max_range: 2.0,
         reward: RewardSpec::NegativeErrorV1,
     })
+}
+
+/// The wide tier's starts: the camera anywhere in a 0.6 m cube about the desired pose, turned
+/// any way (uniform over SO(3)) as long as the target is fully in view 20 px inside the border;
+/// one start in five sees it within 40 px of that border; every start certified solvable by
+/// ground-truth PBVS. Uniform rotations and positions kept where the target is visible are the
+/// uniform distribution over the visible region.
+fn wide() -> InitialPoses {
+    InitialPoses {
+        orientation: Rotations::Uniform,
+        near_boundary: Some(NearBoundary {
+            share: 0.2,
+            within: 40.0,
+        }),
+        certified: true,
+        ..InitialPoses::boxed([0.3; 3], std::f64::consts::PI, 20.0)
+    }
 }
