@@ -22,9 +22,10 @@ fn none() -> ResetOptions {
 #[test]
 fn every_env_id_resets_and_steps() {
     let ids = env_ids();
-    // 5 targets x 3 plants, then the wide tier on the free camera.
-    assert_eq!(ids.len(), 20);
-    assert!(ids[15..].iter().all(|id| id.ends_with("-FreeCamera-Wide-v1")));
+    // 5 targets x 3 plants, then the wide tier on the free camera, then the roll family.
+    assert_eq!(ids.len(), 22);
+    assert!(ids[15..20].iter().all(|id| id.ends_with("-FreeCamera-Wide-v1")));
+    assert!(ids[20..].iter().all(|id| id.ends_with("-FreeCamera-Roll-v1")));
     for id in &ids {
         let mut e = env(id);
         let (obs, info) = e.reset(Some(7), &none()).unwrap();

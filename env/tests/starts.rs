@@ -1,10 +1,14 @@
 //! How starts are drawn beyond v1's box: rotations uniform over SO(3), a share of starts near
 //! the visibility boundary, and certification by the privileged reference (ground-truth PBVS):
-//! the draw, the rejection, the certification and their determinism.
+//! the draw, the rejection, the certification and their determinism, on the tiers and beside
+//! them; and the laws the tiers separate.
 
+use servoarena_env::eval::Builtin;
 use servoarena_env::features::FeatureSet;
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::{Env, EnvSpec, LawController, NearBoundary, ResetOptions, Rotations, drive, make_spec};
+use servoarena_env::task::{
+    Env, EnvSpec, LawController, NearBoundary, ResetOptions, Rotations, drive, make_spec, run_episode,
+};
 
 /// ThreePoints on the free camera with starts drawn over any orientation in a 0.3 m box.
 fn wide(near: Option<NearBoundary>, certified: bool) -> EnvSpec {
@@ -111,4 +115,56 @@ fn certified_starts_are_those_the_reference_solves() {
         ..Default::default()
     };
     a.reset(Some(0), &far).unwrap();
+}
+
+#[test]
+fn roll_starts_turn_about_the_optical_axis_only_up_to_pi() {
+    let (mut a, mut b) = (
+        Env::new(make_spec("FourPoints-FreeCamera-Roll-v1").unwrap()).unwrap(),
+        Env::new(make_spec("FourPoints-FreeCamera-Roll-v1").unwrap()).unwrap(),
+    );
+    let mut past_150 = 0;
+    for seed in 0..60 {
+        a.reset(Some(seed), &ResetOptions::default()).unwrap();
+        b.reset(Some(seed), &ResetOptions::default()).unwrap();
+        assert_eq!(a.state_hash(), b.state_hash(), "seed {seed}");
+        let start = a.desired_camera_pose().inverse() * a.camera_pose().unwrap();
+        assert!(start.translation.vector.norm() < 1e-12);
+        let (axis, angle) = start.rotation.axis_angle().unwrap();
+        assert!(axis.z.abs() > 1.0 - 1e-9, "seed {seed}: turned about {axis:?}");
+        assert!(angle <= std::f64::consts::PI + 1e-12);
+        past_150 += (angle > 150f64.to_radians()) as usize;
+        assert!(
+            pbvs_reaches(&a),
+            "seed {seed}: a certified start the reference does not solve"
+        );
+    }
+    assert!(past_150 > 0, "the draw reaches the angles where s_pp retreats");
+}
+
+/// Successes of the built-in `name` on seeds 0..n of `id`.
+fn successes(id: &str, name: &str, n: u64) -> usize {
+    let mut env = Env::new(make_spec(id).unwrap()).unwrap();
+    let mut law = Builtin::parse(name, env.spec()).unwrap().controller();
+    (0..n)
+        .filter(|s| run_episode(&mut env, law.as_mut(), *s).unwrap().summary.is_success)
+        .count()
+}
+
+/// The tiers separate the laws where the papers say they should: s_sp above s_pp under large
+/// rotations about the optical axis (T-RO 2011 §IV-A), s_n above s_cc over wide starts (T-RO
+/// 2009 Table I).
+#[test]
+fn the_tiers_separate_the_laws_the_papers_separate() {
+    let n = 40;
+    let (sp, pp) = (
+        successes("ThreePoints-FreeCamera-Roll-v1", "s_sp", n),
+        successes("ThreePoints-FreeCamera-Roll-v1", "s_pp", n),
+    );
+    assert!(sp == n as usize && pp + 4 <= sp, "roll: s_sp {sp}, s_pp {pp} of {n}");
+    let (sn, cc) = (
+        successes("CCTarget-FreeCamera-Wide-v1", "s_n", n),
+        successes("CCTarget-FreeCamera-Wide-v1", "s_cc", n),
+    );
+    assert!(sn >= 38 && cc + 4 <= sn, "wide: s_n {sn}, s_cc {cc} of {n}");
 }

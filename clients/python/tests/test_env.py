@@ -17,8 +17,9 @@ from conftest import BINARY
 
 
 def test_every_env_id_is_registered():
-    # 5 targets x 3 plants, then the wide tier on the free camera.
-    assert len(IDS) == 20 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:])
+    # 5 targets x 3 plants, then the wide tier on the free camera, then the roll family.
+    assert len(IDS) == 22 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
+    assert all(i.endswith("-FreeCamera-Roll-v1") for i in IDS[20:])
     for env_id in IDS:
         assert f"servoarena/{env_id}" in gymnasium.registry
 

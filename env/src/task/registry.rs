@@ -9,7 +9,8 @@
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
 use super::spec::{
-    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, PlantSpec, RewardSpec, Rotations, SpecError,
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, PlantSpec, RewardSpec, Rotations,
+    SpecError,
 };
 use crate::camera::Camera;
 use crate::features::{FeatureSet, Marks, Orientation};
@@ -20,18 +21,37 @@ use crate::target::TargetSpec;
 const TARGETS: [&str; 5] = ["ThreePoints", "FourPoints", "Sphere", "CCTarget", "SpecialSphere"];
 const PLANTS: [&str; 3] = ["FreeCamera", "Arm", "ArmDynamic"];
 
-/// The tiers beside v1's base scenarios, and the plants each is registered on.
-const TIERS: [(&str, &[&str]); 1] = [("Wide", &["FreeCamera"])];
+/// A tier beside v1's base scenarios, and the targets and plants it is registered for.
+struct Tier {
+    name: &'static str,
+    targets: &'static [&'static str],
+    plants: &'static [&'static str],
+}
+
+/// The roll family is for point targets: a sphere's image does not change under a roll, and the
+/// marks of CCTarget and SpecialSphere turn with the ball's centre kept in place.
+const TIERS: [Tier; 2] = [
+    Tier {
+        name: "Wide",
+        targets: &TARGETS,
+        plants: &["FreeCamera"],
+    },
+    Tier {
+        name: "Roll",
+        targets: &["ThreePoints", "FourPoints"],
+        plants: &["FreeCamera"],
+    },
+];
 
 /// Every registered env id, in a fixed order: the v1 base scenarios, then each tier's.
 pub fn env_ids() -> Vec<String> {
     let base = TARGETS
         .iter()
         .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")));
-    let tiers = TIERS.iter().flat_map(|(tier, plants)| {
-        TARGETS
+    let tiers = TIERS.iter().flat_map(|tier| {
+        tier.targets
             .iter()
-            .flat_map(move |t| plants.iter().map(move |p| format!("{t}-{p}-{tier}-v1")))
+            .flat_map(move |t| tier.plants.iter().map(move |p| format!("{t}-{p}-{}-v1", tier.name)))
     });
     base.chain(tiers).collect()
 }
@@ -55,7 +75,11 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let parts: Vec<&str> = id.split('-').collect();
     let (target, plant, tier) = match parts[..] {
         [target, plant, "v1"] => (target, plant, None),
-        [target, plant, tier, "v1"] if TIERS.iter().any(|(t, plants)| *t == tier && plants.contains(&plant)) => {
+        [target, plant, tier, "v1"]
+            if TIERS
+                .iter()
+                .any(|t| t.name == tier && t.targets.contains(&target) && t.plants.contains(&plant)) =>
+        {
             (target, plant, Some(tier))
         }
         _ => return Err(unknown()),
@@ -105,7 +129,8 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     };
     let initial = match tier {
         None => InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
-        Some(_) => wide(),
+        Some("Wide") => wide(),
+        Some(_) => roll(),
     };
     Ok(EnvSpec {
         id: id.to_string(),
@@ -146,5 +171,16 @@ fn wide() -> InitialPoses {
         }),
         certified: true,
         ..InitialPoses::boxed([0.3; 3], std::f64::consts::PI, 20.0)
+    }
+}
+
+/// The roll family's starts: the desired position, turned about the optical axis by up to pi
+/// either way (T-RO 2011 §IV-A: the classical point features retreat the camera as the angle
+/// nears pi; s_sp turns in place). Certified by ground-truth PBVS, which turns in place too.
+fn roll() -> InitialPoses {
+    InitialPoses {
+        orientation: Rotations::OpticalAxis,
+        certified: true,
+        ..InitialPoses::boxed([0.0; 3], std::f64::consts::PI, 20.0)
     }
 }

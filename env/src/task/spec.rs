@@ -43,8 +43,9 @@ pub enum ActionSpec {
 
 /// The seeded distribution of initial poses: c*Tc = (t, theta-u) with t uniform in
 /// [-translation, translation] per axis and a rotation of angle at most `rotation`, about a
-/// uniformly random axis by an angle uniform in [0, rotation] (`axis_angle`) or uniform over
-/// the rotations of that angle at most (`uniform`: with `rotation` = pi, any orientation). Draws
+/// uniformly random axis by an angle uniform in [0, rotation] (`axis_angle`), uniform over the
+/// rotations of that angle at most (`uniform`: with `rotation` = pi, any orientation), or about
+/// the optical axis by an angle uniform in [-rotation, rotation] (`optical_axis`). Draws
 /// where the target is not fully visible at least `margin` pixels inside the image border, or
 /// (arm) the pose is out of reach, outside the joint limits or in contact, are rejected and
 /// redrawn; so are, where asked, draws off the visibility boundary (`near_boundary`) and draws
@@ -94,6 +95,8 @@ pub enum Rotations {
     AxisAngle,
     /// Uniform over the rotations of angle at most `rotation` (Haar measure, rejected above).
     Uniform,
+    /// About the optical axis only, by an angle uniform in [-rotation, rotation].
+    OpticalAxis,
 }
 
 impl Rotations {

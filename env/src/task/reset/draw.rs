@@ -18,6 +18,14 @@ pub(super) fn draw(initial: &InitialPoses, rng: &mut ChaCha8Rng) -> Pose {
     let rotation = match initial.orientation {
         Rotations::AxisAngle => axis_angle(initial.rotation, rng),
         Rotations::Uniform => uniform(initial.rotation, rng),
+        Rotations::OpticalAxis => {
+            let angle = if initial.rotation > 0.0 {
+                rng.random_range(-initial.rotation..=initial.rotation)
+            } else {
+                0.0
+            };
+            Rotation3::from_axis_angle(&Vector3::z_axis(), angle)
+        }
     };
     Pose::from_parts(t.into(), rotation)
 }
