@@ -85,25 +85,49 @@ fn xi_and_xi_prime_give_the_same_control() {
     }
 }
 
+/// What each §IV-A case gives, as docs/core-results.md lists it: (case, iterations to
+/// convergence, final |c*t_c| (m), final angle of c*R_c (rad), path length (m)), the figures
+/// rounded to 3 decimals there. Every case converges in the image; near-cylinder-s_pp does so at
+/// another global minimum, 0.97 m from the desired pose, which is the point of that case.
+const EXPECTED: [(&str, usize, f64, f64, f64); 14] = [
+    ("rotation-s_sp", 219, 0.000, 0.010, 0.000),
+    ("rotation-s_pp", 198, 0.016, 0.014, 0.489),
+    ("large-rotation-s_sp", 203, 0.000, 0.010, 0.000),
+    ("large-rotation-s_pp", 212, 0.023, 0.009, 0.908),
+    ("large-rotation-depth-errors-s_sp", 203, 0.000, 0.010, 0.000),
+    ("large-rotation-depth-errors-s_pp", 217, 0.037, 0.019, 0.054),
+    ("translation-s_sp", 139, 0.031, 0.003, 0.610),
+    ("translation-s_pp", 154, 0.023, 0.000, 0.601),
+    ("complex-s_sp", 181, 0.013, 0.011, 0.604),
+    ("complex-s_pp", 180, 0.017, 0.009, 0.802),
+    ("near-cylinder-s_sp", 200, 0.009, 0.010, 0.726),
+    ("near-cylinder-s_pp", 176, 0.973, 0.393, 1.289),
+    ("near-cylinder-depth-errors-s_sp", 269, 0.034, 0.002, 0.698),
+    ("near-cylinder-depth-errors-s_pp", 288, 0.033, 0.001, 0.977),
+];
+
+/// Every case of configs/tro2011 that §IV-A runs ends as docs/core-results.md says, and the
+/// summaries are recorded in target/results/tro2011-iva.json.
 #[test]
-fn record_every_case() {
-    let cases = [
-        "rotation",
-        "large-rotation",
-        "large-rotation-depth-errors",
-        "translation",
-        "complex",
-        "near-cylinder",
-        "near-cylinder-depth-errors",
-    ];
+fn every_case_ends_as_the_core_results_list_and_is_recorded() {
     let mut rows = vec![];
-    for case in cases {
-        for feature in ["s_sp", "s_pp"] {
-            let r = run(&format!("{case}-{feature}"));
-            // Every run ends for a reason and reports finite figures.
-            assert!(r.summary.final_e2.is_finite() && r.summary.path_length.is_finite());
-            rows.push(serde_json::to_value(&r.summary).unwrap());
+    for (case, iterations, t, theta, path) in EXPECTED {
+        let r = run(case);
+        let s = &r.summary;
+        assert!(s.converged(), "{case}: {:?} {:?}", s.reason, s.law_error);
+        assert!(s.final_e2 < 1e-4, "{case}: ||e||^2 = {:e}", s.final_e2);
+        assert_eq!(s.iterations, iterations, "{case}: iterations");
+        for (what, got, want) in [
+            ("final |t|", s.final_translation_error, t),
+            ("final angle", s.final_rotation_error, theta),
+            ("path length", s.path_length, path),
+        ] {
+            assert!(
+                (got - want).abs() <= 5e-4 + 1e-12,
+                "{case}: {what} {got:.4}, listed {want:.3}"
+            );
         }
+        rows.push(serde_json::to_value(s).unwrap());
     }
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/results");
     std::fs::create_dir_all(&dir).unwrap();
