@@ -1,13 +1,18 @@
 //! `servoarena`: the command-line entry point: the HTTP server, episodes, the papers'
 //! reproduction, inspection tools and benchmarks.
 
+#[cfg(feature = "bench-alloc")]
 mod alloc_count;
 mod cli;
 mod db;
 mod http;
+mod memory;
 mod plot;
 mod reproduce;
 
+// Counts live heap bytes for `bench-envs`; only in a build that asks for it, so that the
+// production binary runs on the system allocator untouched.
+#[cfg(feature = "bench-alloc")]
 #[global_allocator]
 static ALLOC: alloc_count::Counting = alloc_count::Counting;
 

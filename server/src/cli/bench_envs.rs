@@ -3,7 +3,7 @@
 //! asserted. `scripts/bench-arm.sh` runs it beside gymnasium's MuJoCo Reacher-v5, prints the
 //! ratios and writes them, with the machine and the commit, to docs/benchmarks/bench-envs.md.
 
-use crate::alloc_count::live_bytes;
+use crate::memory::held_by;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -136,10 +136,11 @@ pub fn run(steps: usize, json: bool, only: Option<&str>) -> Result<(), Box<dyn s
         "ThreePoints-ArmDynamic-v1",
     ];
     for id in ids.into_iter().filter(|id| only.is_none_or(|o| *id == o)) {
-        let before = live_bytes();
-        let mut env = Env::new(make_spec(id)?)?;
-        env.reset(Some(0), &ResetOptions::default())?;
-        let bytes = live_bytes().saturating_sub(before);
+        let (mut env, bytes) = held_by(|| -> Result<Env, Box<dyn std::error::Error>> {
+            let mut env = Env::new(make_spec(id)?)?;
+            env.reset(Some(0), &ResetOptions::default())?;
+            Ok(env)
+        })?;
         let mut figures = vec![
             ("random", random_actions(&mut env, steps)?),
             ("law", law(&mut env, steps)?),
