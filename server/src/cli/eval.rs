@@ -2,7 +2,7 @@
 //! a table, and the run stored in the leaderboard database.
 
 use super::remote_policy::RemotePolicy;
-use crate::db::{Db, NewRun};
+use crate::db::{Db, NewRun, RunController};
 use indicatif::{ProgressBar, ProgressStyle};
 use servoarena_env::eval::{Aggregate, Builtin, Suite, SuiteKind, all_baselines, evaluate};
 use servoarena_env::task::{Controller, env_ids, make_spec};
@@ -22,11 +22,6 @@ pub struct Request<'a> {
     pub json: bool,
 }
 
-enum Who {
-    Builtin(Builtin),
-    Url(String),
-}
-
 pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
     if req.episodes == 0 || req.episodes > servoarena_env::eval::SUITE_EPISODES {
         return Err(format!("--episodes must be 1 to {}", servoarena_env::eval::SUITE_EPISODES).into());
@@ -40,11 +35,15 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
     for id in &ids {
         let spec = make_spec(id)?;
         match (req.controller, req.all_baselines) {
-            (_, true) => plan.extend(all_baselines(&spec).into_iter().map(|b| (id.clone(), Who::Builtin(b)))),
+            (_, true) => plan.extend(
+                all_baselines(&spec)
+                    .into_iter()
+                    .map(|b| (id.clone(), RunController::Builtin(b))),
+            ),
             (Some(url), false) if url.starts_with("http://") || url.starts_with("https://") => {
-                plan.push((id.clone(), Who::Url(url.to_string())))
+                plan.push((id.clone(), RunController::Url(url.to_string())))
             }
-            (Some(name), false) => plan.push((id.clone(), Who::Builtin(Builtin::parse(name, &spec)?))),
+            (Some(name), false) => plan.push((id.clone(), RunController::Builtin(Builtin::parse(name, &spec)?))),
             (None, false) => return Err("give --controller NAME|URL or --all-baselines".into()),
         }
     }
@@ -62,30 +61,30 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
             "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
         ));
     }
-    for (id, who) in plan {
+    for (id, controller) in plan {
         let spec = make_spec(&id)?;
         let suite = Suite::of(&id, req.suite, &secret, req.episodes);
-        let (name, kind, config, parallel) = match &who {
-            Who::Builtin(b) => (b.id(), "builtin", serde_json::to_value(b)?, true),
-            Who::Url(u) => (u.clone(), "external", serde_json::json!({ "url": u }), false),
+        let name = controller.name();
+        // Built-in laws run their episodes in parallel; an external policy keeps its actions.
+        let (parallel, keep_actions) = match &controller {
+            RunController::Builtin(_) => (true, false),
+            _ => (false, true),
         };
         bar.set_message(format!("{id} {name}"));
         let make = || -> Box<dyn Controller> {
-            match &who {
-                Who::Builtin(b) => b.controller(),
-                Who::Url(u) => Box::new(RemotePolicy::new(u)),
+            match &controller {
+                RunController::Builtin(b) => b.controller(),
+                RunController::Url(u) => Box::new(RemotePolicy::new(u)),
+                RunController::Client { .. } => unreachable!("the CLI plans builtins and URLs only"),
             }
         };
         let started_at = crate::db::now();
-        let results = evaluate(&spec, &suite, &make, parallel, kind == "external", &|| bar.inc(1))?;
+        let results = evaluate(&spec, &suite, &make, parallel, keep_actions, &|| bar.inc(1))?;
         let run_id = db.insert_run(&NewRun {
-            spec_hash: format!("{:016x}", spec.hash()),
-            controller: name.clone(),
-            controller_kind: kind,
-            controller_config: config,
+            spec_hash: spec.hash(),
+            controller: &controller,
             suite: &suite,
             results: &results,
-            token_id: None,
             started_at,
         })?;
         let metrics: Vec<_> = results.into_iter().map(|(m, _)| m).collect();

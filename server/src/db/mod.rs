@@ -5,7 +5,7 @@
 mod runs;
 mod tokens;
 
-pub use runs::{EpisodeRow, NewRun, RunRow};
+pub use runs::{EpisodeRow, NewRun, RunController, RunRow};
 
 use rusqlite::{Connection, params};
 use std::path::Path;

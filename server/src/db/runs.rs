@@ -3,21 +3,63 @@
 use super::{Db, Result, now};
 use rusqlite::{OptionalExtension, Row, params};
 use serde::Serialize;
-use servoarena_env::eval::{Aggregate, EpisodeMetrics, Suite, SuiteKind};
+use servoarena_env::eval::{Aggregate, Builtin, EpisodeMetrics, Suite, SuiteKind};
 
 /// A complete run, as the evaluation produced it.
 pub struct NewRun<'a> {
-    pub spec_hash: String,
-    /// The name on the leaderboard.
-    pub controller: String,
-    /// `builtin` or `external`.
-    pub controller_kind: &'static str,
-    pub controller_config: serde_json::Value,
+    pub spec_hash: u64,
+    pub controller: &'a RunController,
     pub suite: &'a Suite,
     /// Every episode of the suite, in order, with its actions (kept for external controllers).
     pub results: &'a [(EpisodeMetrics, Vec<f64>)],
-    pub token_id: Option<i64>,
     pub started_at: f64,
+}
+
+/// Who acted in a run, and so what the leaderboard records of it: its name, kind, config and
+/// token.
+#[derive(Clone, Debug)]
+pub enum RunController {
+    /// A built-in law, run by `servoarena eval`.
+    Builtin(Builtin),
+    /// A policy behind a URL, run by `servoarena eval`.
+    Url(String),
+    /// A client of a scored evaluation session (POST /v1/evaluations), named by it.
+    Client { name: String, token_id: i64 },
+}
+
+impl RunController {
+    /// The name on the leaderboard.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Builtin(b) => b.id(),
+            Self::Url(u) => u.clone(),
+            Self::Client { name, .. } => name.clone(),
+        }
+    }
+
+    /// `builtin` or `external`: whose code acted (an external run keeps its actions).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Builtin(_) => "builtin",
+            Self::Url(_) | Self::Client { .. } => "external",
+        }
+    }
+
+    /// What replays a builtin's episodes, or where an external one came from.
+    pub fn config(&self) -> serde_json::Result<serde_json::Value> {
+        match self {
+            Self::Builtin(b) => serde_json::to_value(b),
+            Self::Url(u) => Ok(serde_json::json!({ "url": u })),
+            Self::Client { .. } => Ok(serde_json::json!({ "via": "POST /v1/evaluations" })),
+        }
+    }
+
+    fn token_id(&self) -> Option<i64> {
+        match self {
+            Self::Client { token_id, .. } => Some(*token_id),
+            _ => None,
+        }
+    }
 }
 
 /// A run as the leaderboard lists it.
@@ -91,6 +133,10 @@ impl Db {
     pub fn insert_run(&mut self, run: &NewRun) -> Result<i64> {
         let metrics: Vec<EpisodeMetrics> = run.results.iter().map(|(m, _)| m.clone()).collect();
         let aggregate = Aggregate::of(&metrics);
+        let config = run
+            .controller
+            .config()
+            .map_err(|e| rusqlite::Error::ToSqlConversionFailure(Box::new(e)))?;
         let tx = self.conn.transaction()?;
         tx.execute(
             "INSERT INTO runs (env_id, spec_hash, server_version, controller, controller_kind, controller_config, \
@@ -98,11 +144,11 @@ impl Db {
              finished_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
             params![
                 run.suite.env_id,
-                run.spec_hash,
+                format!("{:016x}", run.spec_hash),
                 env!("CARGO_PKG_VERSION"),
-                run.controller,
-                run.controller_kind,
-                json(&run.controller_config),
+                run.controller.name(),
+                run.controller.kind(),
+                json(&config),
                 run.suite.kind.as_str(),
                 run.results.len() as i64,
                 json(&run.suite.seeds),
@@ -110,7 +156,7 @@ impl Db {
                 aggregate.iqm_steps,
                 aggregate.mean_path_length,
                 json(&aggregate),
-                run.token_id,
+                run.controller.token_id(),
                 run.started_at,
                 now(),
             ],

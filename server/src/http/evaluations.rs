@@ -8,6 +8,7 @@ use super::error::{ApiError, JsonBody, PathParam};
 use super::routes::{blocking, spec_with};
 use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
+use crate::db::{NewRun, RunController};
 use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
@@ -22,8 +23,8 @@ type Shared = State<Arc<AppState>>;
 /// An evaluation in progress, and what its run will record.
 pub struct Scored {
     pub evaluation: Evaluation,
-    controller_name: String,
-    token_id: i64,
+    /// The client, as the leaderboard will name it.
+    controller: RunController,
     started_at: f64,
     run_id: Option<i64>,
 }
@@ -194,8 +195,7 @@ pub async fn create_evaluation(
     let id = s.sessions.insert(Session {
         envs: Envs::Evaluation(Box::new(Scored {
             evaluation,
-            controller_name: name,
-            token_id,
+            controller: RunController::Client { name, token_id },
             started_at: crate::db::now(),
             run_id: None,
         })),
@@ -231,7 +231,7 @@ pub async fn evaluation(
             evaluation_id: format_id(id),
             env_id: e.evaluation.suite().env_id.clone(),
             suite: e.evaluation.suite().kind,
-            controller_name: e.controller_name.clone(),
+            controller_name: e.controller.name(),
             episodes: e.evaluation.suite().seeds.len(),
             episodes_done: metrics.len(),
             running: e.evaluation.running(),
@@ -327,14 +327,11 @@ pub async fn step_evaluation(
 fn store(s: &AppState, scored: &Scored) -> Result<i64, ApiError> {
     let e = &scored.evaluation;
     s.db()
-        .insert_run(&crate::db::NewRun {
-            spec_hash: format!("{:016x}", e.env().spec_hash()),
-            controller: scored.controller_name.clone(),
-            controller_kind: "external",
-            controller_config: serde_json::json!({ "via": "POST /v1/evaluations" }),
+        .insert_run(&NewRun {
+            spec_hash: e.env().spec_hash(),
+            controller: &scored.controller,
             suite: e.suite(),
             results: e.results(),
-            token_id: Some(scored.token_id),
             started_at: scored.started_at,
         })
         .map_err(store_error)
