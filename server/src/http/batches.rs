@@ -2,9 +2,10 @@
 //! gymnasium's vector-env autoreset modes. A batch lives in the session store (same TTL and cap).
 
 use super::AppState;
+use super::blocking::blocking;
+use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::routes::{blocking, spec_with};
-use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
+use super::store::{Kind, Session, SessionEnv, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
 use axum::extract::State;
@@ -133,7 +134,7 @@ pub async fn create_batch(
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
     let id = s.sessions.insert(Session {
-        envs: Envs::Batch(batch),
+        env: SessionEnv::Batch(batch),
         env_id: req.env_id,
         steps: 0,
     })?;

@@ -63,6 +63,16 @@ impl ApiError {
     pub fn unprocessable(code: &'static str, message: impl Into<String>) -> Self {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, code, message)
     }
+
+    /// A failure of the leaderboard database: logged, and a 503 the client may retry.
+    pub fn store_unavailable(e: rusqlite::Error) -> Self {
+        tracing::error!(error = %e, "leaderboard store");
+        Self::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "store_unavailable",
+            "the leaderboard database failed; retry",
+        )
+    }
 }
 
 impl IntoResponse for ApiError {

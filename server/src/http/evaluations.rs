@@ -4,9 +4,10 @@
 //! Results cannot be posted: there is no route that takes them.
 
 use super::AppState;
+use super::blocking::blocking;
+use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::routes::{blocking, spec_with};
-use super::sessions::{Envs, Kind, Session, format_id, lock_kind, parse_id};
+use super::store::{Kind, ScoredEvaluation, Session, SessionEnv, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
 use crate::db::{NewRun, RunController};
 use axum::Json;
@@ -19,15 +20,6 @@ use std::sync::Arc;
 use utoipa::ToSchema;
 
 type Shared = State<Arc<AppState>>;
-
-/// An evaluation in progress, and what its run will record.
-pub struct Scored {
-    pub evaluation: Evaluation,
-    /// The client, as the leaderboard will name it.
-    controller: RunController,
-    started_at: f64,
-    run_id: Option<i64>,
-}
 
 /// POST /v1/evaluations.
 #[derive(Clone, Debug, Deserialize, ToSchema)]
@@ -124,17 +116,8 @@ fn authorize(s: &AppState, headers: &HeaderMap) -> Result<i64, ApiError> {
         .ok_or_else(|| unauthorized("the Authorization header must be Bearer <token>"))?;
     s.db()
         .verify_token(token.trim())
-        .map_err(store_error)?
+        .map_err(ApiError::store_unavailable)?
         .ok_or_else(|| unauthorized("unknown or revoked token"))
-}
-
-pub(super) fn store_error(e: rusqlite::Error) -> ApiError {
-    tracing::error!(error = %e, "leaderboard store");
-    ApiError::new(
-        StatusCode::SERVICE_UNAVAILABLE,
-        "store_unavailable",
-        "the leaderboard database failed; retry",
-    )
 }
 
 fn evaluation_error(e: EvaluationError) -> ApiError {
@@ -193,7 +176,7 @@ pub async fn create_evaluation(
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
     let id = s.sessions.insert(Session {
-        envs: Envs::Evaluation(Box::new(Scored {
+        env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
             evaluation,
             controller: RunController::Client { name, token_id },
             started_at: crate::db::now(),
@@ -324,7 +307,7 @@ pub async fn step_evaluation(
 }
 
 /// Writes the complete run (one transaction).
-fn store(s: &AppState, scored: &Scored) -> Result<i64, ApiError> {
+fn store(s: &AppState, scored: &ScoredEvaluation) -> Result<i64, ApiError> {
     let e = &scored.evaluation;
     s.db()
         .insert_run(&NewRun {
@@ -334,5 +317,5 @@ fn store(s: &AppState, scored: &Scored) -> Result<i64, ApiError> {
             results: e.results(),
             started_at: scored.started_at,
         })
-        .map_err(store_error)
+        .map_err(ApiError::store_unavailable)
 }

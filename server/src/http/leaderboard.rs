@@ -2,9 +2,8 @@
 //! replayed for its plots (the run page of the web page at /).
 
 use super::AppState;
+use super::blocking::blocking;
 use super::error::{ApiError, PathParam, QueryParams};
-use super::evaluations::store_error;
-use super::routes::blocking;
 use crate::db::{EpisodeRow, RunRow};
 use axum::Json;
 use axum::extract::State;
@@ -63,7 +62,10 @@ pub async fn leaderboard(
         );
     }
     blocking(move || {
-        let runs = s.db().leaderboard(q.env_id.as_deref()).map_err(store_error)?;
+        let runs = s
+            .db()
+            .leaderboard(q.env_id.as_deref())
+            .map_err(ApiError::store_unavailable)?;
         Ok(Json(Leaderboard { runs }))
     })
     .await
@@ -93,7 +95,7 @@ pub async fn run(State(s): Shared, PathParam(run): PathParam<String>) -> Result<
         let (run, controller_config, episodes) = s
             .db()
             .run(run_id)
-            .map_err(store_error)?
+            .map_err(ApiError::store_unavailable)?
             .ok_or_else(|| unknown_run(run_id))?;
         Ok(Json(RunDetail {
             run,
@@ -110,7 +112,7 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
     let input = s
         .db()
         .replay_input(run_id, episode)
-        .map_err(store_error)?
+        .map_err(ApiError::store_unavailable)?
         .ok_or_else(|| ApiError::not_found("unknown_episode", format!("no episode {episode} in run {run_id}")))?;
     if input.suite == SuiteKind::Hidden {
         return Err(ApiError::new(

@@ -1,357 +1,141 @@
-//! The session store: each session's env is owned by one `Mutex`, locked only on blocking
-//! threads; the map itself is locked only to look a session up. Idle sessions expire after a TTL
-//! (renewed by every request), every session after an absolute age; the count is capped.
+//! The session resource: one env per session, gymnasium's reset and step over HTTP, and what a
+//! rendered frame shows.
 
-use super::error::ApiError;
-use super::evaluations::Scored;
+use super::AppState;
+use super::blocking::blocking;
+use super::envs::spec_with;
+use super::error::{ApiError, JsonBody, PathParam};
+use super::store::{Kind, Session, format_id, lock_kind, parse_id};
+use super::wire::*;
+use axum::Json;
+use axum::extract::State;
 use axum::http::StatusCode;
-use servoarena_env::task::{Env, VectorEnv};
-use std::collections::{HashMap, VecDeque};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime};
+use servoarena_env::task::{Env, EnvError, Frame};
+use std::sync::Arc;
 
-/// A session id: 128 random bits, as 32 hex digits on the wire.
-pub type SessionId = u128;
+type Shared = State<Arc<AppState>>;
 
-pub fn parse_id(text: &str) -> Result<SessionId, ApiError> {
-    let unknown = || ApiError::not_found("unknown_session", format!("no session {text:?}"));
-    // 32 hex digits exactly (from_str_radix alone would take a sign).
-    if text.len() != 32 || !text.bytes().all(|b| b.is_ascii_hexdigit()) {
-        return Err(unknown());
-    }
-    u128::from_str_radix(text, 16).map_err(|_| unknown())
-}
-
-pub fn format_id(id: SessionId) -> String {
-    format!("{id:032x}")
-}
-
-/// The limits the store enforces.
-#[derive(Clone, Copy, Debug)]
-pub struct Limits {
-    pub idle_ttl: Duration,
-    pub max_age: Duration,
-    pub max_sessions: usize,
-}
-
-/// The most envs the sessions may hold together: a batch holds n, each with its own world
-/// (about 50 KiB an arm), so the session count alone does not bound the memory.
-pub const MAX_ENVS: usize = 8192;
-
-/// One client's env, or a batch of envs stepped together.
-pub struct Session {
-    pub envs: Envs,
-    pub env_id: String,
-    /// Step requests over the session's life.
-    pub steps: u64,
-}
-
-pub enum Envs {
-    Single(Box<Env>),
-    Batch(VectorEnv),
-    /// A scored evaluation: the server's seeds, the client's actions.
-    Evaluation(Box<Scored>),
-}
-
-/// The three kinds of session, each served by its own routes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    Single,
-    Batch,
-    Evaluation,
-}
-
-impl Kind {
-    fn of(envs: &Envs) -> Self {
-        match envs {
-            Envs::Single(_) => Kind::Single,
-            Envs::Batch(_) => Kind::Batch,
-            Envs::Evaluation(_) => Kind::Evaluation,
-        }
-    }
-
-    /// The 404 a route of this kind gives for an id of another kind.
-    fn mismatch(self, got: Kind) -> ApiError {
-        let (code, want) = match self {
-            Kind::Single => ("unknown_session", "a session"),
-            Kind::Batch => ("unknown_batch", "a batch"),
-            Kind::Evaluation => ("unknown_evaluation", "an evaluation"),
-        };
-        let route = match got {
-            Kind::Single => "/v1/sessions/{session_id}",
-            Kind::Batch => "/v1/batches/{batch_id}",
-            Kind::Evaluation => "/v1/evaluations/{evaluation_id}",
-        };
-        ApiError::not_found(code, format!("this id is not {want}: use {route}"))
-    }
-}
-
-impl Session {
-    pub fn single(env: Env, env_id: String) -> Self {
-        Self {
-            envs: Envs::Single(Box::new(env)),
-            env_id,
-            steps: 0,
-        }
-    }
-
-    /// The env of a single session (`lock_kind(.., Kind::Single)` checked the kind).
-    pub fn env(&mut self) -> &mut Env {
-        match &mut self.envs {
-            Envs::Single(e) => e,
-            _ => unreachable!("lock_kind checked that this is a single session"),
-        }
-    }
-
-    /// The envs of a batch (`lock_kind(.., Kind::Batch)` checked the kind).
-    pub fn batch(&mut self) -> &mut VectorEnv {
-        match &mut self.envs {
-            Envs::Batch(b) => b,
-            _ => unreachable!("lock_kind checked that this is a batch"),
-        }
-    }
-
-    /// The evaluation (`lock_kind(.., Kind::Evaluation)` checked the kind).
-    pub fn evaluation(&mut self) -> &mut Scored {
-        match &mut self.envs {
-            Envs::Evaluation(e) => e,
-            _ => unreachable!("lock_kind checked that this is an evaluation"),
-        }
-    }
-
-    /// needs_reset, running or done (of the first member, for a batch).
-    pub fn status(&self) -> &'static str {
-        match &self.envs {
-            Envs::Single(e) => e.status(),
-            Envs::Batch(b) => b.envs()[0].status(),
-            Envs::Evaluation(e) => e.evaluation.env().status(),
-        }
-    }
-}
-
-/// The session locked, if it is of the kind the route serves; a poisoned lock is taken over (the
-/// env state is whole after any refused call).
-pub fn lock_kind(session: &Mutex<Session>, kind: Kind) -> Result<std::sync::MutexGuard<'_, Session>, ApiError> {
-    let g = session.lock().unwrap_or_else(|p| p.into_inner());
-    let got = Kind::of(&g.envs);
-    if got == kind { Ok(g) } else { Err(kind.mismatch(got)) }
-}
-
-struct Slot {
-    session: Arc<Mutex<Session>>,
-    /// Fixed for the session's life: read here without locking the session.
-    kind: Kind,
-    /// Its envs (a batch's members).
-    envs: usize,
-    created: Instant,
-    last_used: Instant,
-}
-
-/// Why a session is gone (410).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Gone {
-    Idle,
-    MaxAge,
-    Deleted,
-}
-
-impl Gone {
-    fn message(self) -> &'static str {
-        match self {
-            Gone::Idle => "the session expired: no request within its idle TTL",
-            Gone::MaxAge => "the session expired: it reached the maximum session age",
-            Gone::Deleted => "the session was deleted",
-        }
-    }
-}
-
-/// Remember this many ended sessions, so that they answer 410 rather than 404.
-const REMEMBERED: usize = 100_000;
-
-pub struct Store {
-    slots: Mutex<HashMap<SessionId, Slot>>,
-    gone: Mutex<(HashMap<SessionId, Gone>, VecDeque<SessionId>)>,
-    pub limits: Limits,
-}
-
-impl Store {
-    pub fn new(limits: Limits) -> Self {
-        Self {
-            slots: Mutex::new(HashMap::new()),
-            gone: Mutex::new((HashMap::new(), VecDeque::new())),
-            limits,
-        }
-    }
-
-    fn lock_slots(&self) -> std::sync::MutexGuard<'_, HashMap<SessionId, Slot>> {
-        self.slots.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    fn bury(&self, id: SessionId, why: Gone) {
-        let mut g = self.gone.lock().unwrap_or_else(|p| p.into_inner());
-        if g.0.insert(id, why).is_none() {
-            g.1.push_back(id);
-            if g.1.len() > REMEMBERED
-                && let Some(old) = g.1.pop_front()
-            {
-                g.0.remove(&old);
-            }
-        }
-    }
-
-    fn gone(&self, id: SessionId) -> Option<Gone> {
-        self.gone.lock().unwrap_or_else(|p| p.into_inner()).0.get(&id).copied()
-    }
-
-    /// Adds a session; 429 with Retry-After when the store is full.
-    pub fn insert(&self, session: Session) -> Result<SessionId, ApiError> {
-        self.reap();
-        let mut slots = self.lock_slots();
-        let envs = match &session.envs {
-            Envs::Batch(b) => b.len(),
-            _ => 1,
-        };
-        let held: usize = slots.values().map(|s| s.envs).sum();
-        if held + envs > MAX_ENVS {
-            let mut e = ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_envs",
-                format!("the sessions hold {held} of the server's {MAX_ENVS} envs; this one needs {envs}"),
-            );
-            e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
-            return Err(e);
-        }
-        if slots.len() >= self.limits.max_sessions {
-            let mut e = ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_sessions",
-                format!(
-                    "the server holds its maximum of {} sessions; delete one or retry later",
-                    self.limits.max_sessions
-                ),
-            );
-            e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
-            return Err(e);
-        }
-        let id = loop {
-            let id: SessionId = rand::random();
-            if !slots.contains_key(&id) && self.gone(id).is_none() {
-                break id;
-            }
-        };
-        let now = Instant::now();
-        slots.insert(
-            id,
-            Slot {
-                kind: Kind::of(&session.envs),
-                envs,
-                session: Arc::new(Mutex::new(session)),
-                created: now,
-                last_used: now,
-            },
-        );
-        Ok(id)
-    }
-
-    fn expired(&self, slot: &Slot, now: Instant) -> Option<Gone> {
-        if now.duration_since(slot.created) > self.limits.max_age {
-            Some(Gone::MaxAge)
-        } else if now.duration_since(slot.last_used) > self.limits.idle_ttl {
-            Some(Gone::Idle)
-        } else {
-            None
-        }
-    }
-
-    /// The session, its idle TTL renewed; 404 if it never existed, 410 if it is gone.
-    /// Open sessions and batches.
-    pub fn len(&self) -> usize {
-        self.lock_slots().len()
-    }
-
-    pub fn get(&self, id: SessionId) -> Result<Arc<Mutex<Session>>, ApiError> {
-        let now = Instant::now();
-        let mut slots = self.lock_slots();
-        if let Some(slot) = slots.get_mut(&id) {
-            match self.expired(slot, now) {
-                None => {
-                    slot.last_used = now;
-                    return Ok(slot.session.clone());
-                }
-                Some(why) => {
-                    slots.remove(&id);
-                    drop(slots);
-                    self.bury(id, why);
-                    return Err(gone_error(why));
-                }
-            }
-        }
-        drop(slots);
-        Err(match self.gone(id) {
-            Some(why) => gone_error(why),
-            None => ApiError::not_found("unknown_session", format!("no session {}", format_id(id))),
-        })
-    }
-
-    /// Unix time (s) at which the session expires if no request comes.
-    pub fn expires_at(&self, id: SessionId) -> Option<f64> {
-        let slots = self.lock_slots();
-        let slot = slots.get(&id)?;
-        let idle = slot.last_used + self.limits.idle_ttl;
-        let age = slot.created + self.limits.max_age;
-        let at = idle.min(age);
-        let left = at.saturating_duration_since(Instant::now());
-        let unix = SystemTime::now()
-            .duration_since(SystemTime::UNIX_EPOCH)
-            .unwrap_or_default();
-        Some((unix + left).as_secs_f64())
-    }
-
-    /// Deletes a session of `kind`; deleting a deleted or expired one is not an error, an id of
-    /// another kind is (404, naming its route).
-    pub fn remove(&self, id: SessionId, kind: Kind) -> Result<(), ApiError> {
-        let removed = {
-            let mut slots = self.lock_slots();
-            match slots.get(&id).map(|s| s.kind) {
-                Some(got) if got != kind => return Err(kind.mismatch(got)),
-                Some(_) => slots.remove(&id).is_some(),
-                None => false,
-            }
-        };
-        if removed {
-            self.bury(id, Gone::Deleted);
-            return Ok(());
-        }
-        match self.gone(id) {
-            Some(_) => Ok(()),
-            None => Err(ApiError::not_found(
-                "unknown_session",
-                format!("no session {}", format_id(id)),
-            )),
-        }
-    }
-
-    /// Drops every expired session.
-    pub fn reap(&self) {
-        let now = Instant::now();
-        let mut dead = Vec::new();
-        self.lock_slots().retain(|id, slot| match self.expired(slot, now) {
-            Some(why) => {
-                dead.push((*id, why));
-                false
-            }
-            None => true,
-        });
-        for (id, why) in dead {
-            self.bury(id, why);
-        }
-    }
-}
-
-fn gone_error(why: Gone) -> ApiError {
-    let code = match why {
-        Gone::Idle | Gone::MaxAge => "session_expired",
-        Gone::Deleted => "session_deleted",
+/// Opens a session on an env: its own world, stepped only by this session's requests.
+#[utoipa::path(post, path = "/v1/sessions", request_body = CreateSession,
+    responses((status = 201, body = SessionCreated), (status = 404, body = ApiError), (status = 422, body = ApiError),
+        (status = 429, body = ApiError)))]
+pub async fn create_session(
+    State(s): Shared,
+    JsonBody(req): JsonBody<CreateSession>,
+) -> Result<(StatusCode, Json<SessionCreated>), ApiError> {
+    let spec = spec_with(&req.env_id, req.config)?;
+    let env_id = req.env_id.clone();
+    let env = blocking(move || Env::new(spec).map_err(ApiError::from)).await?;
+    let created = SessionCreated {
+        session_id: String::new(),
+        env_id: env_id.clone(),
+        spec_hash: format!("{:016x}", env.spec_hash()),
+        spec: serde_json::to_value(env.spec()).unwrap_or_default(),
+        observation_space: Space::observation(&env),
+        action_space: Space::action(&env),
+        idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
+        dt_s: env.spec().dt(),
     };
-    ApiError::new(StatusCode::GONE, code, why.message())
+    let id = s.sessions.insert(Session::single(env, env_id))?;
+    Ok((
+        StatusCode::CREATED,
+        Json(SessionCreated {
+            session_id: format_id(id),
+            ..created
+        }),
+    ))
+}
+
+/// Status, step count and expiry of a session.
+#[utoipa::path(get, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
+    responses((status = 200, body = SessionStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
+pub async fn session(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+) -> Result<Json<SessionStatus>, ApiError> {
+    let id = parse_id(&session_id)?;
+    let session = s.sessions.get(id)?;
+    let expires_at = s.sessions.expires_at(id).unwrap_or(0.0);
+    blocking(move || {
+        let g = lock_kind(&session, Kind::Single)?;
+        Ok(Json(SessionStatus {
+            session_id: format_id(id),
+            env_id: g.env_id.clone(),
+            status: g.status().into(),
+            steps: g.steps,
+            expires_at,
+        }))
+    })
+    .await
+}
+
+/// Ends a session. Deleting it again is not an error.
+#[utoipa::path(delete, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
+    responses((status = 204), (status = 404, body = ApiError)))]
+pub async fn delete_session(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+) -> Result<StatusCode, ApiError> {
+    s.sessions.remove(parse_id(&session_id)?, Kind::Single)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// gymnasium's reset(seed, options) -> (obs, info).
+#[utoipa::path(post, path = "/v1/sessions/{session_id}/reset", params(("session_id" = String, Path)),
+    request_body = ResetRequest,
+    responses((status = 200, body = ResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
+        (status = 422, body = ApiError)))]
+pub async fn reset(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+    JsonBody(req): JsonBody<ResetRequest>,
+) -> Result<Json<ResetResponse>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Single)?;
+        let (obs, info) = g.single_env().reset(req.seed, &req.options.unwrap_or_default())?;
+        Ok(Json(ResetResponse {
+            obs: obs.vector(),
+            info,
+        }))
+    })
+    .await
+}
+
+/// gymnasium's step(action) -> (obs, reward, terminated, truncated, info).
+#[utoipa::path(post, path = "/v1/sessions/{session_id}/step", params(("session_id" = String, Path)),
+    request_body = StepRequest,
+    responses((status = 200, body = StepResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError), (status = 422, body = ApiError)))]
+pub async fn step(
+    State(s): Shared,
+    PathParam(session_id): PathParam<String>,
+    JsonBody(req): JsonBody<StepRequest>,
+) -> Result<Json<StepResponse>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Single)?;
+        let env = g.single_env();
+        let action = super::wire::action(&req.action, env.action_bounds().len(), "action")?;
+        let step = env.step(&action)?;
+        g.steps += 1;
+        Ok(Json(StepResponse::of(step)))
+    })
+    .await
+}
+
+/// What a rendered frame of the session shows, as numbers: the target's image now and at the
+/// desired pose (true pixels) and the scene (camera poses, target, arm, table). The Python
+/// package draws its rgb_array from it, in-process and remote alike.
+#[utoipa::path(get, path = "/v1/sessions/{session_id}/frame", params(("session_id" = String, Path)),
+    responses((status = 200, body = Frame), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError)))]
+pub async fn frame(State(s): Shared, PathParam(session_id): PathParam<String>) -> Result<Json<Frame>, ApiError> {
+    let session = s.sessions.get(parse_id(&session_id)?)?;
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Single)?;
+        let frame = g.single_env().frame().ok_or(EnvError::NotReset)?;
+        Ok(Json(frame))
+    })
+    .await
 }
