@@ -1,10 +1,57 @@
-//! A real `servoarena serve` on a loopback port, and a small blocking JSON client.
-
-#![allow(dead_code)]
+//! What the end-to-end tests share: the real `servoarena` binary (built by cargo if need be), a
+//! `servoarena serve` of it on a loopback port, and a small blocking JSON client.
 
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+
+/// The `servoarena` binary under test: `SERVOARENA_BIN` if set, else the one cargo builds from
+/// this workspace in this test's profile. Cargo is asked each time a test binary starts (a
+/// no-op when `cargo test --workspace` has just built it), so that a test never runs a stale
+/// binary: a test crate cannot depend on another package's binary.
+pub fn binary() -> &'static Path {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| match std::env::var_os("SERVOARENA_BIN") {
+        Some(path) => PathBuf::from(path),
+        None => build_binary(),
+    })
+}
+
+/// `servoarena <args>`, not yet run.
+pub fn servoarena() -> Command {
+    Command::new(binary())
+}
+
+/// The workspace's root (configs, docs).
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn build_binary() -> PathBuf {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut build = Command::new(cargo);
+    build
+        .args(["build", "--package", "servoarena-server", "--bin", "servoarena"])
+        .args(["--message-format", "json-render-diagnostics", "--manifest-path"])
+        .arg(root().join("Cargo.toml"));
+    if !cfg!(debug_assertions) {
+        build.arg("--release");
+    }
+    let out = build.output().expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo could not build servoarena:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|m| m["reason"] == "compiler-artifact" && m["target"]["name"] == "servoarena")
+        .find_map(|m| m["executable"].as_str().map(PathBuf::from))
+        .expect("cargo names the servoarena executable")
+}
 
 pub struct Server {
     child: Child,
@@ -20,7 +67,7 @@ impl Server {
         } else {
             &["--db", ":memory:"]
         };
-        let mut child = Command::new(env!("CARGO_BIN_EXE_servoarena"))
+        let mut child = servoarena()
             .args(["serve", "--bind", "127.0.0.1:0"])
             .args(db)
             .args(flags)

@@ -1,15 +1,11 @@
 //! End-to-end tests of the real `servoarena` binary: `features` and `simulate` on every shipped
 //! config, JSON in and out, and structured errors for bad input.
 
+use servoarena_tests::{root, servoarena as bin};
 use std::path::PathBuf;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_servoarena"))
-}
 
 fn configs() -> Vec<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    let root = root().join("configs");
     let mut out = vec![];
     for dir in ["tro2011", "tro2009"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap() {
@@ -71,7 +67,7 @@ fn features_prints_s_e_l_and_the_three_first_commands() {
 
 #[test]
 fn a_pure_rotation_case_gives_zero_translation_in_the_first_s_sp_command() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/tro2011/rotation-s_sp.json");
+    let path = root().join("configs/tro2011/rotation-s_sp.json");
     let out = bin().arg("features").arg(path).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for which in ["current", "desired", "mean"] {
@@ -120,7 +116,7 @@ fn envs_lists_every_id_with_its_hash_and_run_prints_the_trace_and_summary() {
     let out = bin().arg("envs").output().unwrap();
     let text = String::from_utf8(out.stdout).unwrap();
     let ids: Vec<&str> = text.lines().map(|l| l.split('\t').next().unwrap()).collect();
-    assert_eq!(ids.len(), 15);
+    assert_eq!(ids, servoarena_env::task::env_ids());
     assert!(ids.contains(&"ThreePoints-Arm-v1") && ids.contains(&"SpecialSphere-ArmDynamic-v1"));
     let run = |seed: &str| {
         json_lines(

@@ -1,13 +1,11 @@
 //! The HTTP API end to end: the real binary on a loopback port, a real HTTP client, and the
 //! in-process env as the reference every trajectory must equal bit for bit.
 
-mod common;
-
-use common::{Client, Server, obs};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use servoarena_env::task::{Controller, Env, LawController, ResetOptions, Task, env_ids, make_spec};
+use servoarena_tests::{Client, Server, obs, servoarena};
 
 fn hex(h: u64) -> String {
     format!("{h:016x}")
@@ -71,10 +69,10 @@ fn info_envs_and_openapi_describe_the_api() {
     let (status, info) = c.get("/v1/info");
     assert_eq!(status, 200);
     assert_eq!(info["protocol"], "1");
-    assert_eq!(info["envs"].as_array().unwrap().len(), 15);
+    assert_eq!(info["envs"].as_array().unwrap().len(), env_ids().len());
     let (status, envs) = c.get("/v1/envs");
     assert_eq!(status, 200);
-    assert_eq!(envs.as_array().unwrap().len(), 15);
+    assert_eq!(envs.as_array().unwrap().len(), env_ids().len());
     let (status, d) = c.get("/v1/envs/Sphere-Arm-v1");
     assert_eq!(status, 200);
     // Per-element finite bounds: s = O/R within 2 (max_range / R + 1) = 82, then the joint limits.
@@ -648,7 +646,7 @@ fn connections_past_the_limit_wait_until_one_closes() {
 #[test]
 fn serve_flags_refuse_values_that_cannot_work() {
     let refused = |flag: String, why: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_servoarena"))
+        let out = servoarena()
             .args(["serve", "--db", ":memory:", "--bind", "127.0.0.1:0"])
             .arg(&flag)
             .output()
@@ -663,4 +661,97 @@ fn serve_flags_refuse_values_that_cannot_work() {
         }
     }
     refused("--max-connections=0".into(), "zero");
+}
+
+/// The JSON type of a value, numbers split as serde_json parses them (integer or float).
+fn json_type(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "bool",
+        Value::Number(n) if n.is_f64() => "float",
+        Value::Number(_) => "integer",
+        Value::String(_) => "string",
+        Value::Array(_) => "array",
+        Value::Object(_) => "object",
+    }
+}
+
+/// `remote` has `local`'s keys, types and values at every depth; `at` names the place.
+fn assert_same_json(at: &str, local: &Value, remote: &Value) {
+    assert_eq!(json_type(local), json_type(remote), "{at}: {local} vs {remote}");
+    match (local, remote) {
+        (Value::Object(l), Value::Object(r)) => {
+            let (lk, rk): (Vec<&String>, Vec<&String>) = (l.keys().collect(), r.keys().collect());
+            assert_eq!(lk, rk, "{at}: keys");
+            for (k, v) in l {
+                assert_same_json(&format!("{at}.{k}"), v, &r[k]);
+            }
+        }
+        (Value::Array(l), Value::Array(r)) => {
+            assert_eq!(l.len(), r.len(), "{at}: length");
+            for (i, (x, y)) in l.iter().zip(r).enumerate() {
+                assert_same_json(&format!("{at}[{i}]"), x, y);
+            }
+        }
+        _ => assert_eq!(local, remote, "{at}"),
+    }
+}
+
+/// At every step of seeded episodes, the in-process `Info` as JSON and the HTTP step's `info` have
+/// the same keys, types and values: the random actions reach every ending a free camera and an
+/// arm can (clipped actions, a lost target, the time limit) and the law's success.
+#[test]
+fn the_info_of_every_step_is_the_same_in_process_and_over_http() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let mut reasons = std::collections::BTreeSet::new();
+    let mut clipped = false;
+    for (id, seed) in [
+        ("ThreePoints-FreeCamera-v1", 3),
+        ("Sphere-Arm-v1", 5),
+        ("SpecialSphere-ArmDynamic-v1", 8),
+        ("FourPoints-Arm-v1", 13),
+    ] {
+        let sid = c.session(id);
+        let mut env = Env::new(make_spec(id).unwrap()).unwrap();
+        let bounds = env.action_bounds();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Three episodes each: the law, small random twists, then twists past the bounds.
+        for (episode, scale) in [0.0, 0.05, 1.5].into_iter().enumerate() {
+            let seed = seed + episode as u64;
+            let (mut obs, info) = env.reset(Some(seed), &ResetOptions::default()).unwrap();
+            let (status, r) = c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": seed }));
+            assert_eq!(status, 200, "{id}: {r}");
+            assert_same_json(
+                &format!("{id} seed {seed} reset"),
+                &serde_json::to_value(&info).unwrap(),
+                &r["info"],
+            );
+            let mut law = LawController::default_for(env.spec().feature.clone());
+            law.reset(&Task::of(&env, &bounds).unwrap()).unwrap();
+            for k in 0.. {
+                let action: Vec<f64> = if scale == 0.0 {
+                    law.act(&obs).unwrap()
+                } else {
+                    bounds.iter().map(|b| scale * b * rng.random_range(-1.0..1.0)).collect()
+                };
+                let s = env.step(&action).unwrap();
+                let (status, r) = c.post(&format!("/v1/sessions/{sid}/step"), &json!({ "action": action }));
+                assert_eq!(status, 200, "{id}: {r}");
+                let local = serde_json::to_value(&s.info).unwrap();
+                assert_same_json(&format!("{id} seed {seed} step {k}"), &local, &r["info"]);
+                clipped |= s.info.action_clipped;
+                obs = s.obs;
+                if s.terminated || s.truncated {
+                    reasons.insert(local["reason"].as_str().unwrap().to_string());
+                    break;
+                }
+            }
+        }
+        assert_eq!(c.delete(&format!("/v1/sessions/{sid}")).0, 204);
+    }
+    assert!(clipped, "some action was clipped");
+    for reason in ["success", "target_lost"] {
+        assert!(reasons.contains(reason), "{reason} reached: {reasons:?}");
+    }
 }

@@ -2,17 +2,13 @@
 //! evaluation sessions over real HTTP (tokens, misuse, equality with the in-process runner), a
 //! policy behind a URL, SIGKILL in the middle of an eval, and the leaderboard routes.
 
-mod common;
-
-use common::{Client, Server};
 use rusqlite::Connection;
 use serde_json::{Value, json};
+use servoarena_tests::{Client, Server, binary};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
-
-const BIN: &str = env!("CARGO_BIN_EXE_servoarena");
 
 fn temp_db(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("servoarena-eval-{name}-{}", std::process::id()));
@@ -23,7 +19,7 @@ fn temp_db(name: &str) -> PathBuf {
 
 /// `servoarena <args> --db <db>`: its stdout, after checking it succeeded.
 fn cli(db: &Path, args: &[&str]) -> String {
-    let out = Command::new(BIN).args(args).arg("--db").arg(db).output().unwrap();
+    let out = Command::new(binary()).args(args).arg("--db").arg(db).output().unwrap();
     assert!(
         out.status.success(),
         "{args:?}: {}",
@@ -138,7 +134,7 @@ fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
         ],
         &["eval", "--env", "Sphere-FreeCamera-v1"],
     ] {
-        let out = Command::new(BIN).args(bad).arg("--db").arg(&db).output().unwrap();
+        let out = Command::new(binary()).args(bad).arg("--db").arg(&db).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
         assert!(String::from_utf8_lossy(&out.stderr).contains("error"), "{bad:?}");
     }
@@ -162,7 +158,7 @@ fn sigkill_in_the_middle_of_an_eval_leaves_no_partial_run() {
     );
     let mut seen = 1;
     for (i, wait_ms) in [150u64, 400, 900, 1500, 2500].into_iter().enumerate() {
-        let mut child = Command::new(BIN)
+        let mut child = Command::new(binary())
             .args([
                 "eval",
                 "--json",
