@@ -1,6 +1,7 @@
 //! End-to-end tests of the real `servoarena` binary: `features` and `simulate` on every shipped
 //! config, JSON in and out, and structured errors for bad input.
 
+use servoarena_env::task::{Description, Env, env_ids, make_spec};
 use servoarena_tests::{root, servoarena as bin};
 use std::path::PathBuf;
 
@@ -190,7 +191,7 @@ fn run_refuses_unknown_envs_and_controllers_with_a_structured_error() {
 
 #[test]
 fn a_spec_file_runs_like_a_registered_id() {
-    let full = bin().args(["envs", "--full"]).output().unwrap();
+    let full = bin().args(["envs", "--json"]).output().unwrap();
     let first = String::from_utf8(full.stdout)
         .unwrap()
         .lines()
@@ -214,4 +215,20 @@ fn a_spec_file_runs_like_a_registered_id() {
     );
     std::fs::remove_file(&path).ok();
     assert_eq!(by_file, by_id);
+}
+
+/// `envs --full` prints every env's description as text, the same the env crate renders.
+#[test]
+fn envs_full_prints_each_envs_description() {
+    let out = bin().args(["envs", "--full"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut expected = String::new();
+    for id in env_ids() {
+        let env = Env::new(make_spec(&id).unwrap()).unwrap();
+        expected.push_str(&Description::of(&env).text());
+        expected.push('\n');
+    }
+    assert_eq!(text, expected);
+    assert_eq!(text.matches("## Episode End").count(), env_ids().len());
 }

@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
-use servoarena_env::task::{Controller, Env, LawController, ResetOptions, Task, env_ids, make_spec};
+use servoarena_env::task::{Controller, Description, Env, LawController, ResetOptions, Task, env_ids, make_spec};
 use servoarena_tests::{Client, Server, obs, servoarena};
 
 fn hex(h: u64) -> String {
@@ -102,6 +102,34 @@ fn info_envs_and_openapi_describe_the_api() {
     assert_eq!(c.get("/healthz").0, 200);
     let (status, _) = c.get("/docs");
     assert_eq!(status, 200);
+}
+
+/// GET /v1/envs/{id}'s `description` is the env crate's, and the fields clients read before it
+/// existed keep their values, now taken from it.
+#[test]
+fn every_envs_description_over_http_is_the_env_crates() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let (status, all) = c.get("/v1/envs");
+    assert_eq!(status, 200);
+    for (id, listed) in env_ids().iter().zip(all.as_array().unwrap()) {
+        let (status, d) = c.get(&format!("/v1/envs/{id}"));
+        assert_eq!(status, 200, "{id}: {d}");
+        assert_eq!(&d, listed, "{id}: /v1/envs lists the same");
+        let local = serde_json::to_value(Description::of(&Env::new(make_spec(id).unwrap()).unwrap())).unwrap();
+        assert_eq!(d["description"], local, "{id}");
+        assert_eq!(d["termination"], local["termination"], "{id}");
+        assert_eq!(d["time_limit"], local["time_limit"], "{id}");
+        assert_eq!(d["observation_elements"], local["observation"]["elements"], "{id}");
+        assert_eq!(d["action_elements"], local["action"]["elements"], "{id}");
+        assert_eq!(d["spec_hash"], local["spec_hash"], "{id}");
+        assert_eq!(
+            d["reward"],
+            "negative_error_v1: r = -||e|| each step (e = s - s*, after the step); a failure that ends the \
+             episode costs the steps it leaves, each at max(||e||, 1)",
+            "{id}"
+        );
+    }
 }
 
 /// Status and error code of a response, after checking that the body is a JSON error.

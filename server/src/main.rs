@@ -105,9 +105,12 @@ enum Command {
     },
     /// Lists the registered env ids and their spec hashes.
     Envs {
-        /// Print every spec in full (one JSON line each).
-        #[arg(long)]
+        /// Describe every env: spaces, reward, episode end, start distribution, arguments (text).
+        #[arg(long, conflicts_with = "json")]
         full: bool,
+        /// Print every spec (one JSON line each): what `run --env FILE.json` reads.
+        #[arg(long)]
+        json: bool,
     },
     /// Runs one episode: one JSON line per step, then the summary.
     Run {
@@ -259,7 +262,7 @@ fn main() -> ExitCode {
             TokenAction::List => cli::token::list(&db),
             TokenAction::Revoke { name_or_id } => cli::token::revoke(&db, &name_or_id),
         },
-        Command::Envs { full } => cli::episode::envs(full),
+        Command::Envs { full, json } => cli::episode::envs(full, json),
         Command::Run {
             env,
             controller,

@@ -11,8 +11,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
-    Autoreset, Controller, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv, VectorError,
-    env_ids as ids, finite_action, make_spec_with,
+    Autoreset, Controller, Description, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv,
+    VectorError, env_ids as ids, finite_action, make_spec_with,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -484,12 +484,23 @@ fn max_seed(members: usize) -> u64 {
     servoarena_env::task::max_seed(members)
 }
 
+/// The env a spec (JSON) builds, as it describes itself: (the JSON the server's
+/// GET /v1/envs/{id} gives as `description`, the text `servoarena envs --full` prints).
+#[pyfunction]
+fn describe(spec_json: &str) -> PyResult<(String, String)> {
+    let spec = EnvSpec::from_json(spec_json).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let d = Description::of(&Env::new(spec).map_err(err)?);
+    let json = serde_json::to_string(&d).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok((json, d.text()))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
     m.add_class::<NativeVectorEnv>()?;
     m.add_class::<NativeBaseline>()?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(action_vector, m)?)?;
     m.add_function(wrap_pyfunction!(action_rows, m)?)?;
     m.add_function(wrap_pyfunction!(max_seed, m)?)?;

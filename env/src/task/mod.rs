@@ -15,6 +15,7 @@ mod action;
 mod bounds;
 mod config;
 mod controller;
+mod description;
 mod env;
 mod episode;
 mod frame;
@@ -31,6 +32,10 @@ mod vector;
 pub use action::{check_action, clip_action, finite_action};
 pub use config::{ConfigError, ServoConfig};
 pub use controller::{Controller, LawController, Task, Zero};
+pub use description::{
+    ActionSpace, Argument, Description, Element, ObservationBlock, ObservationSpace, RewardDescription,
+    StartDistribution, Termination, TimeLimit,
+};
 pub use env::{Env, EnvError};
 pub use frame::{Ball, Frame, Image};
 pub use hash::Fnv1a;

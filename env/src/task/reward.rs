@@ -21,3 +21,21 @@ pub fn reward(spec: RewardSpec, e_norm: f64, failed: bool, steps_left: usize) ->
         }
     }
 }
+
+/// A reward's formula and why, as an env's description shows them: written here, beside the
+/// code, so that a new variant cannot ship without its text.
+pub(crate) struct RewardText {
+    pub formula: &'static str,
+    pub rationale: &'static str,
+}
+
+pub(crate) fn describe(spec: RewardSpec) -> RewardText {
+    match spec {
+        RewardSpec::NegativeErrorV1 => RewardText {
+            formula: "r = -||e|| each step (e = s - s*, after the step); a failure that ends the episode costs \
+                      the steps it leaves, each at max(||e||, 1)",
+            rationale: "dense, zero at the goal and on one scale for every controller; ending an episode by \
+                        failing never pays more than staying where it is",
+        },
+    }
+}

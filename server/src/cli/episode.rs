@@ -1,7 +1,7 @@
 //! `envs` and `run`: the registered scenarios, and one episode of a controller on one of them.
 
 use servoarena_env::eval::Builtin;
-use servoarena_env::task::{Env, EnvSpec, env_ids, make_spec, run_episode};
+use servoarena_env::task::{Description, Env, EnvSpec, env_ids, make_spec, run_episode};
 use std::io::{BufWriter, Write};
 
 /// The env: a registered id, or a spec file (JSON) when `env` ends in `.json`.
@@ -15,11 +15,15 @@ pub fn load_env(env: &str) -> Result<Env, Box<dyn std::error::Error>> {
     Ok(Env::new(spec)?)
 }
 
-pub fn envs(full: bool) -> Result<(), Box<dyn std::error::Error>> {
+/// Every registered env: its id and spec hash, its description as text (`full`), or its spec as
+/// one JSON line (`json`).
+pub fn envs(full: bool, json: bool) -> Result<(), Box<dyn std::error::Error>> {
     for id in env_ids() {
         let spec = make_spec(&id)?;
-        if full {
+        if json {
             println!("{}", serde_json::to_string(&spec)?);
+        } else if full {
+            println!("{}", Description::of(&Env::new(spec)?).text());
         } else {
             println!("{id}\t{:016x}", spec.hash());
         }

@@ -16,6 +16,9 @@ pub async fn envs(State(s): State<Arc<AppState>>) -> Json<Vec<EnvDescription>> {
 }
 
 /// One env: spaces (per-element bounds, infinities as strings), units, reward, termination.
+///
+/// `description` is the env's own account of itself, block by block (`servoarena envs --full`
+/// prints it as text).
 #[utoipa::path(get, path = "/v1/envs/{env_id}", params(("env_id" = String, Path)),
     responses((status = 200, body = EnvDescription), (status = 404, body = ApiError)))]
 pub async fn env(

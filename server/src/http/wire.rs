@@ -1,7 +1,7 @@
 //! What travels over HTTP: request and response bodies, lossless floats and spaces.
 
 use serde::{Deserialize, Serialize};
-use servoarena_env::task::{Env, EnvSpec, Info};
+use servoarena_env::task::{Description, Element, Env, Info, Termination, TimeLimit};
 use utoipa::ToSchema;
 
 /// The strings that stand for the floats JSON cannot carry.
@@ -126,142 +126,44 @@ pub struct EnvSummary {
     pub spec_hash: String,
 }
 
-/// One element of the observation or action vector.
-#[derive(Clone, Debug, Serialize, ToSchema)]
-pub struct Element {
-    pub index: usize,
-    pub name: String,
-    pub unit: String,
-    pub description: String,
-}
-
-#[derive(Clone, Debug, Serialize, ToSchema)]
-pub struct Termination {
-    pub code: String,
-    /// `terminated` or `truncated`.
-    pub kind: String,
-    pub when: String,
-}
-
-#[derive(Clone, Debug, Serialize, ToSchema)]
-pub struct TimeLimit {
-    pub max_steps: usize,
-    /// Seconds per step.
-    pub dt: f64,
-    pub seconds: f64,
-}
-
-/// GET /v1/envs/{env_id}.
+/// GET /v1/envs/{env_id}: the env's own description (`description`), and the fields clients
+/// read from before it existed, each taken from it.
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct EnvDescription {
     pub id: String,
     pub spec_hash: String,
-    /// The full spec (the JSON `servoarena envs --full` prints).
+    /// The full spec (the JSON `servoarena envs --json` prints).
     #[schema(value_type = Object)]
     pub spec: serde_json::Value,
     pub observation_space: Space,
     pub action_space: Space,
     pub observation_elements: Vec<Element>,
     pub action_elements: Vec<Element>,
+    /// `<reward version>: <formula>`.
     pub reward: String,
     pub termination: Vec<Termination>,
     pub time_limit: TimeLimit,
+    /// What the env says of itself: spaces by block, reward and why, episode end, start
+    /// distribution, arguments (`servoarena envs --full` prints it as text).
+    pub description: Description,
 }
 
 impl EnvDescription {
     pub fn of(env: &Env) -> Self {
-        let spec: &EnvSpec = env.spec();
-        let k = env.observation_bounds().0.len();
-        let dof = env.action_bounds().len();
-        let n = env.feature_dim();
-        let q = k - 2 * n;
-        let feature = serde_json::to_value(&spec.feature)
-            .ok()
-            .and_then(|v| v["kind"].as_str().map(String::from));
-        let feature = feature.unwrap_or_default();
-        let mut obs = Vec::new();
-        for i in 0..n {
-            obs.push(element(
-                i,
-                &format!("s[{i}]"),
-                "feature",
-                &format!("component {i} of {feature} at the current image"),
-            ));
-        }
-        for i in 0..n {
-            obs.push(element(
-                n + i,
-                &format!("s*[{i}]"),
-                "feature",
-                &format!("component {i} of {feature} at the desired image"),
-            ));
-        }
-        for i in 0..q {
-            obs.push(element(
-                2 * n + i,
-                &format!("q[{i}]"),
-                "rad",
-                &format!("position of joint {i}"),
-            ));
-        }
-        let actions = if dof == 6 && matches!(spec.action, servoarena_env::task::ActionSpec::CameraTwist) {
-            ["v_x", "v_y", "v_z", "w_x", "w_y", "w_z"]
-                .iter()
-                .enumerate()
-                .map(|(i, name)| {
-                    let (unit, what) = if i < 3 { ("m/s", "linear") } else { ("rad/s", "angular") };
-                    element(
-                        i,
-                        name,
-                        unit,
-                        &format!(
-                            "{what} velocity of the camera along its own axis {}",
-                            ["x", "y", "z"][i % 3]
-                        ),
-                    )
-                })
-                .collect()
-        } else {
-            (0..dof)
-                .map(|i| element(i, &format!("q_dot[{i}]"), "rad/s", &format!("velocity of joint {i}")))
-                .collect()
-        };
-        let t = |code: &str, kind: &str, when: &str| Termination {
-            code: code.into(),
-            kind: kind.into(),
-            when: when.into(),
-        };
+        let d = Description::of(env);
         Self {
-            id: spec.id.clone(),
-            spec_hash: format!("{:016x}", env.spec_hash()),
-            spec: serde_json::to_value(spec).unwrap_or_default(),
+            id: d.id.clone(),
+            spec_hash: d.spec_hash.clone(),
+            spec: serde_json::to_value(env.spec()).unwrap_or_default(),
             observation_space: Space::observation(env),
             action_space: Space::action(env),
-            observation_elements: obs,
-            action_elements: actions,
-            reward: "negative_error_v1: r = -||e|| each step (e = s - s*, after the step); a failure that ends the episode costs the steps it leaves, each at max(||e||, 1)".into(),
-            termination: vec![
-                t("collision", "terminated", "a moving link of the arm touches the table or the target"),
-                t("target_lost", "terminated", "a point is behind the camera, outside the image or hidden, or the feature cannot be computed"),
-                t("singular", "terminated", "cond(J) of the arm's camera Jacobian exceeds spec.max_cond_j"),
-                t("success", "terminated", "||e||^2 < spec.threshold"),
-                t("time_limit", "truncated", "spec.max_steps steps"),
-            ],
-            time_limit: TimeLimit {
-                max_steps: spec.max_steps,
-                dt: spec.dt(),
-                seconds: spec.max_steps as f64 * spec.dt(),
-            },
+            observation_elements: d.observation.elements.clone(),
+            action_elements: d.action.elements.clone(),
+            reward: format!("{}: {}", d.reward.name, d.reward.formula),
+            termination: d.termination.clone(),
+            time_limit: d.time_limit.clone(),
+            description: d,
         }
-    }
-}
-
-fn element(index: usize, name: &str, unit: &str, description: &str) -> Element {
-    Element {
-        index,
-        name: name.into(),
-        unit: unit.into(),
-        description: description.into(),
     }
 }
 

@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._native import NativeEnv, action_vector, max_seed
+from ._native import NativeEnv, action_vector, describe, max_seed
 
 
 class _NativeBackend:
@@ -115,6 +115,25 @@ class ServoArenaEnv(gymnasium.Env):
             self.step = self._backend.step
         self._episodes = 0
         self._closed = False
+        self._described = None
+
+    @property
+    def description(self):
+        """The env as it describes itself (spaces by block, reward and why, episode end, start
+        distribution, arguments), for the spec it runs: the dict the server's
+        ``GET /v1/envs/{id}`` gives as ``description``."""
+        return json.loads(self._describe()[0])
+
+    @property
+    def description_text(self):
+        """``description`` as text, in the sections of gymnasium's docstrings (what
+        ``servoarena envs --full`` prints)."""
+        return self._describe()[1]
+
+    def _describe(self):
+        if self._described is None:
+            self._described = describe(json.dumps(self.spec_json))
+        return self._described
 
     @property
     def native(self):
