@@ -1,13 +1,18 @@
 //! `servoarena`: the command-line entry point: the HTTP server, episodes, the papers'
 //! reproduction, inspection tools and benchmarks.
 
+#[cfg(feature = "bench-alloc")]
 mod alloc_count;
 mod cli;
 mod db;
 mod http;
+mod memory;
 mod plot;
 mod reproduce;
 
+// Counts live heap bytes for `bench-envs`; only in a build that asks for it, so that the
+// production binary runs on the system allocator untouched.
+#[cfg(feature = "bench-alloc")]
 #[global_allocator]
 static ALLOC: alloc_count::Counting = alloc_count::Counting;
 
@@ -100,9 +105,12 @@ enum Command {
     },
     /// Lists the registered env ids and their spec hashes.
     Envs {
-        /// Print every spec in full (one JSON line each).
-        #[arg(long)]
+        /// Describe every env: spaces, reward, episode end, start distribution, arguments (text).
+        #[arg(long, conflicts_with = "json")]
         full: bool,
+        /// Print every spec (one JSON line each): what `run --env FILE.json` reads.
+        #[arg(long)]
+        json: bool,
     },
     /// Runs one episode: one JSON line per step, then the summary.
     Run {
@@ -254,7 +262,7 @@ fn main() -> ExitCode {
             TokenAction::List => cli::token::list(&db),
             TokenAction::Revoke { name_or_id } => cli::token::revoke(&db, &name_or_id),
         },
-        Command::Envs { full } => cli::episode::envs(full),
+        Command::Envs { full, json } => cli::episode::envs(full, json),
         Command::Run {
             env,
             controller,
