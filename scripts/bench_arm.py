@@ -19,8 +19,8 @@ HERE = pathlib.Path(__file__).resolve().parent
 
 ABOUT = """
 `servoarena bench-envs` beside gymnasium's MuJoCo Reacher-v5 (the peer), measured in the same run:
-env steps per second in-process for ThreePoints on each plant, and the heap one env holds after a
-reset. Rows by their actions: `random`, one thread stepping pre-generated actions uniform within
+env steps per second in-process for ThreePoints on each plant, and the memory one env holds after
+a reset (estimated from the resident memory; exact heap needs `--features bench-alloc`). Rows by their actions: `random`, one thread stepping pre-generated actions uniform within
 ±10% of the bounds, resets timed; `law`, one thread with the env's own feature set and law in the
 loop, episode after episode; `vector4`, four envs of the id stepped together on the machine's cores (`VectorEnv`,
 next_step autoreset, a worker kept warm, as in-process Python runs it); `pair`, two threads started

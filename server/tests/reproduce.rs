@@ -59,13 +59,10 @@ fn every_case_holds_with_json_png_figures_and_a_report() {
                         sweep = true;
                         let runs = r.as_array().unwrap();
                         assert!(runs.len() >= 20, "{case}");
-                        assert!(
-                            runs.iter()
-                                .all(|x| x["summary"]["outcome"]["kind"].is_string() && x["label"].is_string())
-                        );
+                        assert!(runs.iter().all(|x| ended(&x["summary"]) && x["label"].is_string()));
                     } else {
                         assert!(r["iterations"].as_array().unwrap().len() > 10);
-                        assert!(r["summary"]["outcome"]["kind"].is_string());
+                        assert!(ended(&r["summary"]));
                     }
                 }
                 _ => {}
@@ -131,4 +128,9 @@ fn the_fast_run_checks_the_claims_the_papers_prove() {
     assert!(!out.join("tro2009-paracatadioptric/image.png").exists());
     assert!(out.join("tro2009-table-1/runs.json").exists());
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Whether a recorded summary says how its run ended: a reason's code, or the law's error.
+fn ended(summary: &serde_json::Value) -> bool {
+    summary["reason"]["code"].is_string() || summary["law_error"].is_string()
 }

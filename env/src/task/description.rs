@@ -124,8 +124,9 @@ pub struct StartDistribution {
     pub translation: [f64; 3],
     /// c*Tc's rotation has an angle of at most this (rad).
     pub rotation: f64,
-    /// `axis_angle` (a uniform axis, the angle uniform in [0, rotation]) or `uniform` (uniform
-    /// over the rotations of angle at most `rotation`).
+    /// `axis_angle` (a uniform axis, the angle uniform in [0, rotation]), `uniform` (uniform
+    /// over the rotations of angle at most `rotation`) or `optical_axis` (about the optical axis,
+    /// the angle uniform in [-rotation, rotation]).
     pub orientation: String,
     /// Draws with the target less than this far inside the image border (px) are redrawn.
     pub margin: f64,
@@ -392,6 +393,7 @@ impl Description {
                 orientation: match i.orientation {
                     Rotations::AxisAngle => "axis_angle",
                     Rotations::Uniform => "uniform",
+                    Rotations::OpticalAxis => "optical_axis",
                 }
                 .into(),
                 margin: i.margin,
@@ -474,10 +476,14 @@ impl Description {
         )?;
         let s = &self.start;
         let (angle, degrees) = (number(s.rotation), number(s.rotation.to_degrees()));
-        let rotation = if s.orientation == "uniform" {
-            format!("a rotation uniform over those of angle at most {angle} rad ({degrees} deg)")
-        } else {
-            format!("a rotation by an angle uniform in [0, {angle}] rad ({degrees} deg) about a uniformly random axis")
+        let rotation = match s.orientation.as_str() {
+            "uniform" => format!("a rotation uniform over those of angle at most {angle} rad ({degrees} deg)"),
+            "optical_axis" => {
+                format!("a rotation about the optical axis by an angle uniform in ±{angle} rad (±{degrees} deg)")
+            }
+            _ => format!(
+                "a rotation by an angle uniform in [0, {angle}] rad ({degrees} deg) about a uniformly random axis"
+            ),
         };
         writeln!(
             t,

@@ -346,7 +346,7 @@ impl Env {
     /// Whether `step` would take `action`: its length, finite numbers, and its bounds under the
     /// `reject` policy.
     pub fn check_action(&self, action: &[f64]) -> Result<(), EnvError> {
-        check_action(action, &self.action_bounds(), self.spec.out_of_bounds)
+        Ok(check_action(action, &self.action_bounds(), self.spec.out_of_bounds)?)
     }
 
     /// Advances the episode by one control period.

@@ -29,7 +29,7 @@ mod simulate;
 mod spec;
 mod vector;
 
-pub use action::{check_action, clip_action, finite_action};
+pub use action::{ActionFault, check_action, clip_action, finite_action, read_action};
 pub use config::{ConfigError, ServoConfig};
 pub use controller::{Controller, LawController, Task, Zero};
 pub use description::{

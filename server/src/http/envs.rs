@@ -6,7 +6,7 @@ use super::error::{ApiError, PathParam};
 use super::wire::EnvDescription;
 use axum::Json;
 use axum::extract::State;
-use servoarena_env::task::{EnvSpec, make_spec};
+use servoarena_env::task::{EnvSpec, SpecError, make_spec_with};
 use std::sync::Arc;
 
 /// Every registered env, described.
@@ -42,11 +42,8 @@ pub fn spec_with(
     env_id: &str,
     config: Option<serde_json::Map<String, serde_json::Value>>,
 ) -> Result<EnvSpec, ApiError> {
-    let spec = make_spec(env_id).map_err(|_| unknown_env(env_id))?;
-    match config {
-        None => Ok(spec),
-        Some(patch) => spec
-            .with_overrides(patch)
-            .map_err(|e| ApiError::unprocessable("bad_config", e.to_string()).field("config")),
-    }
+    make_spec_with(env_id, config).map_err(|e| match e {
+        SpecError::UnknownId(_) => unknown_env(env_id),
+        e => ApiError::unprocessable("bad_config", e.to_string()).field("config"),
+    })
 }

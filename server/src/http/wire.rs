@@ -1,7 +1,7 @@
 //! What travels over HTTP: request and response bodies, lossless floats and spaces.
 
 use serde::{Deserialize, Serialize};
-use servoarena_env::task::{Description, Element, Env, Info, Termination, TimeLimit};
+use servoarena_env::task::{ActionFault, Description, Element, Env, Info, Termination, TimeLimit, read_action};
 use utoipa::ToSchema;
 
 /// The strings that stand for the floats JSON cannot carry.
@@ -48,22 +48,22 @@ impl From<LosslessFloat> for f64 {
     }
 }
 
-/// An action off the wire: `n` finite numbers, or a 422 naming `field` and what was wrong.
+/// An action off the wire, read as every transport reads it (`read_action`): `n` finite numbers,
+/// or a 422 naming `field` and what was wrong.
 pub fn action(values: &[LosslessFloat], n: usize, field: &str) -> Result<Vec<f64>, crate::http::error::ApiError> {
     use crate::http::error::ApiError;
     let a: Vec<f64> = values.iter().map(|x| f64::from(*x)).collect();
-    if a.len() != n {
-        return Err(
-            ApiError::unprocessable("bad_action", format!("an action needs {n} numbers"))
+    read_action(&a, n).map_err(|fault| {
+        let refused = ApiError::unprocessable("bad_action", fault.to_string());
+        match fault {
+            ActionFault::Length { expected, got } => refused
                 .field(field)
-                .expected(format!("{n} numbers"), a.len().to_string()),
-        );
-    }
-    if let Some(i) = a.iter().position(|x| !x.is_finite()) {
-        return Err(ApiError::unprocessable("bad_action", "actions must be finite numbers")
-            .field(&format!("{field}[{i}]"))
-            .expected("a finite number", a[i].to_string()));
-    }
+                .expected(format!("{expected} numbers"), got.to_string()),
+            ActionFault::NotFinite { index } | ActionFault::OutOfBounds { index, .. } => refused
+                .field(&format!("{field}[{index}]"))
+                .expected("a finite number", a[index].to_string()),
+        }
+    })?;
     Ok(a)
 }
 
