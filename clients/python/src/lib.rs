@@ -1,5 +1,8 @@
 //! The native half of the `servoarena` Python package: the Rust env behind a small pyo3 class.
 //! Physics runs with the GIL released; observations come back as fresh float32 arrays.
+//!
+//! About 500 lines: the three native classes (env, vector env, baseline) and the action readers
+//! they share; each method is a thin call into the env crate (infos are built in `info`).
 
 mod info;
 

@@ -1,6 +1,9 @@
 //! What an env is, told by the env itself: spaces, reward, episode end and start distribution,
-//! read from its spec and the definitions in `episode` and `reward`, so that the server, the CLI
-//! and the Python package show one text and never restate it.
+//! read from its spec and the definitions in `observation` and `reward`, so that the server, the
+//! CLI and the Python package show one text and never restate it.
+//!
+//! Past 500 lines on purpose: the description's sections and their one text rendering, side by
+//! side so that a field and its sentence change together.
 
 use super::env::Env;
 use super::observation::Reason;
