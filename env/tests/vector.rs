@@ -134,7 +134,8 @@ fn meanwhile_runs_once_per_step_and_not_for_refused_actions() {
 /// needs no margin), off the desired pose so that the still arm does not converge.
 fn no_drawn_pose() -> (servoarena_env::task::EnvSpec, ResetOptions) {
     let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
-    spec.initial.margin = 1e4;
+    // 239 px leaves a band 2 px high inside the border: no view of the triangle fits in it.
+    spec.initial.margin = 239.0;
     spec.max_steps = 2;
     let near = ResetOptions {
         initial: Some(PoseVector {

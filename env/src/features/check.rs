@@ -52,19 +52,27 @@ pub fn random_pose(rng: &mut ChaCha8Rng, desired: &Pose, t: f64, angle: f64) -> 
     cd_t_c.inverse() * desired
 }
 
+/// Where a finite-difference check draws its poses: `poses` seeded draws of c*Tc around the
+/// desired cTo, translations in +-`t` (m) per axis, rotations by up to `angle` (rad).
+pub struct PoseDraws {
+    pub desired: Pose,
+    pub t: f64,
+    pub angle: f64,
+    pub poses: usize,
+    pub seed: u64,
+}
+
 /// Asserts `L v` = central difference of s along exp(h v) to 1e-5 relative, for the six unit
-/// twists and two random ones, on `n` random poses where the feature is defined.
-#[allow(clippy::too_many_arguments)]
-pub fn check_against_finite_differences(
-    feature: &dyn Feature,
-    target: &Target,
-    camera: &Camera,
-    desired: &Pose,
-    t: f64,
-    angle: f64,
-    n: usize,
-    seed: u64,
-) {
+/// twists and two random ones, on `draws.poses` random poses where the feature is defined.
+pub fn check_against_finite_differences(feature: &dyn Feature, target: &Target, camera: &Camera, draws: &PoseDraws) {
+    let PoseDraws {
+        desired,
+        t,
+        angle,
+        poses: n,
+        seed,
+    } = *draws;
+    let desired = &desired;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let reference = View::capture(camera, camera, desired, target).expect("desired pose must be visible");
     let h = 1e-6;

@@ -74,7 +74,7 @@ impl Feature for CowanChang {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::check_against_finite_differences;
+    use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
     use crate::target::cc_target;
 
@@ -86,7 +86,18 @@ mod tests {
         }
         .to_pose();
         for cam in [Camera::default(), Camera::unified(Default::default(), 0.6, 2.0)] {
-            check_against_finite_differences(&CowanChang, &cc_target(0.1, 0.05), &cam, &desired, 0.1, 0.3, 200, 71);
+            check_against_finite_differences(
+                &CowanChang,
+                &cc_target(0.1, 0.05),
+                &cam,
+                &PoseDraws {
+                    desired,
+                    t: 0.1,
+                    angle: 0.3,
+                    poses: 200,
+                    seed: 71,
+                },
+            );
         }
     }
 }

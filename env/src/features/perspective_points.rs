@@ -64,7 +64,7 @@ impl Feature for PerspectivePoints {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::check_against_finite_differences;
+    use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
     use crate::target::{four_point_square, three_points};
 
@@ -79,11 +79,13 @@ mod tests {
             &PerspectivePoints { n: 3 },
             &three_points(0.5),
             &Camera::default(),
-            &desired,
-            0.4,
-            0.6,
-            200,
-            11,
+            &PoseDraws {
+                desired,
+                t: 0.4,
+                angle: 0.6,
+                poses: 200,
+                seed: 11,
+            },
         );
         let desired = PoseVector {
             t: [0.0, 0.0, 0.75],
@@ -94,11 +96,13 @@ mod tests {
             &PerspectivePoints { n: 4 },
             &four_point_square(0.2),
             &Camera::default(),
-            &desired,
-            0.2,
-            0.5,
-            200,
-            12,
+            &PoseDraws {
+                desired,
+                t: 0.2,
+                angle: 0.5,
+                poses: 200,
+                seed: 12,
+            },
         );
     }
 }

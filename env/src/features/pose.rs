@@ -42,7 +42,7 @@ impl Feature for PoseFeature {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::check_against_finite_differences;
+    use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
     use crate::target::four_point_square;
 
@@ -57,11 +57,13 @@ mod tests {
             &PoseFeature,
             &four_point_square(0.2),
             &Camera::default(),
-            &desired,
-            0.2,
-            0.8,
-            200,
-            51,
+            &PoseDraws {
+                desired,
+                t: 0.2,
+                angle: 0.8,
+                poses: 200,
+                seed: 51,
+            },
         );
     }
 }

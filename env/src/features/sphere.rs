@@ -95,7 +95,7 @@ fn h2(m: &EllipseMoments) -> Result<f64, FeatureError> {
 mod tests {
     use super::*;
     use crate::camera::{Camera, Intrinsics};
-    use crate::features::check::{check_against_finite_differences, random_pose, true_estimates};
+    use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
     use crate::target::{sphere, three_points};
     use nalgebra::SymmetricEigen;
@@ -188,11 +188,13 @@ mod tests {
                 &SphereCentre,
                 &sphere(0.1),
                 cam,
-                &at([0.05, -0.05, 1.0]),
-                0.2,
-                0.3,
-                200,
-                30 + k as u64,
+                &PoseDraws {
+                    desired: at([0.05, -0.05, 1.0]),
+                    t: 0.2,
+                    angle: 0.3,
+                    poses: 200,
+                    seed: 30 + k as u64,
+                },
             );
         }
     }

@@ -90,7 +90,7 @@ fn wrap_angle(a: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::camera::{Camera, Intrinsics};
-    use crate::features::check::{check_against_finite_differences, random_pose, true_estimates};
+    use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
     use crate::target::sphere;
     use rand::SeedableRng;
@@ -106,11 +106,13 @@ mod tests {
             &SphereCylindrical,
             &sphere(0.1),
             &Camera::unified(Intrinsics::default(), 1.0, 2.5),
-            &at([-0.25, 0.15, 1.0]),
-            0.1,
-            0.2,
-            200,
-            41,
+            &PoseDraws {
+                desired: at([-0.25, 0.15, 1.0]),
+                t: 0.1,
+                angle: 0.2,
+                poses: 200,
+                seed: 41,
+            },
         );
     }
 
@@ -120,11 +122,13 @@ mod tests {
             &SphereCylindrical,
             &sphere(0.1),
             &Camera::default(),
-            &at([0.2, 0.12, 1.0]),
-            0.08,
-            0.12,
-            200,
-            42,
+            &PoseDraws {
+                desired: at([0.2, 0.12, 1.0]),
+                t: 0.08,
+                angle: 0.12,
+                poses: 200,
+                seed: 42,
+            },
         );
     }
 

@@ -168,7 +168,7 @@ fn second_axis(a: &Vector3<f64>, r3: &Vector3<f64>) -> Result<Vector3<f64>, Feat
 mod tests {
     use super::*;
     use crate::camera::{Camera, Intrinsics};
-    use crate::features::check::{check_against_finite_differences, random_pose, true_estimates};
+    use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
     use crate::target::{Target, cc_target, special_sphere, sphere};
     use nalgebra::Point3;
@@ -282,11 +282,13 @@ mod tests {
             &SpherePose { marks, translation },
             &target,
             &Camera::default(),
-            &desired(),
-            T,
-            ANGLE,
-            200,
-            seed,
+            &PoseDraws {
+                desired: desired(),
+                t: T,
+                angle: ANGLE,
+                poses: 200,
+                seed,
+            },
         );
     }
 

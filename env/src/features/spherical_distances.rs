@@ -106,7 +106,9 @@ pub fn circumcircle_distance(p: &[Vector3<f64>; 3]) -> f64 {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::{check_against_finite_differences, random_pose, tro2011_desired, true_estimates};
+    use crate::features::check::{
+        PoseDraws, check_against_finite_differences, random_pose, tro2011_desired, true_estimates,
+    };
     use crate::geometry::exp_twist;
     use crate::target::three_points;
     use nalgebra::{Point3, Vector6};
@@ -124,11 +126,13 @@ mod tests {
             &SphericalDistances,
             &three_points(0.5),
             &Camera::default(),
-            &tro2011_desired(),
-            0.5,
-            0.6,
-            200,
-            21,
+            &PoseDraws {
+                desired: tro2011_desired(),
+                t: 0.5,
+                angle: 0.6,
+                poses: 200,
+                seed: 21,
+            },
         );
     }
 

@@ -54,7 +54,7 @@ impl Feature for Stack {
 #[cfg(test)]
 mod tests {
     use crate::camera::{Camera, View};
-    use crate::features::check::check_against_finite_differences;
+    use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::features::{FeatureSet, Orientation};
     use crate::geometry::PoseVector;
     use crate::target::three_points;
@@ -89,11 +89,13 @@ mod tests {
                 f.as_ref(),
                 &three_points(0.5),
                 &Camera::default(),
-                &desired,
-                0.5,
-                0.8,
-                200,
-                41,
+                &PoseDraws {
+                    desired,
+                    t: 0.5,
+                    angle: 0.8,
+                    poses: 200,
+                    seed: 41,
+                },
             );
         }
     }

@@ -137,7 +137,9 @@ impl Feature for TwoPointOrientation {
 mod tests {
     use super::*;
     use crate::camera::Camera;
-    use crate::features::check::{check_against_finite_differences, random_pose, tro2011_desired, true_estimates};
+    use crate::features::check::{
+        PoseDraws, check_against_finite_differences, random_pose, tro2011_desired, true_estimates,
+    };
     use crate::target::three_points;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -153,11 +155,13 @@ mod tests {
                 &f,
                 &three_points(0.5),
                 &Camera::default(),
-                &tro2011_desired(),
-                0.5,
-                0.8,
-                200,
-                seed,
+                &PoseDraws {
+                    desired: tro2011_desired(),
+                    t: 0.5,
+                    angle: 0.8,
+                    poses: 200,
+                    seed,
+                },
             );
         }
     }
@@ -169,11 +173,13 @@ mod tests {
             &TwoPointOrientation::default(),
             &three_points(0.5),
             &cam,
-            &tro2011_desired(),
-            0.5,
-            0.8,
-            200,
-            33,
+            &PoseDraws {
+                desired: tro2011_desired(),
+                t: 0.5,
+                angle: 0.8,
+                poses: 200,
+                seed: 33,
+            },
         );
     }
 

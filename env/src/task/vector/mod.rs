@@ -276,7 +276,7 @@ impl VectorEnv {
             .zip(self.failed.chunks_mut(chunk))
             .enumerate()
             .map(|(k, ((envs, outs), failed))| (k * chunk, envs, outs, failed));
-        let work = |(start, envs, outs, failed): Part<'_>| {
+        let work = |(start, envs, outs, failed): Chunk<'_>| {
             for (j, ((env, out), failed)) in envs.iter_mut().zip(outs.iter_mut()).zip(failed.iter_mut()).enumerate() {
                 if mode == Autoreset::NextStep && ended[start + j] {
                     // Reset by `autoreset`: its result is in place.
@@ -412,7 +412,7 @@ type Prepared = Result<PreparedReset, EnvError>;
 
 /// One thread's share of a step: the index of its first member, its members, their results,
 /// their refusals.
-type Part<'a> = (usize, &'a mut [Env], &'a mut [MemberStep], &'a mut [Option<EnvError>]);
+type Chunk<'a> = (usize, &'a mut [Env], &'a mut [MemberStep], &'a mut [Option<EnvError>]);
 
 impl MemberStep {
     /// What `last` holds before a member's first step; never lent out.

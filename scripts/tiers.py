@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""Writes docs/benchmarks/tiers.md: every built-in variant on the public suite of every tier id
+(`servoarena eval --all-baselines --json`), with its success rate and Wilson interval, IQM steps
+and how the episodes ended. Run from the repository root after `cargo build --release`; the runs
+go to a scratch database, not the leaderboard's."""
+import argparse
+import collections
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import bench_report  # noqa: E402
+
+BIN = "./target/release/servoarena"
+
+TITLE = "The built-in laws on the tiers"
+ABOUT = """
+Every built-in variant (`servoarena eval --all-baselines`) on the public suite of every tier id
+(docs/envs.md says how each tier draws, rejects and certifies its starts). `pbvs` is ground-truth
+PBVS, the reference that certifies every start: its row is the oracle, not a competitor.
+Written by `scripts/tiers.py`; success with its 95% Wilson interval, IQM steps over the
+successful episodes with its bootstrap interval, and the count of each way the episodes ended.
+"""
+
+
+def tier_ids():
+    out = subprocess.run([BIN, "envs"], check=True, capture_output=True, text=True).stdout
+    ids = [line.split()[0] for line in out.splitlines() if line.strip()]
+    return [i for i in ids if len(i.split("-")) == 4]
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--out", default="docs/benchmarks/tiers.md")
+    args = p.parse_args()
+    load = bench_report.Load()
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        db = str(pathlib.Path(scratch) / "tiers.db")
+        for env_id in tier_ids():
+            out = subprocess.run(
+                [BIN, "eval", "--env", env_id, "--all-baselines", "--episodes", str(args.episodes),
+                 "--json", "--db", db],
+                check=True, capture_output=True, text=True).stdout
+            for line in out.splitlines():
+                run = json.loads(line)
+                a = run["aggregate"]
+                ci, steps = a["success_rate_ci"], a["iqm_steps_ci"]
+                ends = collections.Counter(e["reason"] or "controller_error" for e in run["episodes"])
+                iqm = "—" if a["iqm_steps"] is None else \
+                    f"{a['iqm_steps']:.1f} [{steps['low']:.1f}, {steps['high']:.1f}]"
+                rows.append([env_id, run["controller"], a["episodes"],
+                             f"{a['success_rate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}]", iqm,
+                             ", ".join(f"{k} {v}" for k, v in sorted(ends.items()))])
+                print(" | ".join(str(c) for c in rows[-1]))
+    header = ["env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "ended"]
+    bench_report.write(args.out, TITLE, ABOUT, f"scripts/tiers.py --episodes {args.episodes}", load,
+                       [("Public suites", bench_report.table(header, rows))])
+
+if __name__ == "__main__":
+    main()
