@@ -146,7 +146,7 @@ pub struct StartDistribution {
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Argument {
     pub name: String,
-    #[cfg_attr(feature = "schema", schema(value_type = Object))]
+    /// Any JSON value (a number, a string, null, an object...): utoipa gives it a typeless schema.
     pub value: serde_json::Value,
 }
 
