@@ -232,3 +232,34 @@ fn envs_full_prints_each_envs_description() {
     assert_eq!(text, expected);
     assert_eq!(text.matches("## Episode End").count(), env_ids().len());
 }
+
+/// A command whose reader goes away early (`servoarena envs --full | head`) ends without a
+/// panic: by SIGPIPE, as Unix tools do.
+#[test]
+fn a_printing_command_ends_quietly_when_its_reader_goes_away() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // Both print more than a pipe holds (64 KiB), so they do write past the reader's end.
+    let long_run = root().join("configs/tro2009/sphere-minus-R.json");
+    let long_run = long_run.to_str().unwrap();
+    for args in [&["envs", "--full"][..], &["simulate", long_run]] {
+        let mut child = bin()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut first = [0u8; 16];
+        child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+        // The pipe's read end is dropped here: the rest of the output has no reader.
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(
+            out.status.success() || out.status.signal() == Some(13),
+            "{args:?}: {:?}",
+            out.status
+        );
+    }
+}

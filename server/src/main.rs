@@ -211,6 +211,9 @@ fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve { .. } | Command::BenchHttp { .. }) {
+        cli::broken_pipe::end_on_broken_pipe();
+    }
     let result = match cli.command {
         Command::Features { config } => cli::inspect::features(&config),
         Command::Simulate { config, summary_only } => cli::inspect::simulate(&config, summary_only),
