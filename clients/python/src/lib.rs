@@ -14,8 +14,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::Builtin;
 use servoarena_env::task::{
-    Autoreset, Controller, Description, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task, VectorEnv,
-    VectorError, env_ids as ids, finite_action, make_spec_with,
+    ActionFault, Autoreset, Controller, Description, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task,
+    VectorEnv, VectorError, env_ids as ids, finite_action, make_spec_with,
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -147,11 +147,12 @@ fn action_rows<'py>(py: Python<'py>, actions: &Bound<'py, PyAny>, scale: Option<
 /// A normalised action times the bounds, refused when its length is not theirs.
 fn scale_action(a: &mut [f64], scale: &[f64]) -> PyResult<()> {
     if a.len() != scale.len() {
-        return Err(PyValueError::new_err(format!(
-            "invalid action: {} numbers expected, got {}",
-            scale.len(),
-            a.len()
-        )));
+        // The env's refusal, word for word, so that both transports refuse alike.
+        let fault = ActionFault::Length {
+            expected: scale.len(),
+            got: a.len(),
+        };
+        return Err(err(fault.into()));
     }
     a.iter_mut().zip(scale).for_each(|(x, k)| *x *= k);
     Ok(())

@@ -355,8 +355,10 @@ impl Env {
         if ep.done {
             return Err(EnvError::EpisodeOver);
         }
-        self.check_action(action)?;
-        let (clipped, action_clipped) = clip_action(action, &self.action_bounds());
+        // The bounds once per step: checking and clipping read the same ones.
+        let bounds = self.action_bounds();
+        check_action(action, &bounds, self.spec.out_of_bounds)?;
+        let (clipped, action_clipped) = clip_action(action, &bounds);
         let mut rng = self.rng.take().expect("an episode has an RNG");
         let mut ep = self.episode.take().expect("checked above");
         let report = match &mut ep.plant {
