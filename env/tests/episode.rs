@@ -22,10 +22,12 @@ fn none() -> ResetOptions {
 #[test]
 fn every_env_id_resets_and_steps() {
     let ids = env_ids();
-    // 5 targets x 3 plants, then the wide tier on the free camera, then the roll family.
-    assert_eq!(ids.len(), 22);
+    // 5 targets x 3 plants, then the wide tier on the free camera, the roll family and the
+    // perturbed tier.
+    assert_eq!(ids.len(), 27);
     assert!(ids[15..20].iter().all(|id| id.ends_with("-FreeCamera-Wide-v1")));
-    assert!(ids[20..].iter().all(|id| id.ends_with("-FreeCamera-Roll-v1")));
+    assert!(ids[20..22].iter().all(|id| id.ends_with("-FreeCamera-Roll-v1")));
+    assert!(ids[22..].iter().all(|id| id.ends_with("-FreeCamera-Perturbed-v1")));
     for id in &ids {
         let mut e = env(id);
         let (obs, info) = e.reset(Some(7), &none()).unwrap();
@@ -405,10 +407,12 @@ fn reset_options_set_the_start_the_goal_and_the_noise() {
         pixel_noise: Some(0.5),
         ..none()
     };
-    let (_, i1) = e.reset(Some(4), &noisy).unwrap();
-    let (_, i2) = e.reset(Some(4), &noisy).unwrap();
-    assert!(i1.e2 > 0.0);
-    assert_eq!(i1.e2, i2.e2);
+    let (o1, i1) = e.reset(Some(4), &noisy).unwrap();
+    let (o2, _) = e.reset(Some(4), &noisy).unwrap();
+    assert_ne!(o1.s, o1.s_star);
+    assert_eq!(o1.s, o2.s);
+    // The error that scores the episode is the noise-free one: at the desired pose it is zero.
+    assert!(i1.e2 < 1e-20, "{}", i1.e2);
 }
 
 /// 100 seeded episodes of 200 random actions (restarting on termination): one digest of every

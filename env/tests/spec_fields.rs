@@ -38,8 +38,15 @@ fn extreme_spec_fields_are_refused_or_run_and_never_panic() {
         "ThreePoints-FreeCamera-v1",
         "Sphere-FreeCamera-v1",
         "SpecialSphere-Arm-v1",
+        "CCTarget-FreeCamera-v1",
     ] {
-        let base = serde_json::to_value(make_spec(id).unwrap()).unwrap();
+        let mut base = serde_json::to_value(make_spec(id).unwrap()).unwrap();
+        // The perturbed tier's loop on a base start (its own certified wide starts would make
+        // every extreme a thousand certification runs).
+        if id.starts_with("CCTarget") {
+            let perturbed = make_spec("CCTarget-FreeCamera-Perturbed-v1").unwrap();
+            base["perturbations"] = serde_json::to_value(perturbed.perturbations).unwrap();
+        }
         let mut paths = Vec::new();
         numbers(&base, &mut Vec::new(), &mut paths);
         assert!(paths.len() > 10, "{id}: {} numbers", paths.len());

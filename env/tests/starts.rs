@@ -168,3 +168,19 @@ fn the_tiers_separate_the_laws_the_papers_separate() {
     );
     assert!(sn >= 38 && cc + 4 <= sn, "wide: s_n {sn}, s_cc {cc} of {n}");
 }
+
+/// The perturbed tier costs the laws what the ideal loop gave them, on the same starts: with
+/// depths known only at the desired pose s_sp loses most wide starts (T-RO 2011 eq. (25)'s
+/// approximation), and the ground-truth reference, which needs no depth, still solves nearly all.
+#[test]
+fn the_perturbed_loop_costs_the_laws_what_the_ideal_one_gave() {
+    let n = 40;
+    let ideal = successes("ThreePoints-FreeCamera-Wide-v1", "s_sp", n);
+    let perturbed = successes("ThreePoints-FreeCamera-Perturbed-v1", "s_sp", n);
+    let oracle = successes("ThreePoints-FreeCamera-Perturbed-v1", "pbvs", n);
+    assert!(
+        ideal >= 38 && perturbed <= 20,
+        "s_sp: ideal {ideal}, perturbed {perturbed} of {n}"
+    );
+    assert!(oracle >= 38, "pbvs on the perturbed loop: {oracle} of {n}");
+}

@@ -206,16 +206,17 @@ fn a_vector_env_is_bounded_in_members_and_in_work_per_step() {
 #[test]
 fn a_refused_vector_reset_resets_no_member() {
     let mut spec = make_spec("ThreePoints-FreeCamera-v1").unwrap();
-    // Wide draws with a margin few of them keep: seed 1 finds a start, seed 2 does not.
+    // Wide draws with a margin few of them keep: seed 1 finds a start, seed 3 does not in
+    // 100,000 draws.
     spec.initial.translation = [2.0, 2.0, 0.2];
     spec.initial.rotation = 0.349;
-    spec.initial.margin = 118.0;
+    spec.initial.margin = 172.0;
     let mut v = VectorEnv::new(spec, 2, Autoreset::NextStep).unwrap();
     v.reset(&[Some(1), Some(1)], &ResetOptions::default(), None).unwrap();
     let still = vec![vec![0.0; 6]; 2];
     v.step(&still).unwrap();
     let hashes: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
-    let refused = v.reset(&[Some(1), Some(2)], &ResetOptions::default(), None);
+    let refused = v.reset(&[Some(1), Some(3)], &ResetOptions::default(), None);
     assert_eq!(member_without_pose(refused), 1);
     let now: Vec<_> = v.envs().iter().map(|e| e.state_hash()).collect();
     assert_eq!(now, hashes);

@@ -17,9 +17,11 @@ from conftest import BINARY
 
 
 def test_every_env_id_is_registered():
-    # 5 targets x 3 plants, then the wide tier on the free camera, then the roll family.
-    assert len(IDS) == 22 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
-    assert all(i.endswith("-FreeCamera-Roll-v1") for i in IDS[20:])
+    # 5 targets x 3 plants, then the wide tier on the free camera, the roll family and the
+    # perturbed tier.
+    assert len(IDS) == 27 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
+    assert all(i.endswith("-FreeCamera-Roll-v1") for i in IDS[20:22])
+    assert all(i.endswith("-FreeCamera-Perturbed-v1") for i in IDS[22:])
     for env_id in IDS:
         assert f"servoarena/{env_id}" in gymnasium.registry
 

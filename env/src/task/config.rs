@@ -158,6 +158,7 @@ impl ServoConfig {
             desired: self.desired,
             initial: InitialPoses::boxed([0.0; 3], 0.0, 0.0),
             depths: DepthInfo::True,
+            perturbations: None,
             action: ActionSpec::CameraTwist,
             twist_bounds,
             out_of_bounds: OutOfBounds::Clip,

@@ -19,13 +19,13 @@ pub struct Task<'a> {
 }
 
 impl<'a> Task<'a> {
-    /// The task of the env's current episode.
+    /// The task of the env's current episode, with the target as the episode tells it.
     pub fn of(env: &'a Env, action_bounds: &'a [f64]) -> Option<Self> {
         let (desired, desired_depths) = env.desired()?;
         Some(Self {
             desired,
             desired_depths,
-            target: env.target(),
+            target: env.known_target()?,
             dt: env.spec().dt(),
             action_bounds,
         })

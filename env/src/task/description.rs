@@ -30,6 +30,9 @@ pub struct Description {
     pub termination: Vec<Termination>,
     pub time_limit: TimeLimit,
     pub start: StartDistribution,
+    /// What the controller's image and knowledge get wrong: pixel noise, calibration, depths,
+    /// radius, latency.
+    pub sensing: String,
     /// The spec's top-level fields and their values: what `config` may replace.
     pub arguments: Vec<Argument>,
 }
@@ -405,6 +408,7 @@ impl Description {
                 certified: i.certified,
                 rejection: rejection(i),
             },
+            sensing: sensing(spec),
             arguments,
         }
     }
@@ -499,6 +503,7 @@ impl Description {
             s.rejection,
             number(s.margin)
         )?;
+        writeln!(t, "## Sensing\n\n{}\n", self.sensing)?;
         writeln!(
             t,
             "## Episode End\n\nIn this order, after each step (info.reason gives the code):\n"
@@ -537,6 +542,54 @@ impl Description {
             None => writeln!(t, "- unversioned (a spec file's id)."),
         }
     }
+}
+
+/// What the controller is given, said from the spec's noise, calibration, depths and
+/// perturbations.
+fn sensing(spec: &super::spec::EnvSpec) -> String {
+    let mut parts = Vec::new();
+    parts.push(match spec.pixel_noise {
+        0.0 => "Pixel coordinates are exact".to_string(),
+        n => format!(
+            "Pixel coordinates carry Gaussian noise of {} px standard deviation (success and reward read \
+             the image without it)",
+            number(n)
+        ),
+    });
+    if let Some(e) = spec.calibration_error {
+        parts.push(format!(
+            "the image is read with intrinsics off by relative errors p_x {}, p_y {}, u_0 {}, v_0 {}",
+            number(e.px),
+            number(e.py),
+            number(e.u0),
+            number(e.v0)
+        ));
+    }
+    parts.push(
+        match spec.depths {
+            super::spec::DepthInfo::True => "the point depths given are the true ones at the current pose",
+            super::spec::DepthInfo::Desired => "the point depths given are those at the desired pose, all episode long",
+        }
+        .to_string(),
+    );
+    if let Some(p) = spec.perturbations {
+        let c = p.calibration;
+        parts.push(format!(
+            "each episode draws its own miscalibration (relative errors uniform in ±{} on p_x, ±{} on p_y, \
+             ±{} on u_0, ±{} on v_0), the sphere radius the controller is told (R^/R log-uniform in \
+             [1/{r}, {r}]) and the image's latency ({} to {} periods, uniform); every command is applied {} \
+             period(s) after it is sent, zero before the first arrives",
+            number(c.px),
+            number(c.py),
+            number(c.u0),
+            number(c.v0),
+            p.image_latency[0],
+            p.image_latency[1],
+            p.command_latency,
+            r = number(p.radius),
+        ));
+    }
+    format!("{}.", parts.join("; "))
 }
 
 /// A number for the text: at most 6 decimals, without trailing zeros.
@@ -658,6 +711,7 @@ mod tests {
             "## Observation Space",
             "## Rewards",
             "## Starting State",
+            "## Sensing",
             "## Episode End",
             "## Arguments",
             "## Version History",

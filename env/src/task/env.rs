@@ -57,7 +57,7 @@ pub struct Env {
     pub(super) target: Target,
     feature: Box<dyn Feature>,
     pub(super) truth: Camera,
-    believed: Camera,
+    pub(super) believed: Camera,
     pub(super) arm_model: Option<Arc<ArmModel>>,
     /// wTc*: the desired camera pose (the arm's home; the identity for a free camera).
     pub(super) w_t_desired: Pose,
@@ -66,7 +66,7 @@ pub struct Env {
     pub(super) rng: Option<ChaCha8Rng>,
     episode: Option<Episode>,
     /// The privileged reference that certifies drawn starts (`initial.certified`): this env
-    /// with ground-truth PBVS observed, without noise or calibration errors.
+    /// with ground-truth PBVS observed, without noise, calibration errors or latency.
     pub(super) oracle: Option<Box<Env>>,
 }
 
@@ -99,6 +99,7 @@ impl Env {
                 pixel_noise: 0.0,
                 calibration_error: None,
                 depths: DepthInfo::True,
+                perturbations: None,
                 initial: InitialPoses {
                     certified: false,
                     ..spec.initial.clone()
@@ -122,7 +123,8 @@ impl Env {
         };
         // A spec whose own desired pose gives no s* could never reset: refused here, not at
         // every reset.
-        env.desired_at(&env.spec.desired.to_pose()).map_err(EnvError::Spec)?;
+        env.desired_at(&env.spec.desired.to_pose(), &env.believed, &env.target)
+            .map_err(EnvError::Spec)?;
         Ok(env)
     }
 
@@ -156,6 +158,12 @@ impl Env {
 
     pub fn target(&self) -> &Target {
         &self.target
+    }
+
+    /// The target as the current episode's controller is told it (its radius R^ may differ
+    /// from the true one).
+    pub fn known_target(&self) -> Option<&Target> {
+        self.episode.as_ref().map(|e| &e.known)
     }
 
     /// The desired view and depths of the current episode (what a controller is taught).
@@ -219,24 +227,22 @@ impl Env {
 
     /// The desired view, its depths and s* at the desired pose `c_t_o_desired`, or why the task
     /// has none there.
-    pub(super) fn desired_at(&self, c_t_o_desired: &Pose) -> Result<(View, Vec<f64>, DVector<f64>), String> {
-        let reference = View::capture(&self.truth, &self.believed, c_t_o_desired, &self.target)
+    pub(super) fn desired_at(
+        &self,
+        c_t_o_desired: &Pose,
+        believed: &Camera,
+        known: &Target,
+    ) -> Result<(View, Vec<f64>, DVector<f64>), String> {
+        let reference = View::capture(&self.truth, believed, c_t_o_desired, &self.target)
             .map_err(|e| format!("the target is not visible at the desired pose: {e}"))?;
         let desired_depths = self.target.depths(c_t_o_desired);
-        let est = self.estimates(&desired_depths);
+        let est = estimates(known, &desired_depths);
         let s_star = self
             .feature
             .measure(&reference, &reference, &est)
             .map_err(|e| format!("the feature cannot be computed at the desired pose: {e}"))?
             .s;
         Ok((reference, desired_depths, s_star))
-    }
-
-    fn estimates(&self, depths: &[f64]) -> Estimates {
-        Estimates {
-            depths: depths.to_vec(),
-            radius: self.target.ball.map_or(1.0, |b| b.radius),
-        }
     }
 
     /// The image, the spec's feature and the depths at the current pose, and ||e||.
@@ -258,17 +264,30 @@ impl Env {
                 Vector2::zeros()
             }
         };
-        let view = View::capture_noisy(&self.truth, &self.believed, &c_t_o, &self.target, &mut noise)
+        let view = View::capture_noisy(&self.truth, &ep.believed, &c_t_o, &self.target, &mut noise)
             .map_err(|e| e.to_string())?;
         let depths = match self.spec.depths {
             DepthInfo::True => self.target.depths(&c_t_o),
             DepthInfo::Desired => ep.desired_depths.clone(),
         };
+        let est = estimates(&ep.known, &depths);
         let m = self
             .feature
-            .measure(&view, &ep.reference, &self.estimates(&depths))
+            .measure(&view, &ep.reference, &est)
             .map_err(|e| e.to_string())?;
-        let e_norm = self.feature.error(m.s.as_slice(), ep.s_star.as_slice()).norm();
+        // The score reads the image without its noise: noise of a fraction of a pixel already
+        // puts a sphere's ||e||^2 above 1e-4, and success must mean the pose, not a lucky frame.
+        let e_norm = if sigma > 0.0 {
+            let clean = View::capture(&self.truth, &ep.believed, &c_t_o, &self.target).map_err(|e| e.to_string())?;
+            let s = self
+                .feature
+                .measure(&clean, &ep.reference, &est)
+                .map_err(|e| e.to_string())?
+                .s;
+            self.feature.error(s.as_slice(), ep.s_star.as_slice()).norm()
+        } else {
+            self.feature.error(m.s.as_slice(), ep.s_star.as_slice()).norm()
+        };
         let obs = Observation {
             s: m.s.data.into(),
             s_star: ep.s_star.as_slice().to_vec(),
@@ -320,7 +339,7 @@ impl Env {
         let ep = self.episode.as_ref()?;
         let m = self
             .feature
-            .measure(&ep.last.view, &ep.reference, &self.estimates(&ep.last.depths))
+            .measure(&ep.last.view, &ep.reference, &estimates(&ep.known, &ep.last.depths))
             .ok()?;
         Some(crate::law::condition_number(&m.l))
     }
@@ -361,6 +380,9 @@ impl Env {
         let (clipped, action_clipped) = clip_action(action, &bounds);
         let mut rng = self.rng.take().expect("an episode has an RNG");
         let mut ep = self.episode.take().expect("checked above");
+        // The command applied now is the one sent `command_latency` periods ago.
+        ep.pending_commands.push_back(clipped);
+        let clipped = ep.pending_commands.pop_front().expect("just pushed");
         let report = match &mut ep.plant {
             Plant::Free(cam) => {
                 cam.step(&Vector6::from_column_slice(&clipped));
@@ -387,9 +409,14 @@ impl Env {
         } else {
             None
         };
-        // A lost target leaves the last image as the observation.
+        // A lost target leaves the last image as the observation. The controller is given the
+        // image taken `image_latency` periods ago.
         if let Ok((obs, e)) = observed {
-            (ep.last, ep.e_norm) = (obs, e);
+            ep.e_norm = e;
+            ep.pending_images.push_back(obs);
+            if ep.pending_images.len() > ep.image_latency {
+                ep.last = ep.pending_images.pop_front().expect("longer than the latency");
+            }
         }
         let failed = reason.as_ref().is_some_and(Reason::is_failure);
         let terminated = reason.is_some();
@@ -426,6 +453,15 @@ impl Env {
             state_hash: state_hash(ep),
             spec_hash: self.spec_hash,
         }
+    }
+}
+
+/// What the feature is computed with besides the image: the depths and the radius the
+/// controller believes.
+fn estimates(known: &Target, depths: &[f64]) -> Estimates {
+    Estimates {
+        depths: depths.to_vec(),
+        radius: known.ball.map_or(1.0, |b| b.radius),
     }
 }
 

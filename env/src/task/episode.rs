@@ -5,7 +5,9 @@ use super::observation::Observation;
 use crate::camera::{Camera, View};
 use crate::geometry::Pose;
 use crate::plant::{Arm, FreeCamera};
+use crate::target::Target;
 use nalgebra::DVector;
+use std::collections::VecDeque;
 
 pub(super) enum Plant {
     Free(FreeCamera),
@@ -37,11 +39,22 @@ pub(super) struct Episode {
     pub(super) s_star: DVector<f64>,
     pub(super) desired_depths: Vec<f64>,
     pub(super) pixel_noise: f64,
+    /// The camera the image is read with: the true one, miscalibrated by the spec's fixed
+    /// errors or by this episode's draw.
+    pub(super) believed: Camera,
+    /// The target as the controller is told it: R^ in place of R.
+    pub(super) known: Target,
     pub(super) k: usize,
     pub(super) done: bool,
+    /// The observation the controller was last given.
     pub(super) last: Observation,
-    /// ||e|| of `last`.
+    /// ||e|| of the newest image, without its pixel noise: what success and reward read.
     pub(super) e_norm: f64,
+    /// Images taken but not yet given to the controller (`image_latency` of them, oldest first).
+    pub(super) pending_images: VecDeque<Observation>,
+    pub(super) image_latency: usize,
+    /// Commands sent but not yet applied (`command_latency` of them, oldest first).
+    pub(super) pending_commands: VecDeque<Vec<f64>>,
 }
 
 /// The observation an episode holds until its first image is read.

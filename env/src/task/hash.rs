@@ -25,8 +25,9 @@ pub(crate) fn hex<S: serde::Serializer>(h: &u64, s: S) -> Result<S::Ok, S::Error
     s.serialize_str(&format!("{h:016x}"))
 }
 
-/// FNV-1a over the bits of the step count, the camera pose, the joint state and s: equal hashes
-/// mean the same episode state, across runs, processes and transports.
+/// FNV-1a over the bits of the step count, the camera pose, the joint state and s, then of the
+/// images and commands still in flight (none without latency): equal hashes mean the same
+/// episode state, across runs, processes and transports.
 pub(super) fn state_hash(ep: &Episode) -> u64 {
     let mut h = Fnv1a::default();
     h.write(&(ep.k as u64).to_le_bytes());
@@ -35,7 +36,15 @@ pub(super) fn state_hash(ep: &Episode) -> u64 {
         Plant::Free(_) => &[],
         Plant::Arm(a) => &[a.q(), a.q_dot()],
     };
-    for x in m.iter().chain(joints.iter().flat_map(|j| j.iter())).chain(&ep.last.s) {
+    let in_flight = ep.pending_images.iter().flat_map(|o| &o.s);
+    let commands = ep.pending_commands.iter().flatten();
+    for x in m
+        .iter()
+        .chain(joints.iter().flat_map(|j| j.iter()))
+        .chain(&ep.last.s)
+        .chain(in_flight)
+        .chain(commands)
+    {
         h.write(&x.to_bits().to_le_bytes());
     }
     h.0

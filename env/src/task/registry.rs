@@ -9,10 +9,10 @@
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
 use super::spec::{
-    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, PlantSpec, RewardSpec, Rotations,
-    SpecError,
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, Perturbations, PlantSpec, RewardSpec,
+    Rotations, SpecError,
 };
-use crate::camera::Camera;
+use crate::camera::{Camera, Intrinsics};
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::geometry::PoseVector;
 use crate::plant::{ArmConfig, Dynamics};
@@ -30,7 +30,7 @@ struct Tier {
 
 /// The roll family is for point targets: a sphere's image does not change under a roll, and the
 /// marks of CCTarget and SpecialSphere turn with the ball's centre kept in place.
-const TIERS: [Tier; 2] = [
+const TIERS: [Tier; 3] = [
     Tier {
         name: "Wide",
         targets: &TARGETS,
@@ -39,6 +39,11 @@ const TIERS: [Tier; 2] = [
     Tier {
         name: "Roll",
         targets: &["ThreePoints", "FourPoints"],
+        plants: &["FreeCamera"],
+    },
+    Tier {
+        name: "Perturbed",
+        targets: &TARGETS,
         plants: &["FreeCamera"],
     },
 ];
@@ -129,23 +134,25 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     };
     let initial = match tier {
         None => InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
-        Some("Wide") => wide(),
+        Some("Wide" | "Perturbed") => wide(),
         Some(_) => roll(),
     };
+    let real_loop = tier == Some("Perturbed");
     Ok(EnvSpec {
         id: id.to_string(),
         target: target_spec,
         plant,
         camera: Camera::default(),
         calibration_error: None,
-        pixel_noise: 0.0,
+        pixel_noise: if real_loop { 0.5 } else { 0.0 },
         feature,
         desired: PoseVector {
             t: [0.0, 0.0, depth],
             tu: [0.0; 3],
         },
         initial,
-        depths: DepthInfo::True,
+        depths: if real_loop { DepthInfo::Desired } else { DepthInfo::True },
+        perturbations: real_loop.then(perturbed),
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
         out_of_bounds: OutOfBounds::Clip,
@@ -171,6 +178,24 @@ fn wide() -> InitialPoses {
         }),
         certified: true,
         ..InitialPoses::boxed([0.3; 3], std::f64::consts::PI, 20.0)
+    }
+}
+
+/// The perturbed tier's loop (with the wide tier's starts): 0.5 px of pixel noise, depths known
+/// only at the desired pose (T-RO 2011 eq. (25)'s P^_z = P*_z), each intrinsic off by up to
+/// 25% (T-RO 2009 §VI-A3 tries 20% to 57%), R^ within a factor 2 of R (§VI-A2 tries 0.1 to
+/// 10), the image one or two periods late and the command one period late.
+fn perturbed() -> Perturbations {
+    Perturbations {
+        calibration: Intrinsics {
+            px: 0.25,
+            py: 0.25,
+            u0: 0.25,
+            v0: 0.25,
+        },
+        radius: 2.0,
+        image_latency: [1, 2],
+        command_latency: 1,
     }
 }
 

@@ -135,6 +135,28 @@ pub enum DepthInfo {
     Desired,
 }
 
+/// The errors of a real servo loop that the papers' ideal simulations leave out, drawn per
+/// episode from the episode's seed: a miscalibrated camera and a misestimated sphere radius
+/// (T-RO 2009 §IV and §VI-A2/3, where the laws are shown to tolerate them), and the latency of
+/// image processing and of the command's transmission. Latency is what makes a gain costly: with
+/// the image late, a gain high enough to converge in a few steps overshoots and oscillates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Perturbations {
+    /// Bounds of the relative intrinsic errors: each of p^_x, p^_y, u^_0, v^_0 is off by a
+    /// relative error drawn uniform in [-b, b] (the papers try 20% to 57%).
+    pub calibration: Intrinsics,
+    /// R^/R is drawn log-uniform in [1/radius, radius] (spheres; the papers try 0.1 to 10).
+    pub radius: f64,
+    /// The image reaches the controller this many periods late, drawn uniform in [min, max].
+    pub image_latency: [usize; 2],
+    /// A command is applied this many periods after it is sent (zero before the first arrives).
+    pub command_latency: usize,
+}
+
+/// The most periods of latency a spec may ask for.
+pub const MAX_LATENCY: usize = 25;
+
 /// The policy for actions outside their bounds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -177,6 +199,9 @@ pub struct EnvSpec {
     pub initial: InitialPoses,
     #[serde(default)]
     pub depths: DepthInfo,
+    /// What a real loop adds to the ideal one, drawn per episode (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perturbations: Option<Perturbations>,
     #[serde(default)]
     pub action: ActionSpec,
     /// Bounds of a camera-twist action per axis: (m/s, rad/s).
@@ -243,6 +268,24 @@ impl EnvSpec {
         }
         if !(0.0..=MAX_PIXEL_NOISE).contains(&self.pixel_noise) {
             return bad("pixel_noise must be in [0, 100] px");
+        }
+        if let Some(p) = &self.perturbations {
+            let c = &p.calibration;
+            // Below -100% a focal length or principal point changes sign: the laws then diverge
+            // (T-RO 2009 §VI-A3), which no start can certify against.
+            if ![c.px, c.py, c.u0, c.v0].iter().all(|b| (0.0..0.9).contains(b)) {
+                return bad("perturbations.calibration bounds must be in [0, 0.9)");
+            }
+            if self.calibration_error.is_some() && [c.px, c.py, c.u0, c.v0].iter().any(|b| *b > 0.0) {
+                return bad("give calibration_error or perturbations.calibration, not both");
+            }
+            if !(1.0..=100.0).contains(&p.radius) {
+                return bad("perturbations.radius must be in [1, 100]");
+            }
+            let [lo, hi] = p.image_latency;
+            if lo > hi || hi > MAX_LATENCY || p.command_latency > MAX_LATENCY {
+                return bad("perturbations' latencies must be min <= max <= 25 periods");
+            }
         }
         if !(self.threshold > 0.0 && self.threshold.is_finite()) {
             return bad("threshold must be positive");

@@ -3,6 +3,7 @@
 //! explicit start taken as it is, if it is valid. Scenario start distributions plug in here.
 
 mod draw;
+mod perturb;
 mod place;
 
 pub(super) use place::home_of;
@@ -20,6 +21,7 @@ use crate::plant::{Arm, FreeCamera};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 
 /// What `reset` may override for one episode.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -45,8 +47,13 @@ pub struct PreparedReset {
     pub(super) episode: Episode,
 }
 
-/// Seeded draws give up after this many rejected initial poses.
-const MAX_DRAWS: usize = 1000;
+/// Seeded draws give up after this many rejected initial poses: a wide tier keeps about one
+/// draw in a hundred, so a thousand failed one reset in a few hundred.
+const MAX_DRAWS: usize = 100_000;
+
+/// ... or after this many in view, each of which may cost a certification run: what bounds the
+/// work of a reset whose starts are seen but never certified.
+const MAX_IN_VIEW: usize = 1000;
 
 /// The episode a reset of `env` with `seed` and `options` would start; `env` is not touched.
 pub(super) fn prepare(env: &Env, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
@@ -84,7 +91,23 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
             "the desired pose is farther from the target than max_range".into(),
         ));
     }
-    let (reference, desired_depths, s_star) = env.desired_at(&c_t_o_desired).map_err(EnvError::BadOptions)?;
+    // This episode's calibration, radius and latency: drawn first, and only for a spec that
+    // asks (v1 draws stay as they were).
+    let (mut drawn, (mut reference, mut desired_depths, mut s_star)) = match &spec.perturbations {
+        Some(p) => perturb::draw_readable(p, env, &c_t_o_desired, rng)?,
+        None => {
+            let drawn = perturb::Drawn {
+                believed: env.believed,
+                known: env.target.clone(),
+                image_latency: 0,
+            };
+            let desired = env
+                .desired_at(&c_t_o_desired, &drawn.believed, &drawn.known)
+                .map_err(EnvError::BadOptions)?;
+            (drawn, desired)
+        }
+    };
+    let command_latency = spec.perturbations.map_or(0, |p| p.command_latency);
     let w_t_o = env.w_t_desired * c_t_o_desired;
     let mut plant = match (&spec.plant, &env.arm_model) {
         (PlantSpec::FreeCamera { dt }, _) => Plant::Free(FreeCamera::new(env.w_t_desired, *dt)),
@@ -109,7 +132,11 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
         _ => None,
     };
     let mut why = String::new();
+    let mut in_view = 0;
     for _ in 0..if explicit { 1 } else { MAX_DRAWS } {
+        if in_view == MAX_IN_VIEW {
+            break;
+        }
         let placed = match (&mut plant, &options.q) {
             (Plant::Arm(arm), Some(q)) => place::place_joints(arm, q),
             (plant, _) => {
@@ -133,6 +160,7 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
                     _ => Ok(()),
                 }
             })
+            .inspect(|_| in_view += 1)
             .and_then(|_| match &env.oracle {
                 Some(oracle) if !explicit => certify(oracle, &plant, env.w_t_desired, options.desired),
                 _ => Ok(()),
@@ -145,15 +173,34 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
                     s_star,
                     desired_depths,
                     pixel_noise: noise,
+                    believed: drawn.believed,
+                    known: drawn.known,
                     k: 0,
                     done: false,
                     last: empty_observation(),
                     e_norm: f64::NAN,
+                    pending_images: VecDeque::with_capacity(drawn.image_latency + 1),
+                    image_latency: drawn.image_latency,
+                    pending_commands: std::iter::repeat_n(vec![0.0; env.action_bounds().len()], command_latency)
+                        .collect(),
                 };
-                (episode.last, episode.e_norm) = env
-                    .observe(&episode, rng)
-                    .map_err(|e| EnvError::NoInitialPose(format!("the feature cannot be computed: {e}")))?;
-                return Ok(episode);
+                // The controller's camera and radius may be wrong: a start whose image it cannot
+                // read (a mark seen on the ball's rim) is rejected like one out of view.
+                match env.observe(&episode, rng) {
+                    Ok(observed) => {
+                        (episode.last, episode.e_norm) = observed;
+                        return Ok(episode);
+                    }
+                    Err(e) => why = format!("the feature cannot be computed: {e}"),
+                }
+                // Take back what the next draw reuses.
+                (plant, reference, s_star, desired_depths, drawn.known) = (
+                    episode.plant,
+                    episode.reference,
+                    episode.s_star,
+                    episode.desired_depths,
+                    episode.known,
+                );
             }
             Err(e) => why = e,
         }
@@ -161,7 +208,7 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
     Err(if explicit {
         EnvError::BadOptions(why)
     } else {
-        EnvError::NoInitialPose(format!("{MAX_DRAWS} draws rejected; last: {why}"))
+        EnvError::NoInitialPose(format!("every draw rejected ({in_view} in view); last: {why}"))
     })
 }
 
