@@ -27,7 +27,7 @@ fn a_suite_scores_the_same_twice_and_in_parallel_or_not() {
         let agg = Aggregate::of(&a.iter().map(|(m, _)| m.clone()).collect::<Vec<_>>());
         assert!(agg.successes > 0, "{id}: {agg:?}");
         // Another suite is another set of episodes.
-        let hidden = run(&spec, &Suite::hidden(id, &[7; 32], 6), &b, true);
+        let hidden = run(&spec, &Suite::hidden(id, &[7; 32], &[1; 16], 6), &b, true);
         assert_ne!(a, hidden, "{id}");
     }
 }

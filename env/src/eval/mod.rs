@@ -15,4 +15,4 @@ pub use baselines::{Builtin, all_baselines};
 pub use evaluation::{Evaluation, EvaluationError};
 pub use metrics::{EpisodeMetrics, Recorder};
 pub use runner::{MakeController, Recorded, ReplayStep, evaluate, replay};
-pub use suite::{PUBLIC_SEED_BASE, SUITE_EPISODES, Suite, SuiteKind};
+pub use suite::{Nonce, PUBLIC_SEED_BASE, SUITE_EPISODES, Suite, SuiteKind};
