@@ -71,6 +71,10 @@ enum Command {
         /// Connections served at once; more wait until one closes.
         #[arg(long, default_value = "1024")]
         max_connections: std::num::NonZeroUsize,
+        /// Scored evaluations one token may start in any hour (counted from the database, so
+        /// across restarts and including abandoned ones); more get 429 with Retry-After.
+        #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..))]
+        evaluations_per_hour: u32,
     },
     /// Runs an evaluation suite with a built-in law or a policy behind a URL, prints a table and
     /// stores the run in the leaderboard database.
@@ -227,6 +231,7 @@ fn main() -> ExitCode {
             db,
             request_timeout,
             max_connections,
+            evaluations_per_hour,
         } => serve(http::ServeConfig {
             bind,
             idle_ttl: session_ttl,
@@ -239,6 +244,7 @@ fn main() -> ExitCode {
                 request_timeout,
                 max_connections,
             },
+            evaluations_per_hour,
         }),
         Command::Eval {
             env,

@@ -25,6 +25,16 @@ impl Client {
         let mut r = self.agent.post(format!("{}{path}", self.base)).send_json(body)?;
         Ok(r.body_mut().read_json()?)
     }
+
+    /// A POST with `Authorization: Bearer <token>` (every evaluation route needs it).
+    fn post_auth(&self, path: &str, token: &str, body: &Value) -> Result<Value, Box<dyn std::error::Error>> {
+        let mut r = self
+            .agent
+            .post(format!("{}{path}", self.base))
+            .header("authorization", format!("Bearer {token}"))
+            .send_json(body)?;
+        Ok(r.body_mut().read_json()?)
+    }
 }
 
 fn rate(n: usize, t: Instant) -> f64 {
@@ -55,6 +65,7 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
             request_timeout: Duration::from_secs(30),
             max_connections: std::num::NonZeroUsize::new(1024).expect("not zero"),
         },
+        evaluations_per_hour: 30,
     };
     let addr = serve_on(config)?;
     let c = Client {
@@ -90,15 +101,13 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
         "overhead_over_echo": echo / step - 1.0 }),
     );
     // A scored evaluation's steps against plain session steps, alternating, on the same env.
-    let created: Value = c
-        .agent
-        .post(format!("{}/v1/evaluations", c.base))
-        .header("authorization", format!("Bearer {token}"))
-        .send_json(json!({ "env_id": "ThreePoints-FreeCamera-v1", "controller_name": "bench-http" }))?
-        .body_mut()
-        .read_json()?;
+    let created = c.post_auth(
+        "/v1/evaluations",
+        token,
+        &json!({ "env_id": "ThreePoints-FreeCamera-v1", "controller_name": "bench-http" }),
+    )?;
     let eid = created["evaluation_id"].as_str().ok_or("no evaluation id")?.to_string();
-    c.post(&format!("/v1/evaluations/{eid}/reset"), &json!({}))?;
+    c.post_auth(&format!("/v1/evaluations/{eid}/reset"), token, &json!({}))?;
     c.post(&format!("/v1/sessions/{sid}/reset"), &json!({ "seed": 0 }))?;
     let (mut eval_time, mut session_time, mut n) = (Duration::ZERO, Duration::ZERO, 0usize);
     for _ in 0..steps {
@@ -109,14 +118,14 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
             c.post(&format!("/v1/sessions/{sid}/reset"), &json!({}))?;
         }
         let t = Instant::now();
-        let r = c.post(&format!("/v1/evaluations/{eid}/step"), &action)?;
+        let r = c.post_auth(&format!("/v1/evaluations/{eid}/step"), token, &action)?;
         eval_time += t.elapsed();
         n += 1;
         if !r["run_id"].is_null() {
             break;
         }
         if r["terminated"] == true || r["truncated"] == true {
-            c.post(&format!("/v1/evaluations/{eid}/reset"), &json!({}))?;
+            c.post_auth(&format!("/v1/evaluations/{eid}/reset"), token, &json!({}))?;
         }
     }
     let (session, scored) = (

@@ -1,11 +1,16 @@
 //! The leaderboard store: SQLite (bundled), WAL mode, versioned migrations. Runs are written in
-//! one transaction when complete, so a crash mid-evaluation leaves no trace of it; tokens are
-//! stored as SHA-256 digests; the hidden suites' secret lives here too.
+//! one transaction when complete, so a crash mid-evaluation leaves no partial run; every scored
+//! evaluation started over HTTP is recorded with how it ended; tokens are stored as SHA-256
+//! digests; hidden runs keep a commitment to their seeds, never the seeds. The hidden suites'
+//! secret lives here too, so the file is created readable by its owner only (0600).
 
+mod evaluations;
 mod runs;
 mod tokens;
 
-pub use runs::{EpisodeRow, NewRun, RunController, RunRow};
+pub use evaluations::{EvaluationEnd, NewEvaluation, RateLimited};
+pub use runs::{EpisodeRow, NewRun, RunController, RunPage, RunRow};
+pub use tokens::TokenCheck;
 
 use rusqlite::{Connection, params};
 use std::path::Path;
@@ -20,18 +25,27 @@ pub struct Db {
 
 /// Migration i brings the schema from version i to i + 1 (`PRAGMA user_version`). Never edit a
 /// released one: add the next.
-const MIGRATIONS: &[&str] = &[include_str!("migrations/001_runs_episodes_tokens.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("migrations/001_runs_episodes_tokens.sql"),
+    include_str!("migrations/002_evaluations_hidden_commitments.sql"),
+];
 
 impl Db {
-    /// Opens (creating) the database, in WAL mode, and brings its schema up to date.
+    /// Opens (creating) the database, in WAL mode, and brings its schema up to date. The file
+    /// and its -wal and -shm files are made owner-only (0600): they hold the hidden secret.
     pub fn open(path: &Path) -> Result<Self> {
+        owner_only(path);
         let mut conn = Connection::open(path)?;
         conn.busy_timeout(Duration::from_secs(10))?;
         // Returns the mode it set ("memory" for an in-memory database).
         conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get::<_, String>(0))?;
         conn.pragma_update(None, "synchronous", "NORMAL")?;
         conn.pragma_update(None, "foreign_keys", "ON")?;
+        // Deleted content (seeds scrubbed by a migration) is overwritten, not left in free pages.
+        conn.pragma_update(None, "secure_delete", "ON")?;
         migrate(&mut conn)?;
+        // SQLite gives -wal and -shm the main file's mode; files left by an older server may not.
+        owner_only(path);
         Ok(Self { conn })
     }
 
@@ -56,6 +70,37 @@ impl Db {
             .try_into()
             .map_err(|_| rusqlite::Error::InvalidColumnType(0, "value".into(), rusqlite::types::Type::Blob))
     }
+}
+
+/// Creates the file 0600 if it is missing and takes group and other permissions off it and its
+/// -wal and -shm files (an in-memory database has no file). Failures are left to `open`.
+fn owner_only(path: &Path) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+        if path.as_os_str() == ":memory:" || path.as_os_str().is_empty() {
+            return;
+        }
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .mode(0o600)
+            .open(path)
+            .ok();
+        for suffix in ["", "-wal", "-shm"] {
+            let mut p = path.as_os_str().to_owned();
+            p.push(suffix);
+            if let Ok(meta) = std::fs::metadata(&p)
+                && meta.permissions().mode() & 0o077 != 0
+            {
+                std::fs::set_permissions(&p, std::fs::Permissions::from_mode(meta.permissions().mode() & 0o7700))
+                    .ok();
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = path;
 }
 
 fn migrate(conn: &mut Connection) -> Result<()> {

@@ -1,7 +1,7 @@
 //! Runs and their episodes: written whole in one transaction, read by the leaderboard.
 
 use super::{Db, Result, now};
-use rusqlite::{OptionalExtension, Row, params};
+use rusqlite::{OptionalExtension, Row, Transaction, params};
 use serde::Serialize;
 use servoarena_env::eval::{Aggregate, Builtin, EpisodeMetrics, Suite, SuiteKind};
 
@@ -54,7 +54,8 @@ impl RunController {
         }
     }
 
-    fn token_id(&self) -> Option<i64> {
+    /// The token a client run was started with.
+    pub fn token_id(&self) -> Option<i64> {
         match self {
             Self::Client { token_id, .. } => Some(*token_id),
             _ => None,
@@ -78,6 +79,17 @@ pub struct RunRow {
     /// Unix seconds.
     pub started_at: f64,
     pub finished_at: f64,
+    /// Evaluations of this env id and suite started under this controller name by the same
+    /// token, however they ended (for a `servoarena eval` run: its stored runs of the same
+    /// name). A best run out of many attempts says less than one out of one.
+    pub attempts: u64,
+}
+
+/// One page of the leaderboard.
+pub struct RunPage {
+    pub runs: Vec<RunRow>,
+    /// Runs matching the filter, over all pages.
+    pub total: u64,
 }
 
 /// One episode of a run; the seed only for the public suite.
@@ -94,12 +106,20 @@ pub struct ReplayInput {
     pub spec_hash: String,
     pub suite: SuiteKind,
     pub controller_config: serde_json::Value,
-    pub seed: u64,
+    /// None on the hidden suite: its seeds are never stored.
+    pub seed: Option<u64>,
     pub actions: Option<Vec<f64>>,
 }
 
-const RUN_COLUMNS: &str = "id, env_id, spec_hash, server_version, controller, controller_kind, suite, episodes, \
-                           aggregate, started_at, finished_at";
+/// The columns of a `RunRow`, from `runs r`. Attempts: the token's evaluations of the entry (env
+/// id, suite, controller name) plus its runs that have no evaluation row (`servoarena eval`, or
+/// stored before evaluations were recorded).
+const RUN_COLUMNS: &str = "r.id, r.env_id, r.spec_hash, r.server_version, r.controller, r.controller_kind, r.suite, \
+     r.episodes, r.aggregate, r.started_at, r.finished_at, \
+     (SELECT COUNT(*) FROM evaluations v WHERE v.token_id IS r.token_id AND v.env_id = r.env_id \
+        AND v.suite = r.suite AND v.controller_name = r.controller) \
+     + (SELECT COUNT(*) FROM runs x WHERE x.evaluation_id IS NULL AND x.token_id IS r.token_id \
+        AND x.env_id = r.env_id AND x.suite = r.suite AND x.controller = r.controller)";
 
 fn suite_kind(s: &str) -> SuiteKind {
     if s == "hidden" {
@@ -125,73 +145,96 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
             .map_err(|e| rusqlite::Error::FromSqlConversionFailure(8, rusqlite::types::Type::Text, e.into()))?,
         started_at: r.get(9)?,
         finished_at: r.get(10)?,
+        attempts: r.get::<_, i64>(11)? as u64,
     })
 }
 
+/// Writes a complete run and its episodes inside `tx`; returns its id. A hidden run keeps the
+/// commitment to its seeds and no seed.
+pub(super) fn write_run(tx: &Transaction, run: &NewRun, evaluation_id: Option<i64>) -> Result<i64> {
+    let metrics: Vec<EpisodeMetrics> = run.results.iter().map(|(m, _)| m.clone()).collect();
+    let aggregate = Aggregate::of(&metrics);
+    let config = run
+        .controller
+        .config()
+        .map_err(|e| rusqlite::Error::ToSqlConversionFailure(Box::new(e)))?;
+    let public = run.suite.kind == SuiteKind::Public;
+    tx.execute(
+        "INSERT INTO runs (env_id, spec_hash, server_version, controller, controller_kind, controller_config, \
+         suite, episodes, seeds, seeds_commitment, success_rate, iqm_steps, mean_path_length, aggregate, token_id, \
+         evaluation_id, started_at, finished_at) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)",
+        params![
+            run.suite.env_id,
+            format!("{:016x}", run.spec_hash),
+            env!("CARGO_PKG_VERSION"),
+            run.controller.name(),
+            run.controller.kind(),
+            json(&config),
+            run.suite.kind.as_str(),
+            run.results.len() as i64,
+            public.then(|| json(&run.suite.seeds)),
+            run.suite.commitment().map(|c| c.to_vec()),
+            aggregate.success_rate,
+            aggregate.iqm_steps,
+            aggregate.mean_path_length,
+            json(&aggregate),
+            run.controller.token_id(),
+            evaluation_id,
+            run.started_at,
+            now(),
+        ],
+    )?;
+    let run_id = tx.last_insert_rowid();
+    let mut insert = tx.prepare(
+        "INSERT INTO episodes (run_id, episode, seed, success, steps, metrics, actions) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+    )?;
+    for ((m, actions), seed) in run.results.iter().zip(&run.suite.seeds) {
+        let blob: Option<Vec<u8>> =
+            (!actions.is_empty()).then(|| actions.iter().flat_map(|a| a.to_le_bytes()).collect());
+        insert.execute(params![
+            run_id,
+            m.episode as i64,
+            public.then_some(*seed as i64),
+            m.success,
+            m.steps as i64,
+            json(m),
+            blob
+        ])?;
+    }
+    Ok(run_id)
+}
+
 impl Db {
-    /// Stores a complete run and its episodes in one transaction; returns its id.
+    /// Stores a complete run of `servoarena eval` and its episodes in one transaction; returns
+    /// its id.
     pub fn insert_run(&mut self, run: &NewRun) -> Result<i64> {
-        let metrics: Vec<EpisodeMetrics> = run.results.iter().map(|(m, _)| m.clone()).collect();
-        let aggregate = Aggregate::of(&metrics);
-        let config = run
-            .controller
-            .config()
-            .map_err(|e| rusqlite::Error::ToSqlConversionFailure(Box::new(e)))?;
         let tx = self.conn.transaction()?;
-        tx.execute(
-            "INSERT INTO runs (env_id, spec_hash, server_version, controller, controller_kind, controller_config, \
-             suite, episodes, seeds, success_rate, iqm_steps, mean_path_length, aggregate, token_id, started_at, \
-             finished_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
-            params![
-                run.suite.env_id,
-                format!("{:016x}", run.spec_hash),
-                env!("CARGO_PKG_VERSION"),
-                run.controller.name(),
-                run.controller.kind(),
-                json(&config),
-                run.suite.kind.as_str(),
-                run.results.len() as i64,
-                json(&run.suite.seeds),
-                aggregate.success_rate,
-                aggregate.iqm_steps,
-                aggregate.mean_path_length,
-                json(&aggregate),
-                run.controller.token_id(),
-                run.started_at,
-                now(),
-            ],
-        )?;
-        let run_id = tx.last_insert_rowid();
-        {
-            let mut insert = tx.prepare(
-                "INSERT INTO episodes (run_id, episode, seed, success, steps, metrics, actions) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-            )?;
-            for ((m, actions), seed) in run.results.iter().zip(&run.suite.seeds) {
-                let blob: Option<Vec<u8>> =
-                    (!actions.is_empty()).then(|| actions.iter().flat_map(|a| a.to_le_bytes()).collect());
-                insert.execute(params![
-                    run_id,
-                    m.episode as i64,
-                    *seed as i64,
-                    m.success,
-                    m.steps as i64,
-                    json(m),
-                    blob
-                ])?;
-            }
-        }
+        let run_id = write_run(&tx, run, None)?;
         tx.commit()?;
         Ok(run_id)
     }
 
-    /// Complete runs, best first per env id (success rate, then fewer steps).
-    pub fn leaderboard(&self, env_id: Option<&str>) -> Result<Vec<RunRow>> {
-        let mut q = self.conn.prepare(&format!(
-            "SELECT {RUN_COLUMNS} FROM runs WHERE ?1 IS NULL OR env_id = ?1 \
-             ORDER BY env_id, success_rate DESC, iqm_steps IS NULL, iqm_steps, id"
+    /// One page of complete runs, best first per env id (success rate, then fewer steps; the run
+    /// id breaks ties, so the order is total and pages do not overlap).
+    pub fn leaderboard(&self, env_id: Option<&str>, limit: u32, offset: u64) -> Result<RunPage> {
+        let mut q = self.conn.prepare_cached(&format!(
+            "SELECT {RUN_COLUMNS} FROM runs r WHERE ?1 IS NULL OR r.env_id = ?1 \
+             ORDER BY r.env_id, r.success_rate DESC, r.iqm_steps IS NULL, r.iqm_steps, r.id LIMIT ?2 OFFSET ?3"
         ))?;
-        q.query_map(params![env_id], run_row)?.collect()
+        let runs = q
+            .query_map(params![env_id, limit, offset as i64], run_row)?
+            .collect::<Result<_>>()?;
+        let total: i64 = self.conn.query_row(
+            "SELECT COUNT(*) FROM runs WHERE ?1 IS NULL OR env_id = ?1",
+            params![env_id],
+            |r| r.get(0),
+        )?;
+        Ok(RunPage {
+            runs,
+            total: total as u64,
+        })
     }
 
     /// One run with its controller config and episodes.
@@ -199,22 +242,21 @@ impl Db {
         let row = self
             .conn
             .query_row(
-                &format!("SELECT {RUN_COLUMNS}, controller_config FROM runs WHERE id = ?1"),
+                &format!("SELECT {RUN_COLUMNS}, r.controller_config FROM runs r WHERE r.id = ?1"),
                 params![run_id],
-                |r| Ok((run_row(r)?, r.get::<_, String>(11)?)),
+                |r| Ok((run_row(r)?, r.get::<_, String>(12)?)),
             )
             .optional()?;
         let Some((row, config)) = row else { return Ok(None) };
-        let public = row.suite == SuiteKind::Public;
         let mut q = self
             .conn
             .prepare("SELECT seed, metrics FROM episodes WHERE run_id = ?1 ORDER BY episode")?;
         let episodes = q
             .query_map(params![run_id], |r| {
-                let seed: i64 = r.get(0)?;
+                let seed: Option<i64> = r.get(0)?;
                 let metrics: String = r.get(1)?;
                 Ok(EpisodeRow {
-                    seed: public.then_some(seed as u64),
+                    seed: seed.map(|s| s as u64),
                     metrics: serde_json::from_str(&metrics).map_err(|e| {
                         rusqlite::Error::FromSqlConversionFailure(1, rusqlite::types::Type::Text, e.into())
                     })?,
@@ -240,7 +282,7 @@ impl Db {
                         spec_hash: r.get(1)?,
                         suite: suite_kind(&suite),
                         controller_config: serde_json::from_str(&config).unwrap_or_default(),
-                        seed: r.get::<_, i64>(4)? as u64,
+                        seed: r.get::<_, Option<i64>>(4)?.map(|s| s as u64),
                         actions: blob.map(|b| {
                             b.chunks_exact(8)
                                 .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))

@@ -44,23 +44,50 @@ impl Db {
         .collect()
     }
 
-    /// Revokes the token with this name or id; false when there is none (or it was revoked).
+    /// Revokes the token with this name or id and, in the same transaction, ends its running
+    /// evaluations as `revoked` (a server holding them refuses their next request and never
+    /// stores them); false when there is none (or it was revoked).
     pub fn revoke_token(&self, name_or_id: &str) -> Result<bool> {
-        let n = self.conn.execute(
-            "UPDATE tokens SET revoked_at = ?2 WHERE (name = ?1 OR CAST(id AS TEXT) = ?1) AND revoked_at IS NULL",
-            params![name_or_id, now()],
-        )?;
-        Ok(n > 0)
-    }
-
-    /// The id of this token, if it exists and is not revoked.
-    pub fn verify_token(&self, token: &str) -> Result<Option<i64>> {
-        self.conn
+        let tx = self.conn.unchecked_transaction()?;
+        let at = now();
+        let id: Option<i64> = tx
             .query_row(
-                "SELECT id FROM tokens WHERE digest = ?1 AND revoked_at IS NULL",
-                params![digest(token)],
+                "UPDATE tokens SET revoked_at = ?2 WHERE (name = ?1 OR CAST(id AS TEXT) = ?1) AND revoked_at IS NULL \
+                 RETURNING id",
+                params![name_or_id, at],
                 |r| r.get(0),
             )
-            .optional()
+            .optional()?;
+        if let Some(id) = id {
+            tx.execute(
+                "UPDATE evaluations SET status = 'revoked', ended_at = ?2 WHERE token_id = ?1 AND status = 'running'",
+                params![id, at],
+            )?;
+        }
+        tx.commit()?;
+        Ok(id.is_some())
     }
+
+    /// What this token is: checked on every evaluation request, so that a revocation from the CLI
+    /// (another process) takes effect at once. One indexed lookup (`digest` is unique).
+    pub fn check_token(&self, token: &str) -> Result<TokenCheck> {
+        let row: Option<(i64, Option<f64>)> = self
+            .conn
+            .prepare_cached("SELECT id, revoked_at FROM tokens WHERE digest = ?1")?
+            .query_row(params![digest(token)], |r| Ok((r.get(0)?, r.get(1)?)))
+            .optional()?;
+        Ok(match row {
+            None => TokenCheck::Unknown,
+            Some((id, None)) => TokenCheck::Valid(id),
+            Some((id, Some(_))) => TokenCheck::Revoked(id),
+        })
+    }
+}
+
+/// A token as the database knows it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TokenCheck {
+    Unknown,
+    Valid(i64),
+    Revoked(i64),
 }

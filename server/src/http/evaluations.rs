@@ -1,15 +1,17 @@
 //! Scored evaluation sessions: a bearer token opens one, the server picks every episode's seed
-//! (the hidden suite's stay secret) and keeps the score; the client only resets and sends
-//! actions, episode after episode. When the last episode ends the run is stored whole.
-//! Results cannot be posted: there is no route that takes them.
+//! (a hidden suite is drawn afresh for each evaluation and its seeds stay secret) and keeps the
+//! score; the client only resets and sends actions, episode after episode. When the last episode
+//! ends the run is stored whole. Results cannot be posted: there is no route that takes them.
+//! Every route needs the token that started the evaluation, and every start is recorded in the
+//! database (rate limit, attempts, how it ended).
 
 use super::AppState;
 use super::blocking::blocking;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Kind, ScoredEvaluation, Session, SessionEnv, format_id, lock_kind, parse_id};
+use super::store::{Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
-use crate::db::{NewRun, RunController};
+use crate::db::{EvaluationEnd, NewEvaluation, NewRun, RunController, TokenCheck};
 use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
@@ -102,8 +104,17 @@ pub struct EvaluationStatus {
     pub run_id: Option<i64>,
 }
 
-/// The token's id, from `Authorization: Bearer <token>`; 401 without a valid one.
-fn authorize(s: &AppState, headers: &HeaderMap) -> Result<i64, ApiError> {
+/// The one check of every evaluation route: the caller's token id, from `Authorization: Bearer
+/// <token>` (the scheme in any case, RFC 7235), looked up in the database on every request so
+/// that a revocation from the CLI (another process) takes effect at once. 401 without a valid
+/// token. `of`: the evaluation the request is for: with another token it is 404
+/// `unknown_session` (its existence is not confirmed); once its own token is revoked it ends,
+/// recorded `revoked` and never stored, and answers 410 `token_revoked`.
+fn authorize(
+    s: &AppState,
+    headers: &HeaderMap,
+    of: Option<(SessionId, &ScoredEvaluation)>,
+) -> Result<i64, ApiError> {
     let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
     let value = headers
         .get(header::AUTHORIZATION)
@@ -112,12 +123,47 @@ fn authorize(s: &AppState, headers: &HeaderMap) -> Result<i64, ApiError> {
             unauthorized("a scored evaluation needs Authorization: Bearer <token> (servoarena token create)")
         })?;
     let token = value
-        .strip_prefix("Bearer ")
+        .split_once(' ')
+        .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
+        .map(|(_, token)| token.trim())
+        .filter(|t| !t.is_empty())
         .ok_or_else(|| unauthorized("the Authorization header must be Bearer <token>"))?;
-    s.db()
-        .verify_token(token.trim())
-        .map_err(ApiError::store_unavailable)?
-        .ok_or_else(|| unauthorized("unknown or revoked token"))
+    let check = s.db().check_token(token).map_err(ApiError::store_unavailable)?;
+    let (id, revoked) = match check {
+        TokenCheck::Unknown => return Err(unauthorized("unknown or revoked token")),
+        TokenCheck::Valid(id) => (id, false),
+        TokenCheck::Revoked(id) => (id, true),
+    };
+    let Some((session_id, scored)) = of else {
+        return if revoked { Err(unauthorized("unknown or revoked token")) } else { Ok(id) };
+    };
+    if scored.controller.token_id() != Some(id) {
+        return Err(ApiError::not_found(
+            "unknown_session",
+            format!("no session {}", format_id(session_id)),
+        ));
+    }
+    if revoked {
+        end_revoked(s, session_id, scored);
+        return Err(revoked_error());
+    }
+    Ok(id)
+}
+
+fn revoked_error() -> ApiError {
+    ApiError::new(
+        StatusCode::GONE,
+        "token_revoked",
+        "the evaluation ended: its token was revoked",
+    )
+}
+
+/// Ends an evaluation whose token was revoked (the CLI may have recorded it already).
+fn end_revoked(s: &AppState, id: SessionId, scored: &ScoredEvaluation) {
+    s.sessions.revoke(id);
+    if let Err(e) = s.db().end_evaluation(scored.row, EvaluationEnd::Revoked) {
+        ApiError::store_unavailable(e);
+    }
 }
 
 fn evaluation_error(e: EvaluationError) -> ApiError {
@@ -142,7 +188,7 @@ pub async fn create_evaluation(
 ) -> Result<(StatusCode, Json<EvaluationCreated>), ApiError> {
     let token_id = {
         let s = s.clone();
-        blocking(move || authorize(&s, &headers)).await?
+        blocking(move || authorize(&s, &headers, None)).await?
     };
     if req.episodes == 0 || req.episodes > SUITE_EPISODES {
         return Err(
@@ -159,11 +205,41 @@ pub async fn create_evaluation(
         );
     }
     let spec = spec_with(&req.env_id, None)?;
-    let secret = s.secret;
     let (env_id, kind, episodes) = (req.env_id.clone(), req.suite, req.episodes);
-    let evaluation =
-        blocking(move || Evaluation::new(spec, Suite::of(&env_id, kind, &secret, episodes)).map_err(ApiError::from))
-            .await?;
+    let (evaluation, row, name, s) = blocking(move || {
+        let suite = Suite::of(&env_id, kind, &s.secret, episodes);
+        let nonce = suite.nonce;
+        let evaluation = Evaluation::new(spec, suite).map_err(ApiError::from)?;
+        let started = s
+            .db()
+            .start_evaluation(
+                &NewEvaluation {
+                    token_id,
+                    env_id: &env_id,
+                    spec_hash: evaluation.env().spec_hash(),
+                    suite: kind,
+                    controller_name: &name,
+                    episodes,
+                    nonce,
+                },
+                s.evaluations_per_hour,
+            )
+            .map_err(ApiError::store_unavailable)?;
+        let row = started.map_err(|limited| {
+            let mut e = ApiError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "too_many_evaluations",
+                format!(
+                    "this token started {} evaluations in the last hour, its limit; retry in {} s",
+                    limited.limit, limited.retry_after_s
+                ),
+            );
+            e.retry_after = Some(limited.retry_after_s);
+            e
+        })?;
+        Ok((evaluation, row, name, s))
+    })
+    .await?;
     let env = evaluation.env();
     let created = EvaluationCreated {
         evaluation_id: String::new(),
@@ -175,8 +251,9 @@ pub async fn create_evaluation(
         action_space: Space::action(env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
-    let id = s.sessions.insert(Session {
+    let inserted = s.sessions.insert(Session {
         env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
+            row,
             evaluation,
             controller: RunController::Client { name, token_id },
             started_at: crate::db::now(),
@@ -184,7 +261,15 @@ pub async fn create_evaluation(
         })),
         env_id: req.env_id,
         steps: 0,
-    })?;
+    });
+    // A start the store has no room for did not happen.
+    let id = match inserted {
+        Ok(id) => id,
+        Err(e) => {
+            blocking(move || s.db().forget_evaluation(row).map_err(ApiError::store_unavailable)).await?;
+            return Err(e);
+        }
+    };
     Ok((
         StatusCode::CREATED,
         Json(EvaluationCreated {
@@ -196,9 +281,12 @@ pub async fn create_evaluation(
 
 /// Where an evaluation stands.
 #[utoipa::path(get, path = "/v1/evaluations/{evaluation_id}", params(("evaluation_id" = String, Path)),
-    responses((status = 200, body = EvaluationStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
+    responses((status = 200, body = EvaluationStatus), (status = 401, body = ApiError), (status = 404, body = ApiError),
+        (status = 410, body = ApiError), (status = 503, body = ApiError)),
+    security(("bearer" = [])))]
 pub async fn evaluation(
     State(s): Shared,
+    headers: HeaderMap,
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationStatus>, ApiError> {
     let id = parse_id(&evaluation_id)?;
@@ -206,8 +294,9 @@ pub async fn evaluation(
     blocking(move || {
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let e = g.evaluation();
+        authorize(&s, &headers, Some((id, e)))?;
         if e.evaluation.is_complete() && e.run_id.is_none() {
-            e.run_id = Some(store(&s, e)?);
+            e.run_id = Some(store(&s, id, e)?);
         }
         let metrics: Vec<EpisodeMetrics> = e.evaluation.results().iter().map(|(m, _)| m.clone()).collect();
         Ok(Json(EvaluationStatus {
@@ -232,29 +321,54 @@ pub async fn evaluation(
     .await
 }
 
-/// Abandons an evaluation: nothing is stored. Deleting it again is not an error.
+/// Abandons an evaluation: no run is stored, and its record says `abandoned`. Deleting it again
+/// is not an error.
 #[utoipa::path(delete, path = "/v1/evaluations/{evaluation_id}", params(("evaluation_id" = String, Path)),
-    responses((status = 204), (status = 404, body = ApiError)))]
+    responses((status = 204), (status = 401, body = ApiError), (status = 404, body = ApiError),
+        (status = 410, body = ApiError), (status = 503, body = ApiError)),
+    security(("bearer" = [])))]
 pub async fn delete_evaluation(
     State(s): Shared,
+    headers: HeaderMap,
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<StatusCode, ApiError> {
-    s.sessions.remove(parse_id(&evaluation_id)?, Kind::Evaluation)?;
-    Ok(StatusCode::NO_CONTENT)
+    let id = parse_id(&evaluation_id)?;
+    let session = match s.sessions.get(id) {
+        Ok(session) => session,
+        Err(e) if e.status == StatusCode::GONE && e.code != "token_revoked" => return Ok(StatusCode::NO_CONTENT),
+        Err(e) => return Err(e),
+    };
+    blocking(move || {
+        let mut g = lock_kind(&session, Kind::Evaluation)?;
+        let e = g.evaluation();
+        authorize(&s, &headers, Some((id, e)))?;
+        s.sessions.remove(id, Kind::Evaluation)?;
+        // A complete evaluation's record already says so; only a running one is abandoned.
+        s.db()
+            .end_evaluation(e.row, EvaluationEnd::Abandoned)
+            .map_err(ApiError::store_unavailable)?;
+        Ok(StatusCode::NO_CONTENT)
+    })
+    .await
 }
 
 /// Starts the suite's next episode on the seed the server holds.
 #[utoipa::path(post, path = "/v1/evaluations/{evaluation_id}/reset", params(("evaluation_id" = String, Path)),
-    responses((status = 200, body = EvaluationReset), (status = 404, body = ApiError), (status = 409, body = ApiError),
-        (status = 410, body = ApiError)))]
+    responses((status = 200, body = EvaluationReset), (status = 401, body = ApiError), (status = 404, body = ApiError),
+        (status = 409, body = ApiError), (status = 410, body = ApiError), (status = 503, body = ApiError)),
+    security(("bearer" = [])))]
 pub async fn reset_evaluation(
     State(s): Shared,
+    headers: HeaderMap,
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationReset>, ApiError> {
-    let session = s.sessions.get(parse_id(&evaluation_id)?)?;
+    let id = parse_id(&evaluation_id)?;
+    let session = s.sessions.get(id)?;
     blocking(move || {
         let mut g = lock_kind(&session, Kind::Evaluation)?;
-        let e = &mut g.evaluation().evaluation;
+        let scored = g.evaluation();
+        authorize(&s, &headers, Some((id, scored)))?;
+        let e = &mut scored.evaluation;
         let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
         let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
         Ok(Json(EvaluationReset {
@@ -270,17 +384,22 @@ pub async fn reset_evaluation(
 /// Steps the running episode. The step that ends the last episode stores the run.
 #[utoipa::path(post, path = "/v1/evaluations/{evaluation_id}/step", params(("evaluation_id" = String, Path)),
     request_body = EvaluationStepRequest,
-    responses((status = 200, body = EvaluationStep), (status = 404, body = ApiError), (status = 409, body = ApiError),
-        (status = 410, body = ApiError), (status = 422, body = ApiError), (status = 503, body = ApiError)))]
+    responses((status = 200, body = EvaluationStep), (status = 401, body = ApiError), (status = 404, body = ApiError),
+        (status = 409, body = ApiError), (status = 410, body = ApiError), (status = 422, body = ApiError),
+        (status = 503, body = ApiError)),
+    security(("bearer" = [])))]
 pub async fn step_evaluation(
     State(s): Shared,
+    headers: HeaderMap,
     PathParam(evaluation_id): PathParam<String>,
     JsonBody(req): JsonBody<EvaluationStepRequest>,
 ) -> Result<Json<EvaluationStep>, ApiError> {
-    let session = s.sessions.get(parse_id(&evaluation_id)?)?;
+    let id = parse_id(&evaluation_id)?;
+    let session = s.sessions.get(id)?;
     blocking(move || {
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let scored = g.evaluation();
+        authorize(&s, &headers, Some((id, scored)))?;
         let e = &mut scored.evaluation;
         let n = e.env().action_bounds().len();
         let action = super::wire::action(&req.action, n, "action")?;
@@ -292,7 +411,17 @@ pub async fn step_evaluation(
         let metrics = ended.then(|| e.results().last().map(|(m, _)| m.clone())).flatten();
         if e.is_complete() && scored.run_id.is_none() {
             // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
-            scored.run_id = store(&s, scored).ok();
+            // An evaluation whose token was revoked meanwhile is not stored.
+            match store(&s, id, scored) {
+                Ok(run_id) => scored.run_id = Some(run_id),
+                Err(e) if e.status == StatusCode::GONE => return Err(e),
+                Err(_) => {}
+            }
+        } else if ended {
+            let done = scored.evaluation.results().len();
+            if let Err(e) = s.db().evaluation_progress(scored.row, done) {
+                ApiError::store_unavailable(e);
+            }
         }
         let answer = EvaluationStep {
             step: StepResponse::of(step),
@@ -306,16 +435,46 @@ pub async fn step_evaluation(
     .await
 }
 
-/// Writes the complete run (one transaction).
-fn store(s: &AppState, scored: &ScoredEvaluation) -> Result<i64, ApiError> {
+/// Writes the complete run and marks its evaluation complete (one transaction). An evaluation
+/// that has ended meanwhile (its token revoked from the CLI) is not stored: 410.
+fn store(s: &AppState, id: SessionId, scored: &ScoredEvaluation) -> Result<i64, ApiError> {
     let e = &scored.evaluation;
-    s.db()
-        .insert_run(&NewRun {
-            spec_hash: e.env().spec_hash(),
-            controller: &scored.controller,
-            suite: e.suite(),
-            results: e.results(),
-            started_at: scored.started_at,
-        })
-        .map_err(ApiError::store_unavailable)
+    let stored = s
+        .db()
+        .complete_evaluation(
+            scored.row,
+            &NewRun {
+                spec_hash: e.env().spec_hash(),
+                controller: &scored.controller,
+                suite: e.suite(),
+                results: e.results(),
+                started_at: scored.started_at,
+            },
+        )
+        .map_err(ApiError::store_unavailable)?;
+    stored.map_err(|status| {
+        if status == "revoked" {
+            s.sessions.revoke(id);
+            revoked_error()
+        } else {
+            ApiError::new(
+                StatusCode::GONE,
+                "session_expired",
+                format!("the evaluation ended ({status}) before its last step"),
+            )
+        }
+    })
+}
+
+/// Records the evaluations that expired (idle TTL or maximum age) as `expired`: the reaper calls
+/// this on a blocking thread.
+pub fn record_expired(s: &AppState) {
+    for session in s.sessions.take_expired_evaluations() {
+        let mut g = session.lock().unwrap_or_else(|p| p.into_inner());
+        let row = g.evaluation().row;
+        drop(g);
+        if let Err(e) = s.db().end_evaluation(row, EvaluationEnd::Expired) {
+            ApiError::store_unavailable(e);
+        }
+    }
 }

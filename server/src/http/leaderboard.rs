@@ -17,16 +17,33 @@ use utoipa::{IntoParams, ToSchema};
 
 type Shared = State<Arc<AppState>>;
 
+/// Runs per page unless `limit` says otherwise, and the most a page holds.
+const PAGE: u32 = 50;
+const MAX_PAGE: u32 = 500;
+
 #[derive(Clone, Debug, Deserialize, IntoParams)]
 pub struct LeaderboardQuery {
     /// Only this env id.
     pub env_id: Option<String>,
+    /// Runs on this page (1 to 500, default 50).
+    #[param(minimum = 1, maximum = 500, default = 50)]
+    pub limit: Option<u32>,
+    /// Runs skipped before this page, in the board's order (default 0).
+    #[param(minimum = 0, default = 0)]
+    pub offset: Option<u32>,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct Leaderboard {
-    /// Complete runs, best first per env id: success rate, then the IQM of steps.
+    /// One page of complete runs, best first per env id: success rate, then the IQM of steps,
+    /// then the run id (a total order, so pages neither overlap nor skip).
     pub runs: Vec<RunRow>,
+    /// Runs over all pages (with the `env_id` filter).
+    pub total: u64,
+    pub limit: u32,
+    pub offset: u32,
+    /// The next page's path and query, or null on the last page.
+    pub next: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
@@ -48,7 +65,7 @@ pub struct EpisodeReplay {
 
 /// Complete runs (no partial run is ever listed).
 #[utoipa::path(get, path = "/v1/leaderboard", params(LeaderboardQuery),
-    responses((status = 200, body = Leaderboard), (status = 404, body = ApiError)))]
+    responses((status = 200, body = Leaderboard), (status = 404, body = ApiError), (status = 422, body = ApiError)))]
 pub async fn leaderboard(
     State(s): Shared,
     QueryParams(q): QueryParams<LeaderboardQuery>,
@@ -61,12 +78,32 @@ pub async fn leaderboard(
                 .field("env_id"),
         );
     }
+    let limit = q.limit.unwrap_or(PAGE);
+    if !(1..=MAX_PAGE).contains(&limit) {
+        return Err(
+            ApiError::unprocessable("invalid_query", format!("limit must be 1 to {MAX_PAGE}"))
+                .field("limit")
+                .expected(format!("1..={MAX_PAGE}"), limit.to_string()),
+        );
+    }
+    let offset = q.offset.unwrap_or(0);
     blocking(move || {
-        let runs = s
+        let page = s
             .db()
-            .leaderboard(q.env_id.as_deref())
+            .leaderboard(q.env_id.as_deref(), limit, u64::from(offset))
             .map_err(ApiError::store_unavailable)?;
-        Ok(Json(Leaderboard { runs }))
+        let end = u64::from(offset) + page.runs.len() as u64;
+        let next = (end < page.total && !page.runs.is_empty()).then(|| {
+            let filter = q.env_id.as_ref().map_or(String::new(), |id| format!("env_id={id}&"));
+            format!("/v1/leaderboard?{filter}limit={limit}&offset={end}")
+        });
+        Ok(Json(Leaderboard {
+            runs: page.runs,
+            total: page.total,
+            limit,
+            offset,
+            next,
+        }))
     })
     .await
 }
@@ -106,21 +143,24 @@ pub async fn run(State(s): Shared, PathParam(run): PathParam<String>) -> Result<
     .await
 }
 
-/// Replays one episode of a run on the public suite. Hidden-suite episodes are not replayed: their
-/// trajectories would give their initial poses away.
+/// Replays one episode of a run on the public suite. Hidden-suite episodes are not replayed, to
+/// anyone: their trajectories would give their initial poses away, and their seeds are not stored.
 fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, ApiError> {
     let input = s
         .db()
         .replay_input(run_id, episode)
         .map_err(ApiError::store_unavailable)?
         .ok_or_else(|| ApiError::not_found("unknown_episode", format!("no episode {episode} in run {run_id}")))?;
-    if input.suite == SuiteKind::Hidden {
-        return Err(ApiError::new(
-            StatusCode::FORBIDDEN,
-            "hidden_suite",
-            "episodes of the hidden suite are not replayed",
-        ));
-    }
+    let seed = match (input.suite, input.seed) {
+        (SuiteKind::Public, Some(seed)) => seed,
+        _ => {
+            return Err(ApiError::new(
+                StatusCode::FORBIDDEN,
+                "hidden_suite",
+                "episodes of the hidden suite are not replayed",
+            ));
+        }
+    };
     let spec = make_spec(&input.env_id).map_err(|_| unknown_run(run_id))?;
     if format!("{:016x}", spec.hash()) != input.spec_hash {
         return Err(ApiError::new(
@@ -141,11 +181,11 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
             })?
             .controller(),
     };
-    let steps = replay(&spec, input.seed, controller.as_mut()).map_err(ApiError::from)?;
+    let steps = replay(&spec, seed, controller.as_mut()).map_err(ApiError::from)?;
     Ok(EpisodeReplay {
         run_id,
         episode,
-        seed: input.seed,
+        seed,
         steps,
     })
 }

@@ -37,6 +37,8 @@ pub struct AppState {
     db: Mutex<Db>,
     /// What the hidden suites are drawn from (read from the database once).
     secret: [u8; 32],
+    /// Scored evaluations one token may start in an hour (`--evaluations-per-hour`).
+    evaluations_per_hour: u32,
 }
 
 impl AppState {
@@ -60,6 +62,9 @@ pub struct ServeConfig {
     pub db: std::path::PathBuf,
     /// What one client may hold: time to send a request, connections at once.
     pub connections: ConnectionLimits,
+    /// Scored evaluations one token may start in any hour, counted from the database (so across
+    /// restarts, and abandoned ones too).
+    pub evaluations_per_hour: u32,
 }
 
 /// Serves on a background thread (its own runtime) and returns the bound address: for

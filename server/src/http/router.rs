@@ -6,12 +6,13 @@ use super::store::{Limits, Store};
 use super::wire::EnvDescription;
 use super::{AppState, ServeConfig, batches, envs, evaluations, leaderboard, service, sessions};
 use crate::db::Db;
-use axum::extract::{DefaultBodyLimit, Request};
+use axum::extract::{DefaultBodyLimit, MatchedPath, Request};
 use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::Next;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
 use servoarena_env::task::{Env, env_ids, make_spec};
+use sha2::{Digest, Sha256};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -49,6 +50,11 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
     }
     let db = Db::open(&config.db).map_err(|e| format!("cannot open the database {}: {e}", config.db.display()))?;
     let secret = db.hidden_secret()?;
+    // Evaluations lived in the previous server's memory: those it left running are over.
+    let interrupted = db.interrupt_running()?;
+    if interrupted > 0 {
+        tracing::info!(interrupted, "evaluations left running by a previous server");
+    }
     let state = Arc::new(AppState {
         sessions: Store::new(Limits {
             idle_ttl: config.idle_ttl,
@@ -58,6 +64,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         envs: described,
         db: Mutex::new(db),
         secret,
+        evaluations_per_hour: config.evaluations_per_hour,
     });
     let (router, mut api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(service::info))
@@ -109,6 +116,8 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         loop {
             tokio::time::sleep(Duration::from_millis(500)).await;
             reaper.sessions.reap();
+            let s = reaper.clone();
+            tokio::task::spawn_blocking(move || evaluations::record_expired(&s)).await.ok();
         }
     });
     Ok((router, api))
@@ -141,10 +150,20 @@ fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
 
 static NEXT_REQUEST: AtomicU64 = AtomicU64::new(1);
 
-/// Gives every request an id (the `x-request-id` response header) and a log span.
+/// Gives every request an id (the `x-request-id` response header) and a log span. The span names
+/// the matched route's template (`/v1/evaluations/{evaluation_id}/step`), never the path itself:
+/// a session or evaluation id is a capability and stays out of the logs; a path no route matched
+/// is logged as a short hash.
 async fn request_id(req: Request, next: Next) -> Response {
     let id = NEXT_REQUEST.fetch_add(1, Ordering::Relaxed);
-    let span = tracing::info_span!("request", id, method = %req.method(), path = %req.uri().path());
+    let route = match req.extensions().get::<MatchedPath>() {
+        Some(m) => m.as_str().to_string(),
+        None => {
+            let digest = Sha256::digest(req.uri().path().as_bytes());
+            format!("unmatched:{:02x}{:02x}{:02x}{:02x}", digest[0], digest[1], digest[2], digest[3])
+        }
+    };
+    let span = tracing::info_span!("request", id, method = %req.method(), route = %route);
     async move {
         let mut res = next.run(req).await;
         tracing::info!(status = res.status().as_u16(), "done");

@@ -58,6 +58,8 @@ pub enum SessionEnv {
 
 /// An evaluation in progress, and what its run will record.
 pub struct ScoredEvaluation {
+    /// Its row in the database's `evaluations` table.
+    pub row: i64,
     pub evaluation: Evaluation,
     /// The client, as the leaderboard will name it.
     pub controller: RunController,
@@ -166,6 +168,8 @@ pub enum Gone {
     Idle,
     MaxAge,
     Deleted,
+    /// An evaluation whose token was revoked.
+    Revoked,
 }
 
 impl Gone {
@@ -174,6 +178,7 @@ impl Gone {
             Gone::Idle => "the session expired: no request within its idle TTL",
             Gone::MaxAge => "the session expired: it reached the maximum session age",
             Gone::Deleted => "the session was deleted",
+            Gone::Revoked => "the evaluation ended: its token was revoked",
         }
     }
 }
@@ -184,6 +189,8 @@ const REMEMBERED: usize = 100_000;
 pub struct Store {
     slots: Mutex<HashMap<SessionId, Slot>>,
     gone: Mutex<(HashMap<SessionId, Gone>, VecDeque<SessionId>)>,
+    /// Evaluations that expired, until the reaper records them (`take_expired_evaluations`).
+    expired_evaluations: Mutex<Vec<Arc<Mutex<Session>>>>,
     pub limits: Limits,
 }
 
@@ -192,12 +199,28 @@ impl Store {
         Self {
             slots: Mutex::new(HashMap::new()),
             gone: Mutex::new((HashMap::new(), VecDeque::new())),
+            expired_evaluations: Mutex::new(Vec::new()),
             limits,
         }
     }
 
     fn lock_slots(&self) -> std::sync::MutexGuard<'_, HashMap<SessionId, Slot>> {
         self.slots.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Keeps an expired evaluation for the reaper, which records how it ended.
+    fn expired_evaluation(&self, slot: Slot) {
+        if slot.kind == Kind::Evaluation {
+            self.expired_evaluations
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(slot.session);
+        }
+    }
+
+    /// The evaluations that expired since the last call.
+    pub fn take_expired_evaluations(&self) -> Vec<Arc<Mutex<Session>>> {
+        std::mem::take(&mut *self.expired_evaluations.lock().unwrap_or_else(|p| p.into_inner()))
     }
 
     fn bury(&self, id: SessionId, why: Gone) {
@@ -292,9 +315,10 @@ impl Store {
                     return Ok(slot.session.clone());
                 }
                 Some(why) => {
-                    slots.remove(&id);
+                    let slot = slots.remove(&id);
                     drop(slots);
                     self.bury(id, why);
+                    slot.into_iter().for_each(|s| self.expired_evaluation(s));
                     return Err(gone_error(why));
                 }
             }
@@ -344,19 +368,30 @@ impl Store {
         }
     }
 
+    /// Ends an evaluation whose token was revoked: it answers 410 `token_revoked` from now on.
+    pub fn revoke(&self, id: SessionId) {
+        if self.lock_slots().remove(&id).is_some() {
+            self.bury(id, Gone::Revoked);
+        }
+    }
+
     /// Drops every expired session.
     pub fn reap(&self) {
         let now = Instant::now();
         let mut dead = Vec::new();
-        self.lock_slots().retain(|id, slot| match self.expired(slot, now) {
-            Some(why) => {
-                dead.push((*id, why));
-                false
+        {
+            let mut slots = self.lock_slots();
+            let expired: Vec<(SessionId, Gone)> = slots
+                .iter()
+                .filter_map(|(id, slot)| self.expired(slot, now).map(|why| (*id, why)))
+                .collect();
+            for (id, why) in expired {
+                dead.extend(slots.remove(&id).map(|slot| (id, why, slot)));
             }
-            None => true,
-        });
-        for (id, why) in dead {
+        }
+        for (id, why, slot) in dead {
             self.bury(id, why);
+            self.expired_evaluation(slot);
         }
     }
 }
@@ -365,6 +400,7 @@ fn gone_error(why: Gone) -> ApiError {
     let code = match why {
         Gone::Idle | Gone::MaxAge => "session_expired",
         Gone::Deleted => "session_deleted",
+        Gone::Revoked => "token_revoked",
     };
     ApiError::new(StatusCode::GONE, code, why.message())
 }
