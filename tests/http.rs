@@ -356,7 +356,8 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
 /// session cap alone would let 1,024 batches of 1,024 arms take ~60 GiB.
 #[test]
 fn batches_count_their_members_against_the_servers_envs() {
-    let server = Server::start(&[]);
+    // One client may hold all of them here (by default it holds a quarter: tests/limits.rs).
+    let server = Server::start(&["--max-envs-per-client", "8192"]);
     let c = Client::new(&server);
     let batch = json!({ "env_id": "Sphere-FreeCamera-v1", "n": 1024 });
     let mut ids = Vec::new();
@@ -376,7 +377,7 @@ fn batches_count_their_members_against_the_servers_envs() {
 
 #[test]
 fn episode_end_ttl_cap_and_delete() {
-    let server = Server::start(&["--session-ttl", "0.6", "--max-sessions", "2"]);
+    let server = Server::start(&["--session-ttl", "0.6", "--max-sessions", "2", "--max-sessions-per-client", "2"]);
     let c = Client::new(&server);
     // 409 after termination, until reset.
     let a = c.session("Sphere-FreeCamera-v1");
@@ -627,8 +628,8 @@ fn raw(server: &Server, sent: &[u8]) -> std::net::TcpStream {
 }
 
 #[test]
-fn connections_that_stall_are_closed_after_the_request_timeout() {
-    let server = Server::start(&["--request-timeout", "0.5"]);
+fn connections_that_stall_are_closed_after_their_timeouts() {
+    let server = Server::start(&["--idle-timeout", "0.5", "--request-timeout", "0.5"]);
     let mut half_head = raw(&server, b"GET /healthz HTTP/1.1\r\nHost: x\r\n");
     let mut idle = raw(&server, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
     let head = "POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 40\r\n\r\n";
@@ -684,7 +685,7 @@ fn serve_flags_refuse_values_that_cannot_work() {
         assert!(err.contains(why), "{flag}: {err}");
     };
     for bad in ["0", "-1", "inf", "NaN", "1e10", "soon"] {
-        for flag in ["--request-timeout", "--session-ttl", "--max-session-age"] {
+        for flag in ["--idle-timeout", "--request-timeout", "--session-ttl", "--max-session-age"] {
             refused(format!("{flag}={bad}"), "expected a number of seconds in (0, 1e9]");
         }
     }

@@ -53,10 +53,22 @@ enum Command {
         /// Seconds a session may live at most.
         #[arg(long, default_value = "86400", value_parser = seconds)]
         max_session_age: Duration,
+        /// Anonymous sessions and batches held at once, by all clients.
         #[arg(long, default_value_t = 1024)]
         max_sessions: usize,
+        /// Anonymous sessions and batches one client address (an IPv6 /64) may hold [default: a
+        /// quarter of --max-sessions].
+        #[arg(long)]
+        max_sessions_per_client: Option<usize>,
+        /// Envs (a batch's members one by one) one client address may hold, of the server's
+        /// 8,192 [default: a quarter of them].
+        #[arg(long)]
+        max_envs_per_client: Option<usize>,
+        /// Scored evaluations held at once: a capacity of their own, apart from --max-sessions.
+        #[arg(long, default_value_t = 256)]
+        max_evaluations: usize,
         /// Largest request body (bytes).
-        #[arg(long, default_value_t = 64 * 1024)]
+        #[arg(long, default_value_t = http::BODY_LIMIT)]
         body_limit: usize,
         /// Largest request body on /v1/batches (bytes).
         #[arg(long, default_value_t = 4 * 1024 * 1024)]
@@ -64,8 +76,11 @@ enum Command {
         /// The leaderboard database (SQLite; created if missing).
         #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
         db: PathBuf,
-        /// Seconds a connection may take to send a request, or sit idle between two, before it
-        /// is closed (clients reconnect on their next call).
+        /// Seconds a connection may sit idle before a request, or take to send its head, before
+        /// it is closed (clients reconnect on their next call).
+        #[arg(long, default_value = "5", value_parser = seconds)]
+        idle_timeout: Duration,
+        /// Seconds a request's body may take to arrive after its head (then 408).
         #[arg(long, default_value = "30", value_parser = seconds)]
         request_timeout: Duration,
         /// Connections served at once; more wait until one closes.
@@ -203,6 +218,7 @@ fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
         .with_writer(std::io::stderr)
         .json()
         .init();
+    http::log_panics();
     tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?
@@ -222,20 +238,32 @@ fn main() -> ExitCode {
             session_ttl,
             max_session_age,
             max_sessions,
+            max_sessions_per_client,
+            max_envs_per_client,
+            max_evaluations,
             body_limit,
             batch_body_limit,
             db,
+            idle_timeout,
             request_timeout,
             max_connections,
         } => serve(http::ServeConfig {
             bind,
-            idle_ttl: session_ttl,
-            max_age: max_session_age,
-            max_sessions,
+            sessions: http::SessionLimits {
+                idle_ttl: session_ttl,
+                max_age: max_session_age,
+                max_sessions,
+                max_sessions_per_client: max_sessions_per_client
+                    .unwrap_or_else(|| http::SessionLimits::default_share(max_sessions)),
+                max_envs_per_client: max_envs_per_client
+                    .unwrap_or_else(|| http::SessionLimits::default_share(http::MAX_ENVS)),
+                max_evaluations,
+            },
             body_limit,
             batch_body_limit,
             db,
             connections: http::ConnectionLimits {
+                idle_timeout,
                 request_timeout,
                 max_connections,
             },

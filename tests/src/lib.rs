@@ -92,6 +92,16 @@ impl Server {
 }
 
 impl Server {
+    /// The server's resident memory (KiB), from /proc (Linux).
+    pub fn rss_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+            .expect("VmRSS in /proc/PID/status")
+    }
+
     /// Sends SIGTERM and waits for the exit status.
     pub fn terminate(mut self) -> std::process::ExitStatus {
         Command::new("kill")
@@ -133,9 +143,12 @@ impl Client {
         }
     }
 
+    /// The status and JSON body of an answer. No request a test sends may make the server fail:
+    /// any 5xx fails the test here (a test that expects one reads the raw answer instead).
     fn read(mut r: ureq::http::Response<ureq::Body>) -> (u16, Value) {
         let status = r.status().as_u16();
         let text = r.body_mut().read_to_string().unwrap();
+        assert!(status < 500, "the server failed with {status}: {text}");
         let body = if text.is_empty() {
             Value::Null
         } else {
@@ -147,6 +160,7 @@ impl Client {
     /// A response header of a GET.
     pub fn header(&self, path: &str, name: &str) -> Option<String> {
         let r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         r.headers().get(name).map(|v| v.to_str().unwrap().to_string())
     }
 
@@ -174,6 +188,7 @@ impl Client {
     /// The status, content type and raw body of a GET.
     pub fn get_bytes(&self, path: &str) -> (u16, String, Vec<u8>) {
         let mut r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         let kind = r
             .headers()
             .get("content-type")

@@ -75,7 +75,7 @@ def test_normalised_actions_are_scaled_to_the_action_space(server_url, token):
 
 def test_no_token_a_bad_token_and_a_failing_policy_store_nothing(server_url, token):
     before = runs(server_url)
-    open_before = Client(server_url).request("GET", "/v1/info")["sessions"]
+    open_before = Client(server_url).request("GET", "/v1/info")["evaluations"]
     for bad in (None, "sa_not_a_token"):
         with pytest.raises(RemoteValueError) as e:
             servoarena.evaluate(lambda o, i: np.zeros(6), "Sphere-FreeCamera-v1", url=server_url, token=bad,
@@ -94,7 +94,7 @@ def test_no_token_a_bad_token_and_a_failing_policy_store_nothing(server_url, tok
                             episodes=2)
     assert runs(server_url) == before
     # The abandoned evaluation was deleted, not left open.
-    assert Client(server_url).request("GET", "/v1/info")["sessions"] == open_before
+    assert Client(server_url).request("GET", "/v1/info")["evaluations"] == open_before
 
 
 def test_the_readme_evaluate_example_runs_as_written(server_url, token):

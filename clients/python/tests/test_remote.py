@@ -133,9 +133,9 @@ def test_close_is_idempotent_and_a_thousand_cycles_leave_no_session(server_url):
 
 
 def test_a_remote_env_goes_on_after_the_server_closes_its_idle_connection(tmp_path):
-    """The server closes a keep-alive connection left idle past --request-timeout; the env's
+    """The server closes a keep-alive connection left idle past --idle-timeout; the env's
     next call opens a new one, and the episode goes on as the in-process one does."""
-    proc, url = serve(str(tmp_path / "db"), "--request-timeout", "0.2")
+    proc, url = serve(str(tmp_path / "db"), "--idle-timeout", "0.2")
     try:
         env_id = "ThreePoints-FreeCamera-v1"
         local, remote = servoarena.make(env_id), servoarena.remote(url, env_id)

@@ -20,6 +20,8 @@ pub struct Interval {
 pub struct Aggregate {
     pub episodes: usize,
     pub successes: usize,
+    /// Null (as each mean below) while no episode has ended: there is nothing to average.
+    #[cfg_attr(feature = "schema", schema(nullable))]
     pub success_rate: f64,
     /// Wilson's 95% score interval of the success rate.
     pub success_rate_ci: Interval,
@@ -28,9 +30,13 @@ pub struct Aggregate {
     /// Its 95% percentile-bootstrap interval (2,000 resamples, a fixed seed).
     pub iqm_steps_ci: Option<Interval>,
     /// Mean camera path length (m), over all episodes.
+    #[cfg_attr(feature = "schema", schema(nullable))]
     pub mean_path_length: f64,
+    #[cfg_attr(feature = "schema", schema(nullable))]
     pub mean_final_feature_error: f64,
+    #[cfg_attr(feature = "schema", schema(nullable))]
     pub mean_final_translation_error: f64,
+    #[cfg_attr(feature = "schema", schema(nullable))]
     pub mean_final_rotation_error: f64,
     pub target_lost: usize,
     pub collisions: usize,

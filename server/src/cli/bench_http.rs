@@ -5,7 +5,7 @@
 //! with 1,000 idle sessions. Printed, never asserted; `scripts/bench-http.sh` writes the figures,
 //! with the machine and the commit, to docs/benchmarks/bench-http.md.
 
-use crate::http::{ConnectionLimits, ServeConfig, serve_on};
+use crate::http::{ConnectionLimits, MAX_ENVS, ServeConfig, SessionLimits, serve_on};
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};
 
@@ -45,13 +45,20 @@ pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
 fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dyn std::error::Error>> {
     let config = ServeConfig {
         bind: "127.0.0.1:0".parse()?,
-        idle_ttl: Duration::from_secs(3600),
-        max_age: Duration::from_secs(86_400),
-        max_sessions: 2000,
+        // One client opens every session here.
+        sessions: SessionLimits {
+            idle_ttl: Duration::from_secs(3600),
+            max_age: Duration::from_secs(86_400),
+            max_sessions: 2000,
+            max_sessions_per_client: 2000,
+            max_envs_per_client: MAX_ENVS,
+            max_evaluations: 16,
+        },
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
         db: db.to_path_buf(),
         connections: ConnectionLimits {
+            idle_timeout: Duration::from_secs(30),
             request_timeout: Duration::from_secs(30),
             max_connections: std::num::NonZeroUsize::new(1024).expect("not zero"),
         },

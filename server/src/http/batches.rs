@@ -5,7 +5,8 @@ use super::AppState;
 use super::blocking::blocking;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Kind, Session, SessionEnv, format_id, lock_kind, parse_id};
+use super::connections::Peer;
+use super::store::{Holder, Kind, Session, SessionEnv, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
 use axum::extract::State;
@@ -23,6 +24,7 @@ pub const MAX_BATCH: usize = servoarena_env::task::MAX_MEMBERS;
 #[serde(deny_unknown_fields)]
 pub struct CreateBatch {
     pub env_id: String,
+    #[schema(minimum = 1, maximum = 1024)]
     pub n: usize,
     #[serde(default = "next_step")]
     pub autoreset_mode: Autoreset,
@@ -53,14 +55,17 @@ pub struct BatchCreated {
 pub struct BatchReset {
     /// One seed per member; or `seed`, which gives member i the seed `seed + i`.
     #[serde(default)]
+    #[schema(max_items = 1024, value_type = Option<Vec<Seed>>)]
     pub seeds: Option<Vec<u64>>,
     #[serde(default)]
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     #[serde(default)]
     #[schema(value_type = Object)]
     pub options: Option<ResetOptions>,
     /// Reset only the members marked true (the others keep their episode and last obs).
     #[serde(default)]
+    #[schema(max_items = 1024)]
     pub mask: Option<Vec<bool>>,
 }
 
@@ -88,6 +93,7 @@ pub struct MemberInfo {
 #[serde(deny_unknown_fields)]
 pub struct BatchStep {
     /// n actions.
+    #[schema(max_items = 1024, value_type = Vec<Action>)]
     pub actions: Vec<Vec<LosslessFloat>>,
 }
 
@@ -102,6 +108,19 @@ pub struct BatchStepResponse {
     pub infos: Vec<MemberInfo>,
 }
 
+/// A seed: any unsigned 64-bit integer.
+#[derive(ToSchema)]
+#[schema(value_type = u64, format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
+#[allow(dead_code)]
+struct Seed(u64);
+
+/// One member's action: as many numbers as the env's action space has (a camera twist: 6; joint
+/// velocities: one per joint, at most 12).
+#[derive(ToSchema)]
+#[schema(min_items = 1, max_items = 12)]
+#[allow(dead_code)]
+struct Action(Vec<LosslessFloat>);
+
 type Shared = State<Arc<AppState>>;
 
 /// Opens a batch of n envs of one id.
@@ -110,6 +129,7 @@ type Shared = State<Arc<AppState>>;
         (status = 429, body = ApiError)))]
 pub async fn create_batch(
     State(s): Shared,
+    peer: Peer,
     JsonBody(req): JsonBody<CreateBatch>,
 ) -> Result<(StatusCode, Json<BatchCreated>), ApiError> {
     if req.n == 0 || req.n > MAX_BATCH {
@@ -133,11 +153,14 @@ pub async fn create_batch(
         action_space: Space::action(first),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
-    let id = s.sessions.insert(Session {
+    let id = s.sessions.insert(
+        Session {
         env: SessionEnv::Batch(batch),
         env_id: req.env_id,
         steps: 0,
-    })?;
+        },
+        Holder::Client(peer.0),
+    )?;
     Ok((
         StatusCode::CREATED,
         Json(BatchCreated {

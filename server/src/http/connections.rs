@@ -11,23 +11,57 @@
 //!   closes.
 
 use axum::Router;
+use axum::extract::FromRequestParts;
+use axum::http::request::Parts;
 use hyper::server::conn::http1;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
+use std::convert::Infallible;
 use std::future::Future;
+use std::net::{IpAddr, Ipv6Addr};
 use std::num::NonZeroUsize;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tower::ServiceExt;
 use tower_http::timeout::RequestBodyDeadline;
+
+/// The client a request came from, as the per-client shares count it: an IPv4 address, or an
+/// IPv6 address's /64 (one host's usual allocation, which it could otherwise cycle through).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Peer(pub IpAddr);
+
+impl Peer {
+    pub fn of(ip: IpAddr) -> Self {
+        match ip.to_canonical() {
+            IpAddr::V6(v6) => Peer(IpAddr::V6(Ipv6Addr::from_bits(v6.to_bits() & !u128::from(u64::MAX)))),
+            v4 => Peer(v4),
+        }
+    }
+}
+
+/// The peer `serve` recorded; a request that came by no connection (a router called in
+/// process) is the unspecified address.
+impl<S: Send + Sync> FromRequestParts<S> for Peer {
+    type Rejection = Infallible;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, Self::Rejection> {
+        Ok(parts
+            .extensions
+            .get::<Peer>()
+            .copied()
+            .unwrap_or(Peer(IpAddr::from([0, 0, 0, 0]))))
+    }
+}
 
 /// How long a connection may take over a request, and how many the server serves at once.
 #[derive(Clone, Copy, Debug)]
 pub struct ConnectionLimits {
-    /// The longest a connection may take to send a request head (or its body), and the longest
-    /// it may sit idle between requests.
+    /// The longest a connection may sit idle before a request, or take to send its head.
+    pub idle_timeout: Duration,
+    /// The longest a request's body may take to arrive after its head.
     pub request_timeout: Duration,
     /// Connections served at once.
     pub max_connections: NonZeroUsize,
@@ -39,17 +73,22 @@ pub async fn serve(listener: TcpListener, router: Router, limits: ConnectionLimi
     let permits = Arc::new(Semaphore::new(limits.max_connections.get()));
     let graceful = GracefulShutdown::new();
     let mut http = http1::Builder::new();
-    http.timer(TokioTimer::new())
-        .header_read_timeout(limits.request_timeout);
+    http.timer(TokioTimer::new()).header_read_timeout(limits.idle_timeout);
     let mut stop = std::pin::pin!(stop);
     loop {
-        let (stream, permit) = tokio::select! {
+        let (stream, peer, permit) = tokio::select! {
             _ = &mut stop => break,
             accepted = accept(&listener, &permits) => accepted,
         };
         // Answers are one small write each: no reason to hold them for Nagle's algorithm.
         stream.set_nodelay(true).ok();
-        let service = TowerToHyperService::new(RequestBodyDeadline::new(router.clone(), limits.request_timeout));
+        let service = RequestBodyDeadline::new(router.clone(), limits.request_timeout).map_request(
+            move |mut req: hyper::Request<hyper::body::Incoming>| {
+                req.extensions_mut().insert(peer);
+                req
+            },
+        );
+        let service = TowerToHyperService::new(service);
         let conn = graceful.watch(http.serve_connection(TokioIo::new(stream), service));
         tokio::spawn(async move {
             if let Err(e) = conn.await {
@@ -65,7 +104,7 @@ pub async fn serve(listener: TcpListener, router: Router, limits: ConnectionLimi
 /// The next connection, once fewer than the limit are open. An error from `accept` (out of
 /// file descriptors, a connection reset in the backlog) is logged and retried after a pause,
 /// as `axum::serve` does, rather than ending the server.
-async fn accept(listener: &TcpListener, permits: &Arc<Semaphore>) -> (TcpStream, OwnedSemaphorePermit) {
+async fn accept(listener: &TcpListener, permits: &Arc<Semaphore>) -> (TcpStream, Peer, OwnedSemaphorePermit) {
     let permit = permits
         .clone()
         .acquire_owned()
@@ -73,7 +112,7 @@ async fn accept(listener: &TcpListener, permits: &Arc<Semaphore>) -> (TcpStream,
         .expect("the semaphore is never closed");
     loop {
         match listener.accept().await {
-            Ok((stream, _)) => return (stream, permit),
+            Ok((stream, addr)) => return (stream, Peer::of(addr.ip()), permit),
             Err(e) => {
                 tracing::warn!(error = %e, "accept failed");
                 tokio::time::sleep(Duration::from_millis(100)).await;

@@ -2,7 +2,6 @@
 //! HTML, never a 500 for bad input.
 
 use axum::Json;
-use axum::body::Bytes;
 use axum::extract::rejection::JsonRejection;
 use axum::extract::{FromRequest, FromRequestParts, Path, Query, Request};
 use axum::http::request::Parts;
@@ -105,35 +104,51 @@ impl From<servoarena_env::task::EnvError> for ApiError {
     }
 }
 
+/// The largest request body by default (`--body-limit`).
+pub const BODY_LIMIT: usize = 64 * 1024;
+
+/// The largest body the routes under it take (a request extension the router sets: the batch
+/// routes' is larger).
+#[derive(Clone, Copy, Debug)]
+pub struct BodyLimit(pub usize);
+
 /// `axum::Json` whose rejections are `ApiError`s: malformed JSON 400, a body that does not fit
-/// the schema 422, a missing or wrong content type 415, a body over the limit 413, a body that
-/// does not arrive in time 408.
+/// the schema 422, a missing or wrong content type 415 (and a charset other than UTF-8), a body
+/// over the limit 413 (at once when its Content-Length says so), a body that does not arrive in
+/// time 408.
 pub struct JsonBody<T>(pub T);
 
 impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        if !json_content_type(req.headers()) {
-            return Err(unsupported_media_type());
+    async fn from_request(req: Request, _: &S) -> Result<Self, Self::Rejection> {
+        json_content_type(req.headers())?;
+        let limit = req.extensions().get::<BodyLimit>().map_or(BODY_LIMIT, |l| l.0);
+        let too_large = || {
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "body_too_large",
+                format!("the request body is over this route's limit of {limit} bytes"),
+            )
+        };
+        let declared = req
+            .headers()
+            .get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok()?.parse::<u64>().ok());
+        if declared.is_some_and(|n| n > limit as u64) {
+            return Err(too_large());
         }
-        let bytes = match Bytes::from_request(req, state).await {
+        let bytes = match axum::body::to_bytes(req.into_body(), limit).await {
             Ok(b) => b,
-            Err(r) if r.status() == StatusCode::PAYLOAD_TOO_LARGE => {
-                return Err(ApiError::new(
-                    StatusCode::PAYLOAD_TOO_LARGE,
-                    "body_too_large",
-                    r.body_text(),
-                ));
-            }
-            Err(r) if timed_out(&r) => {
+            Err(e) if caused_by::<http_body_util::LengthLimitError>(&e) => return Err(too_large()),
+            Err(e) if caused_by::<tower_http::timeout::TimeoutError>(&e) => {
                 return Err(ApiError::new(
                     StatusCode::REQUEST_TIMEOUT,
                     "body_timeout",
                     "the request body did not arrive within the server's request timeout",
                 ));
             }
-            Err(r) => return Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_body", r.body_text())),
+            Err(e) => return Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_body", e.to_string())),
         };
         match Json::<T>::from_bytes(&bytes) {
             Ok(Json(v)) => Ok(Self(v)),
@@ -147,12 +162,12 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
     }
 }
 
-/// Whether reading the body failed because the connection's deadline for it passed
-/// (`connections::serve` puts one on every request body).
-fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
-    let mut cause = Some(rejection);
+/// Whether reading the body failed for a cause of type `E`: the connection's deadline for it
+/// (`connections::serve` puts one on every request body), or the size limit.
+fn caused_by<E: std::error::Error + 'static>(error: &axum::Error) -> bool {
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(error);
     while let Some(e) = cause {
-        if e.is::<tower_http::timeout::TimeoutError>() {
+        if e.is::<E>() {
             return true;
         }
         cause = e.source();
@@ -160,16 +175,34 @@ fn timed_out(rejection: &(dyn std::error::Error + 'static)) -> bool {
     false
 }
 
-/// `application/json` or `application/*+json`, parameters allowed, as axum's `Json` takes it.
-fn json_content_type(headers: &HeaderMap) -> bool {
+/// `application/json` or `application/*+json`, as axum's `Json` takes it, in UTF-8: a charset
+/// parameter, if any, must say so (the body is read as UTF-8 whatever it says).
+fn json_content_type(headers: &HeaderMap) -> Result<(), ApiError> {
     let Some(v) = headers.get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()) else {
-        return false;
+        return Err(unsupported_media_type());
     };
-    let essence = v.split(';').next().unwrap_or("").trim().to_ascii_lowercase();
-    match essence.split_once('/') {
+    let mut parts = v.split(';');
+    let essence = parts.next().unwrap_or("").trim().to_ascii_lowercase();
+    let json = match essence.split_once('/') {
         Some(("application", sub)) => sub == "json" || sub.ends_with("+json"),
         _ => false,
+    };
+    if !json {
+        return Err(unsupported_media_type());
     }
+    for param in parts {
+        let (name, value) = param.split_once('=').unwrap_or((param, ""));
+        let value = value.trim().trim_matches('"');
+        if name.trim().eq_ignore_ascii_case("charset") && !(value.eq_ignore_ascii_case("utf-8") || value.eq_ignore_ascii_case("utf8")) {
+            return Err(ApiError::new(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported_charset",
+                "the body must be UTF-8: send charset=utf-8 or no charset",
+            )
+            .expected("utf-8", value));
+        }
+    }
+    Ok(())
 }
 
 fn unsupported_media_type() -> ApiError {

@@ -7,7 +7,7 @@ use super::AppState;
 use super::blocking::blocking;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Kind, ScoredEvaluation, Session, SessionEnv, format_id, lock_kind, parse_id};
+use super::store::{Holder, Kind, ScoredEvaluation, Session, SessionEnv, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
 use crate::db::{NewRun, RunController};
 use axum::Json;
@@ -29,10 +29,12 @@ pub struct CreateEvaluation {
     /// `public` (default) or `hidden`.
     #[serde(default = "public")]
     pub suite: SuiteKind,
-    /// The name the leaderboard shows.
+    /// The name the leaderboard shows: 1 to 80 characters once trimmed.
+    #[schema(min_length = 1, max_length = 80, pattern = r"\S")]
     pub controller_name: String,
     /// The first N episodes of the suite (default and at most 100).
     #[serde(default = "full")]
+    #[schema(minimum = 1, maximum = 100)]
     pub episodes: usize,
 }
 
@@ -63,6 +65,7 @@ pub struct EvaluationReset {
     /// The episode's index in the suite.
     pub episode: usize,
     /// The episode's seed on the public suite (null on the hidden one).
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
 }
 
@@ -70,6 +73,8 @@ pub struct EvaluationReset {
 #[derive(Clone, Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluationStepRequest {
+    /// The env's action (a camera twist: 6; joint velocities: one per joint, at most 12).
+    #[schema(min_items = 1, max_items = 12)]
     pub action: Vec<LosslessFloat>,
 }
 
@@ -175,7 +180,8 @@ pub async fn create_evaluation(
         action_space: Space::action(env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
-    let id = s.sessions.insert(Session {
+    let id = s.sessions.insert(
+        Session {
         env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
             evaluation,
             controller: RunController::Client { name, token_id },
@@ -184,7 +190,9 @@ pub async fn create_evaluation(
         })),
         env_id: req.env_id,
         steps: 0,
-    })?;
+        },
+        Holder::Evaluation,
+    )?;
     Ok((
         StatusCode::CREATED,
         Json(EvaluationCreated {

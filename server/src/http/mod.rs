@@ -21,6 +21,9 @@ mod wire;
 
 use crate::db::Db;
 pub use connections::ConnectionLimits;
+pub use error::BODY_LIMIT;
+pub use router::log_panics;
+pub use store::{Limits as SessionLimits, MAX_ENVS};
 use router::app;
 use std::net::SocketAddr;
 use std::sync::Mutex;
@@ -49,9 +52,8 @@ impl AppState {
 #[derive(Clone, Debug)]
 pub struct ServeConfig {
     pub bind: SocketAddr,
-    pub idle_ttl: Duration,
-    pub max_age: Duration,
-    pub max_sessions: usize,
+    /// Sessions' lifetimes, and the capacity each kind of client has.
+    pub sessions: SessionLimits,
     /// Request bodies above this many bytes get 413.
     pub body_limit: usize,
     /// The same for /v1/batches (n actions per request).

@@ -2,19 +2,22 @@
 //! from them, the fallbacks and the middleware.
 
 use super::error::ApiError;
-use super::store::{Limits, Store};
+use super::error::BodyLimit;
+use super::store::Store;
 use super::wire::EnvDescription;
 use super::{AppState, ServeConfig, batches, envs, evaluations, leaderboard, service, sessions};
 use crate::db::Db;
-use axum::extract::{DefaultBodyLimit, Request};
+use axum::Extension;
+use axum::extract::Request;
 use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::Next;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
 use servoarena_env::task::{Env, env_ids, make_spec};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
+use tower_http::catch_panic::CatchPanicLayer;
 use tracing::Instrument;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
@@ -50,11 +53,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
     let db = Db::open(&config.db).map_err(|e| format!("cannot open the database {}: {e}", config.db.display()))?;
     let secret = db.hidden_secret()?;
     let state = Arc::new(AppState {
-        sessions: Store::new(Limits {
-            idle_ttl: config.idle_ttl,
-            max_age: config.max_age,
-            max_sessions: config.max_sessions,
-        }),
+        sessions: Store::new(config.sessions),
         envs: described,
         db: Mutex::new(db),
         secret,
@@ -75,7 +74,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
                 .routes(routes!(batches::delete_batch))
                 .routes(routes!(batches::reset_batch))
                 .routes(routes!(batches::step_batch))
-                .layer(DefaultBodyLimit::max(config.batch_body_limit)),
+                .layer(Extension(BodyLimit(config.batch_body_limit))),
         )
         .routes(routes!(evaluations::create_evaluation))
         .routes(routes!(evaluations::evaluation, evaluations::delete_evaluation))
@@ -102,16 +101,112 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
                 "method not allowed on this endpoint",
             )
         })
-        .layer(DefaultBodyLimit::max(config.body_limit))
-        .layer(axum::middleware::from_fn(request_id));
+        .layer(Extension(BodyLimit(config.body_limit)));
     let reaper = state;
     tokio::spawn(async move {
         loop {
             tokio::time::sleep(Duration::from_millis(500)).await;
             reaper.sessions.reap();
+            if reaper.sessions.take_freed() {
+                tokio::task::spawn_blocking(return_freed_memory);
+            }
         }
     });
-    Ok((router, api))
+    Ok((with_layers(router), api))
+}
+
+/// What wraps every route: a request id and log span, `Connection: close` on an answer that
+/// left the request's body unread, and a panic caught as a JSON 500 (logged by `log_panics`).
+fn with_layers(router: axum::Router) -> axum::Router {
+    router
+        .layer(CatchPanicLayer::custom(|_| {
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "the server failed on this request").into_response()
+        }))
+        .layer(axum::middleware::from_fn(close_if_unread))
+        .layer(axum::middleware::from_fn(request_id))
+}
+
+/// Logs a panic as one JSON line (the subscriber's format, with the request's span and so its
+/// id) instead of the default hook's plain text.
+pub fn log_panics() {
+    std::panic::set_hook(Box::new(|info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic without a message".into());
+        let location = info.location().map(|l| format!("{}:{}", l.file(), l.line())).unwrap_or_default();
+        tracing::error!(panic = %message, %location, "panic");
+    }));
+}
+
+/// Gives the heap that dropped sessions freed back to the OS: glibc keeps it otherwise (8,192
+/// deleted arm envs held ~700 MiB resident for good).
+fn return_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        unsafe extern "C" {
+            fn malloc_trim(pad: usize) -> std::ffi::c_int;
+        }
+        // SAFETY: malloc_trim only releases free pages of glibc's own heap.
+        unsafe {
+            malloc_trim(0);
+        }
+    }
+}
+
+/// Whether a request's body was read to its end.
+struct Tracked {
+    inner: axum::body::Body,
+    done: Arc<AtomicBool>,
+}
+
+impl http_body::Body for Tracked {
+    type Data = axum::body::Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        mut self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
+        let polled = std::pin::Pin::new(&mut self.inner).poll_frame(cx);
+        if matches!(polled, std::task::Poll::Ready(None)) || self.inner.is_end_stream() {
+            self.done.store(true, Ordering::Relaxed);
+        }
+        polled
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.inner.is_end_stream()
+    }
+
+    fn size_hint(&self) -> http_body::SizeHint {
+        self.inner.size_hint()
+    }
+}
+
+/// hyper cannot keep a connection whose last request body was left unread (a refusal before
+/// the body, a route that takes none): it closes it. The answer says so, so that the client
+/// does not send its next request into a closing connection.
+async fn close_if_unread(req: Request, next: Next) -> Response {
+    use http_body::Body as _;
+    if req.body().is_end_stream() {
+        return next.run(req).await;
+    }
+    let done = Arc::new(AtomicBool::new(false));
+    let req = req.map(|inner| {
+        axum::body::Body::new(Tracked {
+            inner,
+            done: done.clone(),
+        })
+    });
+    let mut res = next.run(req).await;
+    if !done.load(Ordering::Relaxed) {
+        res.headers_mut()
+            .insert(axum::http::header::CONNECTION, HeaderValue::from_static("close"));
+    }
+    res
 }
 
 /// Adds, to every operation that takes a body, the refusals any body can get: 400 (malformed
@@ -158,4 +253,71 @@ async fn request_id(req: Request, next: Next) -> Response {
 /// A page listing the API, built from the OpenAPI document in the browser (no external assets).
 async fn docs() -> impl IntoResponse {
     Html(include_str!("docs.html"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+    use tower::ServiceExt;
+
+    /// Log lines, as the JSON subscriber writes them.
+    #[derive(Clone, Default)]
+    struct Lines(Arc<Mutex<Vec<u8>>>);
+
+    impl Write for Lines {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_panic_is_a_json_500_and_one_json_log_line_with_the_request_id() {
+        let lines = Lines::default();
+        let writer = lines.clone();
+        let subscriber = tracing_subscriber::fmt()
+            .json()
+            .with_writer(move || writer.clone())
+            .finish();
+        let _default = tracing::subscriber::set_default(subscriber);
+        let previous = std::panic::take_hook();
+        log_panics();
+        // Not a production route: the router wrapped in the production layers.
+        let router = with_layers(axum::Router::new().route(
+            "/boom",
+            get(|| async {
+                if std::hint::black_box(true) {
+                    panic!("deliberately");
+                }
+                "unreachable"
+            }),
+        ));
+        let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
+        let res = runtime
+            .block_on(router.oneshot(Request::get("/boom").body(axum::body::Body::empty()).unwrap()))
+            .unwrap();
+        std::panic::set_hook(previous);
+        assert_eq!(res.status(), StatusCode::INTERNAL_SERVER_ERROR);
+        let id: u64 = res.headers()["x-request-id"].to_str().unwrap().parse().unwrap();
+        let body = runtime
+            .block_on(axum::body::to_bytes(res.into_body(), 1 << 16))
+            .unwrap();
+        let body: serde_json::Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(body["code"], "internal", "{body}");
+        assert!(body["message"].is_string(), "{body}");
+        let logged = String::from_utf8(lines.0.lock().unwrap().clone()).unwrap();
+        let panics: Vec<serde_json::Value> = logged
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not a JSON line ({e}): {l}")))
+            .filter(|l: &serde_json::Value| l["fields"]["message"] == "panic")
+            .collect();
+        assert_eq!(panics.len(), 1, "{logged}");
+        assert_eq!(panics[0]["fields"]["panic"], "deliberately", "{logged}");
+        assert_eq!(panics[0]["level"], "ERROR");
+        assert_eq!(panics[0]["span"]["id"], id, "{logged}");
+    }
 }

@@ -18,6 +18,7 @@ pub async fn info(State(s): State<Arc<AppState>>) -> Result<Json<ServerInfo>, Ap
         Ok((db.run_count(), db.schema_version()))
     })
     .await?;
+    let open = s.sessions.counts();
     Ok(Json(ServerInfo {
         server: "servoarena".into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -32,7 +33,9 @@ pub async fn info(State(s): State<Arc<AppState>>) -> Result<Json<ServerInfo>, Ap
                 spec_hash: e.spec_hash.clone(),
             })
             .collect(),
-        sessions: s.sessions.len(),
+        sessions: open.sessions,
+        batches: open.batches,
+        evaluations: open.evaluations,
         leaderboard_runs: leaderboard_runs.map_err(ApiError::store_unavailable)?,
         schema_version: schema_version.map_err(ApiError::store_unavailable)?,
     }))

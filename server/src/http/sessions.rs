@@ -5,7 +5,8 @@ use super::AppState;
 use super::blocking::blocking;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Kind, Session, format_id, lock_kind, parse_id};
+use super::connections::Peer;
+use super::store::{Holder, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::*;
 use axum::Json;
 use axum::extract::State;
@@ -21,6 +22,7 @@ type Shared = State<Arc<AppState>>;
         (status = 429, body = ApiError)))]
 pub async fn create_session(
     State(s): Shared,
+    peer: Peer,
     JsonBody(req): JsonBody<CreateSession>,
 ) -> Result<(StatusCode, Json<SessionCreated>), ApiError> {
     let spec = spec_with(&req.env_id, req.config)?;
@@ -36,7 +38,7 @@ pub async fn create_session(
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
         dt_s: env.spec().dt(),
     };
-    let id = s.sessions.insert(Session::single(env, env_id))?;
+    let id = s.sessions.insert(Session::single(env, env_id), Holder::Client(peer.0))?;
     Ok((
         StatusCode::CREATED,
         Json(SessionCreated {

@@ -1,7 +1,9 @@
 //! The session store, for sessions, batches and evaluations alike: each one's env is owned by one
 //! `Mutex`, locked only on blocking threads; the map itself is locked only to look a session up.
 //! Idle sessions expire after a TTL (renewed by every request), every session after an absolute
-//! age; the count is capped.
+//! age. Capacity is split so that no kind of client can starve another: anonymous sessions and
+//! batches share one cap (sessions and envs), of which each client address may hold only a
+//! share; scored evaluations have a cap of their own.
 
 use super::error::ApiError;
 use crate::db::RunController;
@@ -9,6 +11,8 @@ use axum::http::StatusCode;
 use servoarena_env::eval::Evaluation;
 use servoarena_env::task::{Env, VectorEnv};
 use std::collections::{HashMap, VecDeque};
+use std::net::IpAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
@@ -33,7 +37,32 @@ pub fn format_id(id: SessionId) -> String {
 pub struct Limits {
     pub idle_ttl: Duration,
     pub max_age: Duration,
+    /// Anonymous sessions and batches held at once, by all clients.
     pub max_sessions: usize,
+    /// Anonymous sessions and batches one client address may hold: so that one client cannot
+    /// take the whole `max_sessions`.
+    pub max_sessions_per_client: usize,
+    /// Envs (a batch's members one by one) one client address may hold, of `MAX_ENVS`.
+    pub max_envs_per_client: usize,
+    /// Scored evaluations held at once: a capacity of their own, which anonymous clients
+    /// cannot fill.
+    pub max_evaluations: usize,
+}
+
+impl Limits {
+    /// A client's default share of a cap: a quarter, at least one.
+    pub fn default_share(cap: usize) -> usize {
+        (cap / 4).max(1)
+    }
+}
+
+/// Who holds a session, for the capacity it counts against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Holder {
+    /// An anonymous session or batch, by the address of the client that opened it.
+    Client(IpAddr),
+    /// A scored evaluation (its token is checked before it is opened).
+    Evaluation,
 }
 
 /// The most envs the sessions may hold together: a batch holds n, each with its own world
@@ -156,6 +185,7 @@ struct Slot {
     kind: Kind,
     /// Its envs (a batch's members).
     envs: usize,
+    holder: Holder,
     created: Instant,
     last_used: Instant,
 }
@@ -183,8 +213,18 @@ const REMEMBERED: usize = 100_000;
 
 pub struct Store {
     slots: Mutex<HashMap<SessionId, Slot>>,
-    gone: Mutex<(HashMap<SessionId, Gone>, VecDeque<SessionId>)>,
+    gone: Mutex<(HashMap<SessionId, (Kind, Gone)>, VecDeque<SessionId>)>,
+    /// Set when a session is dropped: the reaper then gives the freed heap back to the OS.
+    freed: AtomicBool,
     pub limits: Limits,
+}
+
+/// How many of each kind are open.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    pub sessions: usize,
+    pub batches: usize,
+    pub evaluations: usize,
 }
 
 impl Store {
@@ -192,6 +232,7 @@ impl Store {
         Self {
             slots: Mutex::new(HashMap::new()),
             gone: Mutex::new((HashMap::new(), VecDeque::new())),
+            freed: AtomicBool::new(false),
             limits,
         }
     }
@@ -200,9 +241,10 @@ impl Store {
         self.slots.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn bury(&self, id: SessionId, why: Gone) {
+    fn bury(&self, id: SessionId, kind: Kind, why: Gone) {
+        self.freed.store(true, Ordering::Relaxed);
         let mut g = self.gone.lock().unwrap_or_else(|p| p.into_inner());
-        if g.0.insert(id, why).is_none() {
+        if g.0.insert(id, (kind, why)).is_none() {
             g.1.push_back(id);
             if g.1.len() > REMEMBERED
                 && let Some(old) = g.1.pop_front()
@@ -212,39 +254,77 @@ impl Store {
         }
     }
 
-    fn gone(&self, id: SessionId) -> Option<Gone> {
+    fn gone(&self, id: SessionId) -> Option<(Kind, Gone)> {
         self.gone.lock().unwrap_or_else(|p| p.into_inner()).0.get(&id).copied()
     }
 
-    /// Adds a session; 429 with Retry-After when the store is full.
-    pub fn insert(&self, session: Session) -> Result<SessionId, ApiError> {
+    /// Adds a session held by `holder`; 429 with Retry-After when its capacity is full: the
+    /// evaluations' cap for an evaluation; else the server's sessions and envs, and the client's
+    /// share of them.
+    pub fn insert(&self, session: Session, holder: Holder) -> Result<SessionId, ApiError> {
         self.reap();
         let mut slots = self.lock_slots();
         let envs = match &session.env {
             SessionEnv::Batch(b) => b.len(),
             _ => 1,
         };
-        let held: usize = slots.values().map(|s| s.envs).sum();
-        if held + envs > MAX_ENVS {
-            let mut e = ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_envs",
-                format!("the sessions hold {held} of the server's {MAX_ENVS} envs; this one needs {envs}"),
-            );
+        let full = |code: &'static str, message: String| {
+            let mut e = ApiError::new(StatusCode::TOO_MANY_REQUESTS, code, message);
             e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
-            return Err(e);
-        }
-        if slots.len() >= self.limits.max_sessions {
-            let mut e = ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "too_many_sessions",
-                format!(
-                    "the server holds its maximum of {} sessions; delete one or retry later",
-                    self.limits.max_sessions
-                ),
-            );
-            e.retry_after = Some(self.limits.idle_ttl.as_secs().clamp(1, 60));
-            return Err(e);
+            Err(e)
+        };
+        match holder {
+            Holder::Evaluation => {
+                let open = slots.values().filter(|s| s.holder == Holder::Evaluation).count();
+                if open >= self.limits.max_evaluations {
+                    return full(
+                        "too_many_evaluations",
+                        format!(
+                            "the server holds its maximum of {} evaluations; finish or delete one, or retry later",
+                            self.limits.max_evaluations
+                        ),
+                    );
+                }
+            }
+            Holder::Client(_) => {
+                let anonymous = slots.values().filter(|s| s.holder != Holder::Evaluation);
+                let (held, open) = anonymous.fold((0, 0), |(e, n), s| (e + s.envs, n + 1));
+                let mine = slots.values().filter(|s| s.holder == holder);
+                let (my_envs, my_open) = mine.fold((0, 0), |(e, n), s| (e + s.envs, n + 1));
+                if held + envs > MAX_ENVS {
+                    return full(
+                        "too_many_envs",
+                        format!("the sessions hold {held} of the server's {MAX_ENVS} envs; this one needs {envs}"),
+                    );
+                }
+                if open >= self.limits.max_sessions {
+                    return full(
+                        "too_many_sessions",
+                        format!(
+                            "the server holds its maximum of {} sessions; delete one or retry later",
+                            self.limits.max_sessions
+                        ),
+                    );
+                }
+                if my_envs + envs > self.limits.max_envs_per_client {
+                    return full(
+                        "too_many_client_envs",
+                        format!(
+                            "this client address holds {my_envs} of the {} envs one client may hold; this one needs {envs}",
+                            self.limits.max_envs_per_client
+                        ),
+                    );
+                }
+                if my_open >= self.limits.max_sessions_per_client {
+                    return full(
+                        "too_many_client_sessions",
+                        format!(
+                            "this client address holds its maximum of {} sessions and batches; delete one or retry later",
+                            self.limits.max_sessions_per_client
+                        ),
+                    );
+                }
+            }
         }
         let id = loop {
             let id: SessionId = rand::random();
@@ -258,6 +338,7 @@ impl Store {
             Slot {
                 kind: Kind::of(&session.env),
                 envs,
+                holder,
                 session: Arc::new(Mutex::new(session)),
                 created: now,
                 last_used: now,
@@ -277,8 +358,21 @@ impl Store {
     }
 
     /// Open sessions, batches and evaluations.
-    pub fn len(&self) -> usize {
-        self.lock_slots().len()
+    pub fn counts(&self) -> Counts {
+        let mut c = Counts::default();
+        for slot in self.lock_slots().values() {
+            match slot.kind {
+                Kind::Single => c.sessions += 1,
+                Kind::Batch => c.batches += 1,
+                Kind::Evaluation => c.evaluations += 1,
+            }
+        }
+        c
+    }
+
+    /// Whether a session was dropped since the last call.
+    pub fn take_freed(&self) -> bool {
+        self.freed.swap(false, Ordering::Relaxed)
     }
 
     /// The session, its idle TTL renewed; 404 if it never existed, 410 if it is gone.
@@ -292,16 +386,17 @@ impl Store {
                     return Ok(slot.session.clone());
                 }
                 Some(why) => {
+                    let kind = slot.kind;
                     slots.remove(&id);
                     drop(slots);
-                    self.bury(id, why);
-                    return Err(gone_error(why));
+                    self.bury(id, kind, why);
+                    return Err(gone_error(kind, why));
                 }
             }
         }
         drop(slots);
         Err(match self.gone(id) {
-            Some(why) => gone_error(why),
+            Some((kind, why)) => gone_error(kind, why),
             None => ApiError::not_found("unknown_session", format!("no session {}", format_id(id))),
         })
     }
@@ -332,7 +427,7 @@ impl Store {
             }
         };
         if removed {
-            self.bury(id, Gone::Deleted);
+            self.bury(id, kind, Gone::Deleted);
             return Ok(());
         }
         match self.gone(id) {
@@ -350,21 +445,119 @@ impl Store {
         let mut dead = Vec::new();
         self.lock_slots().retain(|id, slot| match self.expired(slot, now) {
             Some(why) => {
-                dead.push((*id, why));
+                dead.push((*id, slot.kind, why));
                 false
             }
             None => true,
         });
-        for (id, why) in dead {
-            self.bury(id, why);
+        for (id, kind, why) in dead {
+            self.bury(id, kind, why);
         }
     }
 }
 
-fn gone_error(why: Gone) -> ApiError {
-    let code = match why {
-        Gone::Idle | Gone::MaxAge => "session_expired",
-        Gone::Deleted => "session_deleted",
+/// 410, with a code that names the kind that is gone (`batch_deleted`, `session_expired`).
+fn gone_error(kind: Kind, why: Gone) -> ApiError {
+    let expired = matches!(why, Gone::Idle | Gone::MaxAge);
+    let code = match (kind, expired) {
+        (Kind::Single, true) => "session_expired",
+        (Kind::Single, false) => "session_deleted",
+        (Kind::Batch, true) => "batch_expired",
+        (Kind::Batch, false) => "batch_deleted",
+        (Kind::Evaluation, true) => "evaluation_expired",
+        (Kind::Evaluation, false) => "evaluation_deleted",
     };
-    ApiError::new(StatusCode::GONE, code, why.message())
+    let message = match kind {
+        Kind::Single => why.message().to_string(),
+        Kind::Batch => why.message().replacen("session", "batch", 1),
+        Kind::Evaluation => why.message().replacen("session", "evaluation", 1),
+    };
+    ApiError::new(StatusCode::GONE, code, message)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use servoarena_env::task::make_spec;
+
+    fn store(max_sessions: usize, per_client: usize, max_evaluations: usize) -> Store {
+        Store::new(Limits {
+            idle_ttl: Duration::from_secs(60),
+            max_age: Duration::from_secs(600),
+            max_sessions,
+            max_sessions_per_client: per_client,
+            max_envs_per_client: MAX_ENVS,
+            max_evaluations,
+        })
+    }
+
+    fn session() -> Session {
+        Session::single(
+            Env::new(make_spec("Sphere-FreeCamera-v1").unwrap()).unwrap(),
+            "Sphere-FreeCamera-v1".into(),
+        )
+    }
+
+    fn client(last: u8) -> Holder {
+        Holder::Client(IpAddr::from([127, 0, 0, last]))
+    }
+
+    fn code(r: Result<SessionId, ApiError>) -> &'static str {
+        let e = r.expect_err("refused");
+        assert_eq!(e.status, StatusCode::TOO_MANY_REQUESTS);
+        assert!(e.retry_after.is_some());
+        e.code
+    }
+
+    #[test]
+    fn one_client_over_its_share_is_refused_while_another_is_served() {
+        let s = store(4, 2, 1);
+        s.insert(session(), client(1)).unwrap();
+        s.insert(session(), client(1)).unwrap();
+        assert_eq!(code(s.insert(session(), client(1))), "too_many_client_sessions");
+        s.insert(session(), client(2)).unwrap();
+        s.insert(session(), client(2)).unwrap();
+        // The server's cap is reached: a third client is refused by it, not by its share.
+        assert_eq!(code(s.insert(session(), client(3))), "too_many_sessions");
+        assert_eq!(s.counts().sessions, 4);
+    }
+
+    #[test]
+    fn a_deleted_session_frees_its_clients_share() {
+        let s = store(4, 1, 1);
+        let a = s.insert(session(), client(1)).unwrap();
+        assert_eq!(code(s.insert(session(), client(1))), "too_many_client_sessions");
+        s.remove(a, Kind::Single).unwrap();
+        assert!(s.take_freed());
+        assert!(!s.take_freed());
+        s.insert(session(), client(1)).unwrap();
+    }
+
+    #[test]
+    fn anonymous_sessions_cannot_fill_the_evaluations_capacity() {
+        let s = store(2, 2, 1);
+        s.insert(session(), client(1)).unwrap();
+        s.insert(session(), client(1)).unwrap();
+        assert_eq!(code(s.insert(session(), client(2))), "too_many_sessions");
+        // An evaluation still gets its place (a session stands in for its env here: the
+        // accounting reads only the holder)...
+        s.insert(session(), Holder::Evaluation).unwrap();
+        // ...and evaluations have a cap of their own, which does not take anonymous places.
+        assert_eq!(code(s.insert(session(), Holder::Evaluation)), "too_many_evaluations");
+        let c = s.counts();
+        assert_eq!((c.sessions, c.evaluations), (3, 0));
+    }
+
+    #[test]
+    fn a_gone_id_names_its_kind() {
+        let s = store(4, 4, 1);
+        let id = s.insert(session(), client(1)).unwrap();
+        s.remove(id, Kind::Single).unwrap();
+        let e = s.get(id).err().unwrap();
+        assert_eq!((e.status, e.code), (StatusCode::GONE, "session_deleted"));
+        assert_eq!(gone_error(Kind::Batch, Gone::Deleted).code, "batch_deleted");
+        assert_eq!(gone_error(Kind::Batch, Gone::Idle).code, "batch_expired");
+        assert_eq!(gone_error(Kind::Evaluation, Gone::MaxAge).code, "evaluation_expired");
+        assert!(gone_error(Kind::Batch, Gone::Deleted).message.contains("batch"));
+    }
 }

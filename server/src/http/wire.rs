@@ -112,8 +112,12 @@ pub struct ServerInfo {
     pub rapier: String,
     pub rapier_features: Vec<String>,
     pub envs: Vec<EnvSummary>,
-    /// Sessions, batches and evaluations open now.
+    /// Sessions open now (single envs).
     pub sessions: usize,
+    /// Batches open now.
+    pub batches: usize,
+    /// Scored evaluations open now.
+    pub evaluations: usize,
     /// Complete runs in the leaderboard database.
     pub leaderboard_runs: usize,
     /// The database's schema version (migrations applied).
@@ -200,6 +204,7 @@ pub struct SessionCreated {
 #[serde(deny_unknown_fields)]
 pub struct ResetRequest {
     #[serde(default)]
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     /// `initial` (c*Tc), `q` (joints), `desired` (c*To), `pixel_noise`.
     #[serde(default)]
@@ -218,6 +223,8 @@ pub struct ResetResponse {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StepRequest {
+    /// The env's action: as many numbers as its action space has (a camera twist: 6; joint velocities: one per joint, at most 12).
+    #[schema(min_items = 1, max_items = 12)]
     pub action: Vec<LosslessFloat>,
 }
 

@@ -1,0 +1,309 @@
+//! What a hostile or careless client meets, end to end against the real binary: capacities that
+//! one kind of client cannot take from another, connections that cannot hold the cap, refusals
+//! that come at once and say how the connection goes on, and an OpenAPI document that states
+//! every limit the server enforces.
+
+use serde_json::{Value, json};
+use servoarena_tests::{Client, Server, servoarena};
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
+/// Status and error code of a response, after checking that the body is a JSON error.
+fn error(r: (u16, Value)) -> (u16, String) {
+    let (status, body) = r;
+    assert!(body["message"].is_string(), "{status}: {body}");
+    (status, body["code"].as_str().unwrap().to_string())
+}
+
+/// A bearer token in a fresh database.
+fn token(db: &std::path::Path) -> String {
+    let out = servoarena()
+        .args(["token", "create", "--name", "limits", "--db"])
+        .arg(db)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    format!("Bearer {}", v["token"].as_str().unwrap())
+}
+
+fn temp_db(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("servoarena-limits-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("servoarena.db");
+    std::fs::remove_file(&db).ok();
+    db
+}
+
+fn evaluation() -> Value {
+    json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "limits", "episodes": 1 })
+}
+
+#[test]
+fn anonymous_sessions_cannot_take_the_scored_evaluations_places() {
+    let db = temp_db("capacity");
+    let auth = token(&db);
+    let server = Server::start(&[
+        "--db",
+        db.to_str().unwrap(),
+        "--max-sessions",
+        "3",
+        "--max-sessions-per-client",
+        "3",
+        "--max-evaluations",
+        "1",
+    ]);
+    let c = Client::new(&server);
+    for _ in 0..3 {
+        c.session("Sphere-FreeCamera-v1");
+    }
+    let anonymous = json!({ "env_id": "Sphere-FreeCamera-v1" });
+    assert_eq!(error(c.post("/v1/sessions", &anonymous)), (429, "too_many_sessions".into()));
+    let batch = json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 });
+    assert_eq!(error(c.post("/v1/batches", &batch)), (429, "too_many_sessions".into()));
+    // The anonymous capacity is full; a token's evaluation still gets its place...
+    let (status, created) = c.post_auth("/v1/evaluations", Some(&auth), &evaluation());
+    assert_eq!(status, 201, "{created}");
+    // ...from a capacity of its own, which is bounded too.
+    assert_eq!(
+        error(c.post_auth("/v1/evaluations", Some(&auth), &evaluation())),
+        (429, "too_many_evaluations".into())
+    );
+    let info = c.get("/v1/info").1;
+    assert_eq!((&info["sessions"], &info["batches"], &info["evaluations"]), (&json!(3), &json!(0), &json!(1)));
+}
+
+#[test]
+fn one_client_address_gets_a_share_of_the_sessions() {
+    // The default share is a quarter of --max-sessions: 2 of 8.
+    let server = Server::start(&["--max-sessions", "8"]);
+    let c = Client::new(&server);
+    let a = c.session("Sphere-FreeCamera-v1");
+    let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 3 }));
+    assert_eq!(status, 201, "{b}");
+    let r = c.post("/v1/sessions", &json!({ "env_id": "Sphere-FreeCamera-v1" }));
+    assert_eq!(r.0, 429);
+    assert_eq!(r.1["code"], "too_many_client_sessions", "{}", r.1);
+    // Its own deletions give it its places back.
+    assert_eq!(c.delete(&format!("/v1/sessions/{a}")).0, 204);
+    c.session("Sphere-FreeCamera-v1");
+    let info = c.get("/v1/info").1;
+    assert_eq!((&info["sessions"], &info["batches"], &info["evaluations"]), (&json!(1), &json!(1), &json!(0)));
+    // The envs are shared out too: a quarter of the server's 8,192.
+    let server = Server::start(&["--max-sessions-per-client", "8"]);
+    let c = Client::new(&server);
+    for _ in 0..2 {
+        let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 1024 }));
+        assert_eq!(status, 201, "{b}");
+    }
+    assert_eq!(
+        error(c.post("/v1/sessions", &json!({ "env_id": "Sphere-FreeCamera-v1" }))),
+        (429, "too_many_client_envs".into())
+    );
+}
+
+fn raw(server: &Server, sent: &[u8]) -> TcpStream {
+    let mut s = TcpStream::connect(server.base.trim_start_matches("http://")).unwrap();
+    s.write_all(sent).unwrap();
+    s
+}
+
+/// The answer's head and body, read until the server closes (at most `within`).
+fn answer(s: &mut TcpStream, within: Duration) -> String {
+    s.set_read_timeout(Some(within)).unwrap();
+    let mut out = Vec::new();
+    s.read_to_end(&mut out).expect("the server answers and closes");
+    String::from_utf8(out).unwrap()
+}
+
+/// One answer on a keep-alive connection: its head and `Content-Length` bytes of body.
+fn one_answer(s: &mut TcpStream) -> String {
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    let mut got = Vec::new();
+    let mut byte = [0; 1];
+    while !got.ends_with(b"\r\n\r\n") {
+        s.read_exact(&mut byte).unwrap();
+        got.push(byte[0]);
+    }
+    let head = String::from_utf8(got).unwrap().to_ascii_lowercase();
+    let length: usize = head
+        .lines()
+        .find_map(|l| l.strip_prefix("content-length:"))
+        .map_or(0, |v| v.trim().parse().unwrap());
+    let mut body = vec![0; length];
+    s.read_exact(&mut body).unwrap();
+    head + &String::from_utf8(body).unwrap()
+}
+
+#[test]
+fn a_flood_of_idle_connections_holds_the_cap_only_for_the_idle_timeout() {
+    let idle = 1.0;
+    let server = Server::start(&["--max-connections", "64", "--idle-timeout", "1"]);
+    // 80 connections that send nothing: 64 take the cap, 16 wait in the backlog.
+    let flood: Vec<_> = (0..80).map(|_| raw(&server, b"")).collect();
+    let c = Client::new(&server);
+    let start = Instant::now();
+    assert_eq!(c.get("/healthz").0, 200);
+    let waited = start.elapsed().as_secs_f64();
+    // Served once the first 64 time out, well before the 30 s the request timeout would give.
+    assert!(waited < idle + 2.0, "a new client waited {waited:.1} s");
+    drop(flood);
+}
+
+#[test]
+fn a_refusal_that_leaves_the_body_unread_says_the_connection_closes() {
+    let server = Server::start(&[]);
+    let body = r#"{"env_id": "Sphere-FreeCamera-v1"}"#;
+    // Read to its end: the connection stays open for the next request.
+    let echo = r#"{"action": [0, 0, 0, 0, 0, 0]}"#;
+    let mut s = raw(
+        &server,
+        format!(
+            "POST /v1/echo HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{echo}",
+            echo.len()
+        )
+        .as_bytes(),
+    );
+    let first = one_answer(&mut s);
+    assert!(first.starts_with("http/1.1 200"), "{first}");
+    assert!(!first.contains("connection: close"), "{first}");
+    // Refused before the body is read (its type, a route that takes none): `Connection: close`,
+    // and the server does close.
+    for (head, status) in [
+        ("POST /v1/sessions HTTP/1.1\r\nContent-Type: text/plain", "415"),
+        ("POST /v1/nowhere HTTP/1.1\r\nContent-Type: application/json", "404"),
+        ("DELETE /v1/info HTTP/1.1\r\nContent-Type: application/json", "405"),
+    ] {
+        let mut s = raw(
+            &server,
+            format!("{head}\r\nHost: x\r\nContent-Length: {}\r\n\r\n{body}", body.len()).as_bytes(),
+        );
+        let got = answer(&mut s, Duration::from_secs(5)).to_ascii_lowercase();
+        assert!(got.starts_with(&format!("http/1.1 {status}")), "{got}");
+        assert!(got.contains("connection: close"), "{head}: {got}");
+    }
+}
+
+#[test]
+fn a_body_declared_over_the_limit_is_refused_at_once() {
+    let server = Server::start(&[]);
+    let mut s = raw(
+        &server,
+        b"POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 10000000000\r\n\r\n",
+    );
+    let start = Instant::now();
+    let got = answer(&mut s, Duration::from_secs(10));
+    assert!(start.elapsed() < Duration::from_secs(3), "answered after {:?}", start.elapsed());
+    assert!(got.starts_with("HTTP/1.1 413"), "{got}");
+    assert!(got.contains(r#""code":"body_too_large""#), "{got}");
+    // The batch routes' own, larger limit is the one they check.
+    let c = Client::new(&server);
+    let big = vec![b' '; 100 * 1024];
+    let (status, _) = c.post_raw("/v1/batches", Some("application/json"), &big);
+    assert_eq!(status, 400, "under the batch limit: read, and not JSON");
+    assert_eq!(error(c.post_raw("/v1/sessions", Some("application/json"), &big)), (413, "body_too_large".into()));
+}
+
+#[test]
+fn deleted_envs_give_their_memory_back_to_the_os() {
+    let server = Server::start(&["--max-envs-per-client", "8192"]);
+    let c = Client::new(&server);
+    let base = server.rss_kib();
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let (status, b) = c.post("/v1/batches", &json!({ "env_id": "SpecialSphere-ArmDynamic-v1", "n": 1024 }));
+        assert_eq!(status, 201, "{b}");
+        ids.push(b["batch_id"].as_str().unwrap().to_string());
+    }
+    let full = server.rss_kib();
+    for id in &ids {
+        assert_eq!(c.delete(&format!("/v1/batches/{id}")).0, 204);
+    }
+    // The reaper hands freed memory back within its 0.5 s tick.
+    std::thread::sleep(Duration::from_millis(1500));
+    let after = server.rss_kib();
+    let held = full.saturating_sub(base);
+    assert!(held > 50 * 1024, "2,048 arms took only {held} KiB");
+    assert!(
+        after.saturating_sub(base) < held / 4,
+        "resident {base} KiB, {full} KiB with 2,048 arms, {after} KiB after deleting them"
+    );
+}
+
+#[test]
+fn the_openapi_document_states_every_limit_the_server_enforces() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let doc = c.get("/v1/openapi.json").1;
+    let schema = |name: &str| doc["components"]["schemas"][name].clone();
+    let u64_max = json!(u64::MAX);
+    for (name, field) in [("ResetRequest", "seed"), ("BatchReset", "seed"), ("EvaluationReset", "seed")] {
+        let seed = &schema(name)["properties"][field];
+        assert_eq!(seed["format"], "uint64", "{name}.{field}: {seed}");
+        assert_eq!((&seed["minimum"], &seed["maximum"]), (&json!(0), &u64_max), "{name}.{field}");
+    }
+    assert_eq!(schema("Seed")["maximum"], u64_max);
+    let n = &schema("CreateBatch")["properties"]["n"];
+    assert_eq!((&n["minimum"], &n["maximum"]), (&json!(1), &json!(1024)));
+    let e = schema("CreateEvaluation")["properties"].clone();
+    assert_eq!((&e["episodes"]["minimum"], &e["episodes"]["maximum"]), (&json!(1), &json!(100)));
+    let name = &e["controller_name"];
+    assert_eq!((&name["minLength"], &name["maxLength"]), (&json!(1), &json!(80)));
+    for (s, field) in [("StepRequest", "action"), ("EvaluationStepRequest", "action")] {
+        let a = &schema(s)["properties"][field];
+        assert_eq!((&a["minItems"], &a["maxItems"]), (&json!(1), &json!(12)), "{s}");
+    }
+    assert_eq!(schema("BatchStep")["properties"]["actions"]["maxItems"], 1024);
+    let reset = schema("BatchReset")["properties"].clone();
+    assert_eq!((&reset["mask"]["maxItems"], &reset["seeds"]["maxItems"]), (&json!(1024), &json!(1024)));
+    // What can be null says so: an evaluation's status before any episode ended.
+    let status = schema("EvaluationStatus")["properties"].clone();
+    for field in ["running", "run_id"] {
+        assert!(status[field]["type"].as_array().unwrap().contains(&json!("null")), "{field}");
+    }
+    let aggregate = schema("Aggregate")["properties"].clone();
+    for field in ["success_rate", "mean_path_length", "mean_final_feature_error"] {
+        assert!(aggregate[field]["type"].as_array().unwrap().contains(&json!("null")), "{field}: {}", aggregate[field]);
+    }
+    // And the server enforces what the document says, at the bounds.
+    let sid = c.session("Sphere-FreeCamera-v1");
+    let reset = format!("/v1/sessions/{sid}/reset");
+    assert_eq!(c.post(&reset, &json!({ "seed": u64::MAX })).0, 200);
+    let past = br#"{"seed": 18446744073709551616}"#;
+    assert_eq!(error(c.post_raw(&reset, Some("application/json"), past)), (422, "invalid_body".into()));
+    for n in [0, 1025] {
+        let b = json!({ "env_id": "Sphere-FreeCamera-v1", "n": n });
+        assert_eq!(error(c.post("/v1/batches", &b)), (422, "bad_batch".into()), "n = {n}");
+    }
+}
+
+#[test]
+fn bodies_in_another_charset_or_of_another_shape_are_refused_with_a_code() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let body = br#"{"env_id": "Sphere-FreeCamera-v1"}"#;
+    for charset in ["utf-16", "latin1", "\"utf-32\""] {
+        let ct = format!("application/json; charset={charset}");
+        let r = c.post_raw("/v1/sessions", Some(&ct), body);
+        assert_eq!(error(r), (415, "unsupported_charset".into()), "{charset}");
+    }
+    for ct in ["application/json; charset=utf-8", "application/json; charset=\"UTF-8\"", "application/json"] {
+        assert_eq!(c.post_raw("/v1/sessions", Some(ct), body).0, 201, "{ct}");
+    }
+    // A JSON array where the schema says object: 422, like any body that does not fit.
+    let array = br#"[{"env_id": "Sphere-FreeCamera-v1"}]"#;
+    assert_eq!(error(c.post_raw("/v1/sessions", Some("application/json"), array)), (422, "invalid_body".into()));
+    assert_eq!(
+        error(c.post_raw("/v1/echo", Some("application/json"), b"[[0, 0, 0, 0, 0, 0]]")),
+        (422, "invalid_body".into())
+    );
+    // A deleted batch says it is a batch that is gone.
+    let (_, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
+    let bid = b["batch_id"].as_str().unwrap();
+    assert_eq!(c.delete(&format!("/v1/batches/{bid}")).0, 204);
+    assert_eq!(
+        error(c.post(&format!("/v1/batches/{bid}/reset"), &json!({}))),
+        (410, "batch_deleted".into())
+    );
+}
