@@ -219,7 +219,7 @@ fn tokens_guard_scored_evaluations_and_the_session_scores_like_the_cli() {
     let good = token(&db, "alice");
     let other = token(&db, "bob");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
-    let c = Client::new(&server);
+    let c = Client::with_auth(&server, &format!("Bearer {good}"));
     let body = json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "zero over http", "episodes": 2 });
     for auth in [
         None,
@@ -301,7 +301,7 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     let db = temp_db("misuse");
     let t = format!("Bearer {}", token(&db, "t"));
     let server = Server::start(&["--db", db.to_str().unwrap()]);
-    let c = Client::new(&server);
+    let c = Client::with_auth(&server, &t);
     let body = |v: Value| {
         let mut b = json!({ "env_id": "ThreePoints-FreeCamera-v1", "controller_name": "me" });
         b.as_object_mut().unwrap().extend(v.as_object().unwrap().clone());
@@ -378,7 +378,7 @@ fn sigkill_of_the_server_mid_evaluation_stores_nothing() {
     let db = temp_db("server-kill");
     let t = format!("Bearer {}", token(&db, "t"));
     let server = Server::start(&["--db", db.to_str().unwrap()]);
-    let c = Client::new(&server);
+    let c = Client::with_auth(&server, &t);
     let (_, created) = start_evaluation(
         &c,
         Some(&t),

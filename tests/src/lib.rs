@@ -62,6 +62,15 @@ impl Server {
     /// Starts the binary on a free port with extra `serve` flags (an in-memory leaderboard
     /// database unless they name one).
     pub fn start(flags: &[&str]) -> Self {
+        Self::start_logging(flags, None)
+    }
+
+    /// `start`, with the server's log (stderr, at `RUST_LOG=info`) written to `log`.
+    pub fn start_logged(flags: &[&str], log: &Path) -> Self {
+        Self::start_logging(flags, Some(log))
+    }
+
+    fn start_logging(flags: &[&str], log: Option<&Path>) -> Self {
         let db: &[&str] = if flags.contains(&"--db") {
             &[]
         } else {
@@ -71,9 +80,12 @@ impl Server {
             .args(["serve", "--bind", "127.0.0.1:0"])
             .args(db)
             .args(flags)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", if log.is_some() { "info" } else { "warn" })
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(match log {
+                Some(path) => Stdio::from(std::fs::File::create(path).expect("the log file opens")),
+                None => Stdio::null(),
+            })
             .spawn()
             .expect("the binary starts");
         let mut line = String::new();
@@ -92,6 +104,16 @@ impl Server {
 }
 
 impl Server {
+    /// The server's resident memory (KiB), from /proc (Linux).
+    pub fn rss_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+            .expect("VmRSS in /proc/PID/status")
+    }
+
     /// Sends SIGTERM and waits for the exit status.
     pub fn terminate(mut self) -> std::process::ExitStatus {
         Command::new("kill")
@@ -122,6 +144,8 @@ impl Drop for Server {
 pub struct Client {
     agent: ureq::Agent,
     base: String,
+    /// Sent as `Authorization` on every request (`with_auth`).
+    auth: Option<String>,
 }
 
 impl Client {
@@ -130,12 +154,32 @@ impl Client {
         Self {
             agent: config.into(),
             base: server.base.clone(),
+            auth: None,
         }
     }
 
+    /// A client that sends `Authorization: <auth>` on every request (an evaluation's routes
+    /// need the token that started it).
+    pub fn with_auth(server: &Server, auth: &str) -> Self {
+        Self {
+            auth: Some(auth.to_string()),
+            ..Self::new(server)
+        }
+    }
+
+    fn authorized<B>(&self, r: ureq::RequestBuilder<B>) -> ureq::RequestBuilder<B> {
+        match &self.auth {
+            Some(a) => r.header("authorization", a),
+            None => r,
+        }
+    }
+
+    /// The status and JSON body of an answer. No request a test sends may make the server fail:
+    /// any 5xx fails the test here (a test that expects one reads the raw answer instead).
     fn read(mut r: ureq::http::Response<ureq::Body>) -> (u16, Value) {
         let status = r.status().as_u16();
         let text = r.body_mut().read_to_string().unwrap();
+        assert!(status < 500, "the server failed with {status}: {text}");
         let body = if text.is_empty() {
             Value::Null
         } else {
@@ -146,34 +190,84 @@ impl Client {
 
     /// A response header of a GET.
     pub fn header(&self, path: &str, name: &str) -> Option<String> {
-        let r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        let r = self
+            .authorized(self.agent.get(format!("{}{path}", self.base)))
+            .call()
+            .unwrap();
+        assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         r.headers().get(name).map(|v| v.to_str().unwrap().to_string())
     }
 
     pub fn get(&self, path: &str) -> (u16, Value) {
-        Self::read(self.agent.get(format!("{}{path}", self.base)).call().unwrap())
+        Self::read(
+            self.authorized(self.agent.get(format!("{}{path}", self.base)))
+                .call()
+                .unwrap(),
+        )
     }
 
     pub fn delete(&self, path: &str) -> (u16, Value) {
-        Self::read(self.agent.delete(format!("{}{path}", self.base)).call().unwrap())
+        Self::read(
+            self.authorized(self.agent.delete(format!("{}{path}", self.base)))
+                .call()
+                .unwrap(),
+        )
     }
 
     pub fn post(&self, path: &str, body: &Value) -> (u16, Value) {
-        Self::read(self.agent.post(format!("{}{path}", self.base)).send_json(body).unwrap())
+        Self::read(
+            self.authorized(self.agent.post(format!("{}{path}", self.base)))
+                .send_json(body)
+                .unwrap(),
+        )
     }
 
-    /// A POST with `Authorization: <auth>` (None: no header).
+    /// A POST with `Authorization: <auth>` (None: no header), whatever `with_auth` said.
     pub fn post_auth(&self, path: &str, auth: Option<&str>, body: &Value) -> (u16, Value) {
+        let (status, body, _) = self.post_auth_header(path, auth, body, "retry-after");
+        (status, body)
+    }
+
+    /// `post_auth`, and the answer's header `name`.
+    pub fn post_auth_header(
+        &self,
+        path: &str,
+        auth: Option<&str>,
+        body: &Value,
+        name: &str,
+    ) -> (u16, Value, Option<String>) {
         let mut r = self.agent.post(format!("{}{path}", self.base));
         if let Some(a) = auth {
             r = r.header("authorization", a);
         }
-        Self::read(r.send_json(body).unwrap())
+        let r = r.send_json(body).unwrap();
+        let header = r.headers().get(name).map(|v| v.to_str().unwrap().to_string());
+        let (status, body) = Self::read(r);
+        (status, body, header)
+    }
+
+    /// A GET or DELETE with `Authorization: <auth>` (None: no header), whatever `with_auth` said.
+    pub fn call_auth(&self, method: &str, path: &str, auth: Option<&str>) -> (u16, Value) {
+        let url = format!("{}{path}", self.base);
+        let r = match method {
+            "GET" => self.agent.get(url),
+            "DELETE" => self.agent.delete(url),
+            _ => panic!("call_auth takes GET or DELETE, not {method}"),
+        };
+        let r = match auth {
+            Some(a) => r.header("authorization", a),
+            None => r,
+        };
+        Self::read(r.call().unwrap())
     }
 
     /// The status, content type and raw body of a GET.
     pub fn get_bytes(&self, path: &str) -> (u16, String, Vec<u8>) {
-        let mut r = self.agent.get(format!("{}{path}", self.base)).call().unwrap();
+        let mut r = self
+            .authorized(self.agent.get(format!("{}{path}", self.base)))
+            .call()
+            .unwrap();
+        assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         let kind = r
             .headers()
             .get("content-type")
@@ -184,7 +278,7 @@ impl Client {
 
     /// A body sent as is, with a content type (or none).
     pub fn post_raw(&self, path: &str, content_type: Option<&str>, body: &[u8]) -> (u16, Value) {
-        let mut r = self.agent.post(format!("{}{path}", self.base));
+        let mut r = self.authorized(self.agent.post(format!("{}{path}", self.base)));
         if let Some(c) = content_type {
             r = r.header("content-type", c);
         }

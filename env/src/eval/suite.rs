@@ -109,7 +109,10 @@ mod tests {
         let a = Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 100);
         // Reproducible from the same secret and nonce.
         assert_eq!(a, Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 100));
-        assert_eq!(a.commitment(), Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 100).commitment());
+        assert_eq!(
+            a.commitment(),
+            Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 100).commitment()
+        );
         let b = Suite::hidden("Sphere-Arm-v1", &[2; 32], &[9; 16], 100);
         let c = Suite::hidden("Sphere-FreeCamera-v1", &[1; 32], &[9; 16], 100);
         let d = Suite::hidden("Sphere-Arm-v1", &[1; 32], &[8; 16], 100);
@@ -118,7 +121,10 @@ mod tests {
             assert_ne!(a.commitment(), other.commitment());
         }
         // A shorter draw is a prefix of the full one.
-        assert_eq!(Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 10).seeds, a.seeds[..10]);
+        assert_eq!(
+            Suite::hidden("Sphere-Arm-v1", &[1; 32], &[9; 16], 10).seeds,
+            a.seeds[..10]
+        );
     }
 
     #[test]

@@ -135,7 +135,9 @@ impl Db {
     pub fn complete_evaluation(&mut self, id: i64, run: &NewRun) -> Result<std::result::Result<i64, String>> {
         let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
         let status: Option<String> = tx
-            .query_row("SELECT status FROM evaluations WHERE id = ?1", params![id], |r| r.get(0))
+            .query_row("SELECT status FROM evaluations WHERE id = ?1", params![id], |r| {
+                r.get(0)
+            })
             .optional()?;
         match status.as_deref() {
             Some("running") => {}
@@ -155,8 +157,8 @@ impl Db {
     /// stopped server left (its sessions lived in its memory); returns how many.
     pub fn interrupt_running(&self) -> Result<usize> {
         self.conn.execute(
-            "UPDATE evaluations SET status = 'interrupted', ended_at = ?1 WHERE status = 'running'",
-            params![now()],
+            "UPDATE evaluations SET status = ?1, ended_at = ?2 WHERE status = 'running'",
+            params![EvaluationEnd::Interrupted.as_str(), now()],
         )
     }
 
@@ -164,7 +166,83 @@ impl Db {
     #[cfg(test)]
     pub fn evaluation_status(&self, id: i64) -> Result<Option<String>> {
         self.conn
-            .query_row("SELECT status FROM evaluations WHERE id = ?1", params![id], |r| r.get(0))
+            .query_row("SELECT status FROM evaluations WHERE id = ?1", params![id], |r| {
+                r.get(0)
+            })
             .optional()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::db::RunController;
+    use servoarena_env::eval::Suite;
+    use std::path::Path;
+
+    fn new(token_id: i64) -> NewEvaluation<'static> {
+        NewEvaluation {
+            token_id,
+            env_id: "Sphere-FreeCamera-v1",
+            spec_hash: 1,
+            suite: SuiteKind::Public,
+            controller_name: "me",
+            episodes: 1,
+            nonce: None,
+        }
+    }
+
+    #[test]
+    fn the_rate_limit_counts_every_start_of_the_token_however_it_ended() {
+        let mut db = Db::open(Path::new(":memory:")).unwrap();
+        let (a, _) = db.create_token("a").unwrap();
+        let (b, _) = db.create_token("b").unwrap();
+        let first = db.start_evaluation(&new(a), 2).unwrap().unwrap();
+        assert!(db.end_evaluation(first, EvaluationEnd::Abandoned).unwrap());
+        assert!(
+            !db.end_evaluation(first, EvaluationEnd::Expired).unwrap(),
+            "it had ended"
+        );
+        db.start_evaluation(&new(a), 2).unwrap().unwrap();
+        let limited = db.start_evaluation(&new(a), 2).unwrap().unwrap_err();
+        assert_eq!(limited.limit, 2);
+        assert!((1..=3600).contains(&limited.retry_after_s), "{limited:?}");
+        db.start_evaluation(&new(b), 2).unwrap().unwrap();
+        assert_eq!(db.evaluation_status(first).unwrap().as_deref(), Some("abandoned"));
+    }
+
+    #[test]
+    fn a_revoked_evaluation_is_never_stored_and_running_ones_end_at_start_up() {
+        let mut db = Db::open(Path::new(":memory:")).unwrap();
+        let (a, _) = db.create_token("a").unwrap();
+        let revoked = db.start_evaluation(&new(a), 10).unwrap().unwrap();
+        let running = db.start_evaluation(&new(a), 10).unwrap().unwrap();
+        let forgotten = db.start_evaluation(&new(a), 10).unwrap().unwrap();
+        db.forget_evaluation(forgotten).unwrap();
+        assert_eq!(db.evaluation_status(forgotten).unwrap(), None);
+        db.end_evaluation(revoked, EvaluationEnd::Revoked).unwrap();
+        let suite = Suite::of("Sphere-FreeCamera-v1", SuiteKind::Public, &[0; 32], 1);
+        let controller = RunController::Client {
+            name: "me".into(),
+            token_id: a,
+        };
+        let run = NewRun {
+            spec_hash: 1,
+            controller: &controller,
+            suite: &suite,
+            results: &[],
+            started_at: 0.0,
+        };
+        assert_eq!(
+            db.complete_evaluation(revoked, &run).unwrap(),
+            Err("revoked".to_string())
+        );
+        assert_eq!(db.interrupt_running().unwrap(), 1);
+        assert_eq!(db.evaluation_status(running).unwrap().as_deref(), Some("interrupted"));
+        let runs: i64 = db
+            .conn
+            .query_row("SELECT COUNT(*) FROM runs", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(runs, 0);
     }
 }

@@ -8,8 +8,8 @@ mod evaluations;
 mod runs;
 mod tokens;
 
-pub use evaluations::{EvaluationEnd, NewEvaluation, RateLimited};
-pub use runs::{EpisodeRow, NewRun, RunController, RunPage, RunRow};
+pub use evaluations::{EvaluationEnd, NewEvaluation};
+pub use runs::{EpisodeRow, NewRun, RunController, RunRow};
 pub use tokens::TokenCheck;
 
 use rusqlite::{Connection, params};
@@ -94,8 +94,7 @@ fn owner_only(path: &Path) {
             if let Ok(meta) = std::fs::metadata(&p)
                 && meta.permissions().mode() & 0o077 != 0
             {
-                std::fs::set_permissions(&p, std::fs::Permissions::from_mode(meta.permissions().mode() & 0o7700))
-                    .ok();
+                std::fs::set_permissions(&p, std::fs::Permissions::from_mode(meta.permissions().mode() & 0o7700)).ok();
             }
         }
     }

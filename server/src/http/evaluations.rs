@@ -9,7 +9,7 @@ use super::AppState;
 use super::blocking::blocking;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id, lock_kind, parse_id};
+use super::store::{Holder, Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
 use crate::db::{EvaluationEnd, NewEvaluation, NewRun, RunController, TokenCheck};
 use axum::Json;
@@ -31,10 +31,12 @@ pub struct CreateEvaluation {
     /// `public` (default) or `hidden`.
     #[serde(default = "public")]
     pub suite: SuiteKind,
-    /// The name the leaderboard shows.
+    /// The name the leaderboard shows: 1 to 80 characters once trimmed.
+    #[schema(min_length = 1, max_length = 80, pattern = r"\S")]
     pub controller_name: String,
     /// The first N episodes of the suite (default and at most 100).
     #[serde(default = "full")]
+    #[schema(minimum = 1, maximum = 100)]
     pub episodes: usize,
 }
 
@@ -65,6 +67,7 @@ pub struct EvaluationReset {
     /// The episode's index in the suite.
     pub episode: usize,
     /// The episode's seed on the public suite (null on the hidden one).
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
 }
 
@@ -72,6 +75,8 @@ pub struct EvaluationReset {
 #[derive(Clone, Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluationStepRequest {
+    /// The env's action (a camera twist: 6; joint velocities: one per joint, at most 12).
+    #[schema(min_items = 1, max_items = 12)]
     pub action: Vec<LosslessFloat>,
 }
 
@@ -110,11 +115,7 @@ pub struct EvaluationStatus {
 /// token. `of`: the evaluation the request is for: with another token it is 404
 /// `unknown_session` (its existence is not confirmed); once its own token is revoked it ends,
 /// recorded `revoked` and never stored, and answers 410 `token_revoked`.
-fn authorize(
-    s: &AppState,
-    headers: &HeaderMap,
-    of: Option<(SessionId, &ScoredEvaluation)>,
-) -> Result<i64, ApiError> {
+fn authorize(s: &AppState, headers: &HeaderMap, of: Option<(SessionId, &ScoredEvaluation)>) -> Result<i64, ApiError> {
     let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
     let value = headers
         .get(header::AUTHORIZATION)
@@ -135,7 +136,11 @@ fn authorize(
         TokenCheck::Revoked(id) => (id, true),
     };
     let Some((session_id, scored)) = of else {
-        return if revoked { Err(unauthorized("unknown or revoked token")) } else { Ok(id) };
+        return if revoked {
+            Err(unauthorized("unknown or revoked token"))
+        } else {
+            Ok(id)
+        };
     };
     if scored.controller.token_id() != Some(id) {
         return Err(ApiError::not_found(
@@ -251,17 +256,20 @@ pub async fn create_evaluation(
         action_space: Space::action(env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
     };
-    let inserted = s.sessions.insert(Session {
-        env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
-            row,
-            evaluation,
-            controller: RunController::Client { name, token_id },
-            started_at: crate::db::now(),
-            run_id: None,
-        })),
-        env_id: req.env_id,
-        steps: 0,
-    });
+    let inserted = s.sessions.insert(
+        Session {
+            env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
+                row,
+                evaluation,
+                controller: RunController::Client { name, token_id },
+                started_at: crate::db::now(),
+                run_id: None,
+            })),
+            env_id: req.env_id,
+            steps: 0,
+        },
+        Holder::Evaluation,
+    );
     // A start the store has no room for did not happen.
     let id = match inserted {
         Ok(id) => id,

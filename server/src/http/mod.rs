@@ -21,11 +21,13 @@ mod wire;
 
 use crate::db::Db;
 pub use connections::ConnectionLimits;
+pub use error::BODY_LIMIT;
 use router::app;
+pub use router::log_panics;
 use std::net::SocketAddr;
 use std::sync::Mutex;
-use std::time::Duration;
 use store::Store;
+pub use store::{Limits as SessionLimits, MAX_ENVS};
 use wire::EnvDescription;
 
 /// Everything the handlers share.
@@ -51,9 +53,8 @@ impl AppState {
 #[derive(Clone, Debug)]
 pub struct ServeConfig {
     pub bind: SocketAddr,
-    pub idle_ttl: Duration,
-    pub max_age: Duration,
-    pub max_sessions: usize,
+    /// Sessions' lifetimes, and the capacity each kind of client has.
+    pub sessions: SessionLimits,
     /// Request bodies above this many bytes get 413.
     pub body_limit: usize,
     /// The same for /v1/batches (n actions per request).

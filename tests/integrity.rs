@@ -1,0 +1,413 @@
+//! A leaderboard that cannot be gamed, end to end against the real binary: hidden suites drawn
+//! afresh for every evaluation, every evaluation recorded however it ended, a per-token rate
+//! limit, attempts on a paginated board, evaluations bound to their token, ids out of the logs,
+//! and a database only its owner can read, holding no hidden seed.
+
+use rusqlite::Connection;
+use serde_json::{Value, json};
+use servoarena_tests::{Client, Server, servoarena};
+use std::path::{Path, PathBuf};
+
+fn temp_db(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("servoarena-integrity-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("servoarena.db");
+    for suffix in ["", "-wal", "-shm"] {
+        std::fs::remove_file(format!("{}{suffix}", db.display())).ok();
+    }
+    db
+}
+
+fn cli(db: &Path, args: &[&str]) -> String {
+    let out = servoarena().args(args).arg("--db").arg(db).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// `Bearer <token>` of a new token.
+fn token(db: &Path, name: &str) -> String {
+    let v: Value = serde_json::from_str(&cli(db, &["token", "create", "--name", name])).unwrap();
+    format!("Bearer {}", v["token"].as_str().unwrap())
+}
+
+fn evaluation(env_id: &str, suite: &str, name: &str, episodes: usize) -> Value {
+    json!({ "env_id": env_id, "suite": suite, "controller_name": name, "episodes": episodes })
+}
+
+/// Starts an evaluation with `auth`; its id.
+fn start(c: &Client, auth: &str, body: &Value) -> String {
+    let (s, created) = c.post_auth("/v1/evaluations", Some(auth), body);
+    assert_eq!(s, 201, "{created}");
+    created["evaluation_id"].as_str().unwrap().to_string()
+}
+
+/// Plays every episode left with zero actions; the last step's body.
+fn play_zero(c: &Client, id: &str) -> Value {
+    loop {
+        let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+        if s == 409 && r["code"] == "evaluation_complete" {
+            return Value::Null;
+        }
+        assert_eq!(s, 200, "{r}");
+        loop {
+            let (s, r) = c.post(
+                &format!("/v1/evaluations/{id}/step"),
+                &json!({ "action": vec![0.0; 6] }),
+            );
+            assert_eq!(s, 200, "{r}");
+            if r["run_id"].is_i64() {
+                return r;
+            }
+            if r["terminated"] == true || r["truncated"] == true {
+                break;
+            }
+        }
+    }
+}
+
+/// The `evaluations` rows: (status, token name) in start order.
+fn recorded(db: &Path) -> Vec<(String, String)> {
+    let c = Connection::open(db).unwrap();
+    let mut q = c
+        .prepare("SELECT e.status, t.name FROM evaluations e JOIN tokens t ON t.id = e.token_id ORDER BY e.id")
+        .unwrap();
+    q.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap()
+}
+
+#[test]
+fn every_evaluation_draws_its_own_hidden_starts() {
+    let db = temp_db("hidden");
+    let t = token(&db, "t");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::with_auth(&server, &t);
+    // The first observation of hidden episode 0 gives its start away: no two evaluations share it.
+    let mut firsts: Vec<Vec<f32>> = Vec::new();
+    for _ in 0..4 {
+        let id = start(&c, &t, &evaluation("ThreePoints-FreeCamera-v1", "hidden", "me", 2));
+        let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+        assert_eq!(s, 200, "{r}");
+        assert!(r["seed"].is_null(), "{r}");
+        firsts.push(servoarena_tests::obs(&r));
+        assert_eq!(c.delete(&format!("/v1/evaluations/{id}")).0, 204);
+    }
+    for (i, a) in firsts.iter().enumerate() {
+        for b in &firsts[i + 1..] {
+            assert_ne!(a, b, "two evaluations started from the same hidden start");
+        }
+    }
+    // The public suite's starts are fixed: the same in every evaluation.
+    let public: Vec<Vec<f32>> = (0..2)
+        .map(|_| {
+            let id = start(&c, &t, &evaluation("ThreePoints-FreeCamera-v1", "public", "me", 1));
+            let (_, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+            servoarena_tests::obs(&r)
+        })
+        .collect();
+    assert_eq!(public[0], public[1]);
+    // Abandoned ones are recorded, with their token.
+    let rows = recorded(&db);
+    assert_eq!(rows.len(), 6);
+    assert!(rows[..4].iter().all(|(s, n)| s == "abandoned" && n == "t"), "{rows:?}");
+}
+
+#[test]
+fn a_hidden_run_keeps_a_commitment_to_its_seeds_never_the_seeds() {
+    let db = temp_db("commitment");
+    let t = token(&db, "t");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::with_auth(&server, &t);
+    let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "hidden", "me", 2));
+    let last = play_zero(&c, &id);
+    let run_id = last["run_id"].as_i64().expect("the last step stores the run");
+    let (_, run) = c.get(&format!("/v1/runs/{run_id}"));
+    assert_eq!(run["episodes"].as_array().unwrap().len(), 2);
+    assert!(
+        run["episodes"].as_array().unwrap().iter().all(|e| e["seed"].is_null()),
+        "{run}"
+    );
+    // Nobody sees a hidden episode replayed: its trajectory would give its start away.
+    let (s, r) = c.get(&format!("/v1/runs/{run_id}/episodes/0"));
+    assert_eq!((s, r["code"].as_str()), (403, Some("hidden_suite")));
+    let (s, _, _) = c.get_bytes(&format!("/v1/runs/{run_id}/episodes/0/trajectory.png"));
+    assert_eq!(s, 403);
+    let conn = Connection::open(&db).unwrap();
+    let (seeds, commitment): (Option<String>, Option<Vec<u8>>) = conn
+        .query_row(
+            "SELECT seeds, seeds_commitment FROM runs WHERE id = ?1",
+            [run_id],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    assert_eq!(seeds, None);
+    assert_eq!(commitment.map(|c| c.len()), Some(32));
+    let stored_seeds: i64 = conn
+        .query_row("SELECT COUNT(seed) FROM episodes WHERE run_id = ?1", [run_id], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(stored_seeds, 0);
+    let status: String = conn
+        .query_row("SELECT status FROM evaluations WHERE run_id = ?1", [run_id], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(status, "complete");
+}
+
+#[test]
+fn one_token_may_start_only_so_many_evaluations_an_hour() {
+    let db = temp_db("rate");
+    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let flags = ["--db", db.to_str().unwrap(), "--evaluations-per-hour", "2"];
+    let server = Server::start(&flags);
+    let c = Client::new(&server);
+    let body = evaluation("Sphere-FreeCamera-v1", "public", "me", 1);
+    for _ in 0..2 {
+        // Abandoned at once: it counts all the same.
+        let id = start(&c, &a, &body);
+        assert_eq!(c.call_auth("DELETE", &format!("/v1/evaluations/{id}"), Some(&a)).0, 204);
+    }
+    let (s, r, retry) = c.post_auth_header("/v1/evaluations", Some(&a), &body, "retry-after");
+    assert_eq!((s, r["code"].as_str()), (429, Some("too_many_evaluations")), "{r}");
+    let retry: u64 = retry.expect("a 429 says when to retry").parse().unwrap();
+    assert!((1..=3600).contains(&retry), "{retry}");
+    // Another token is not held back by it.
+    start(&c, &b, &body);
+    // The count lives in the database: a restarted server still refuses.
+    drop(server);
+    let server = Server::start(&flags);
+    let c = Client::new(&server);
+    let (s, r) = c.post_auth("/v1/evaluations", Some(&a), &body);
+    assert_eq!((s, r["code"].as_str()), (429, Some("too_many_evaluations")), "{r}");
+    // The evaluation b left open when the server stopped is over, and says so.
+    let rows = recorded(&db);
+    assert_eq!(rows.len(), 3, "refused starts are not recorded: {rows:?}");
+    assert_eq!(rows[2], ("interrupted".to_string(), "b".to_string()));
+}
+
+#[test]
+fn the_board_counts_attempts_and_comes_in_pages() {
+    let db = temp_db("board");
+    let t = token(&db, "t");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::with_auth(&server, &t);
+    let body = evaluation("Sphere-FreeCamera-v1", "public", "tries", 1);
+    // Two attempts abandoned, the third stored: the board says 3.
+    for _ in 0..2 {
+        let id = start(&c, &t, &body);
+        c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+        assert_eq!(c.delete(&format!("/v1/evaluations/{id}")).0, 204);
+    }
+    let id = start(&c, &t, &body);
+    let run_id = play_zero(&c, &id)["run_id"].as_i64().unwrap();
+    let (_, run) = c.get(&format!("/v1/runs/{run_id}"));
+    assert_eq!(run["run"]["attempts"], 3, "{run}");
+    drop(server);
+    for controller in ["zero", "s_pp", "s_sp"] {
+        cli(
+            &db,
+            &[
+                "eval",
+                "--env",
+                "ThreePoints-FreeCamera-v1",
+                "--controller",
+                controller,
+                "--episodes",
+                "1",
+            ],
+        );
+    }
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let (s, all) = c.get("/v1/leaderboard");
+    assert_eq!(s, 200);
+    assert_eq!((all["total"].as_u64(), all["next"].as_str()), (Some(4), None));
+    let tries = all["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["controller"] == "tries")
+        .unwrap();
+    assert_eq!(tries["attempts"], 3);
+    // Pages of 3 then 1, in the board's order, neither overlapping nor skipping.
+    let (_, first) = c.get("/v1/leaderboard?limit=3");
+    assert_eq!(first["runs"].as_array().unwrap().len(), 3);
+    let next = first["next"].as_str().expect("a next page").to_string();
+    assert_eq!(next, "/v1/leaderboard?limit=3&offset=3");
+    let (_, second) = c.get(&next);
+    assert_eq!(second["runs"].as_array().unwrap().len(), 1);
+    assert!(second["next"].is_null());
+    let paged: Vec<Value> = first["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(second["runs"].as_array().unwrap())
+        .cloned()
+        .collect();
+    assert_eq!(&paged, all["runs"].as_array().unwrap());
+    let (_, filtered) = c.get("/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1&limit=2");
+    assert_eq!(filtered["total"], 3);
+    assert_eq!(
+        filtered["next"],
+        "/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1&limit=2&offset=2"
+    );
+    for bad in ["limit=0", "limit=501", "offset=-1", "limit=x"] {
+        let (s, r) = c.get(&format!("/v1/leaderboard?{bad}"));
+        assert_eq!(s, 422, "{bad}: {r}");
+        assert!(r["code"].is_string(), "{bad}: {r}");
+    }
+}
+
+#[test]
+fn every_evaluation_route_needs_the_token_that_started_it() {
+    let db = temp_db("bound");
+    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let id = start(&c, &a, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
+    let path = |p: &str| format!("/v1/evaluations/{id}{p}");
+    let step = json!({ "action": vec![0.0; 6] });
+    // Without a token: 401; with another token: as if it did not exist.
+    for (auth, status, code) in [(None, 401, "unauthorized"), (Some(b.as_str()), 404, "unknown_session")] {
+        assert_eq!(c.post_auth(&path("/reset"), auth, &json!({})).1["code"], code);
+        for method in ["GET", "DELETE"] {
+            let (s, r) = c.call_auth(method, &path(""), auth);
+            assert_eq!((s, r["code"].as_str()), (status, Some(code)), "{method} {auth:?}");
+        }
+        let (s, r) = c.post_auth(&path("/step"), auth, &step);
+        assert_eq!((s, r["code"].as_str()), (status, Some(code)), "step {auth:?}");
+    }
+    // None of that touched it: its own token (the scheme in any case) resets episode 0.
+    let lower = a.replacen("Bearer", "bearer", 1);
+    let (s, r) = c.post_auth(&path("/reset"), Some(&lower), &json!({}));
+    assert_eq!((s, r["episode"].as_u64()), (200, Some(0)), "{r}");
+    let (s, r) = c.post_auth(&path("/step"), Some(&a.replacen("Bearer", "BEARER", 1)), &step);
+    assert_eq!((s, r["info"]["step"].as_u64()), (200, Some(1)), "{r}");
+    let (s, r) = c.post_auth(
+        "/v1/evaluations",
+        Some(&lower),
+        &evaluation("Sphere-FreeCamera-v1", "public", "x", 1),
+    );
+    assert_eq!(s, 201, "{r}");
+}
+
+#[test]
+fn revoking_a_token_ends_its_open_evaluations() {
+    let db = temp_db("revoke");
+    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+    let body = evaluation("Sphere-FreeCamera-v1", "public", "me", 1);
+    let (mid, idle) = (start(&c, &a, &body), start(&c, &a, &body));
+    let other = start(&c, &b, &body);
+    let step = json!({ "action": vec![0.0; 6] });
+    c.post_auth(&format!("/v1/evaluations/{mid}/reset"), Some(&a), &json!({}));
+    assert_eq!(
+        c.post_auth(&format!("/v1/evaluations/{mid}/step"), Some(&a), &step).0,
+        200
+    );
+    cli(&db, &["token", "revoke", "a"]);
+    for id in [&mid, &idle] {
+        let (s, r) = c.post_auth(&format!("/v1/evaluations/{id}/step"), Some(&a), &step);
+        assert_eq!((s, r["code"].as_str()), (410, Some("token_revoked")), "{r}");
+        // It stays ended.
+        let (s, r) = c.call_auth("GET", &format!("/v1/evaluations/{id}"), Some(&a));
+        assert_eq!((s, r["code"].as_str()), (410, Some("token_revoked")), "{r}");
+    }
+    // The other token's evaluation goes on, to a stored run; none of a's is stored.
+    let cb = Client::with_auth(&server, &b);
+    let run_id = play_zero(&cb, &other)["run_id"].as_i64().unwrap();
+    let (_, board) = c.get("/v1/leaderboard");
+    let ids: Vec<i64> = board["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["run_id"].as_i64().unwrap())
+        .collect();
+    assert_eq!(ids, vec![run_id]);
+    let rows = recorded(&db);
+    let statuses: Vec<&str> = rows.iter().map(|(s, _)| s.as_str()).collect();
+    assert_eq!(statuses, ["revoked", "revoked", "complete"]);
+}
+
+#[test]
+fn an_evaluation_left_idle_is_recorded_as_expired() {
+    let db = temp_db("expired");
+    let t = token(&db, "t");
+    let server = Server::start(&["--db", db.to_str().unwrap(), "--session-ttl", "0.5"]);
+    let c = Client::with_auth(&server, &t);
+    let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
+    std::thread::sleep(std::time::Duration::from_millis(2_000));
+    let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+    assert_eq!((s, r["code"].as_str()), (410, Some("evaluation_expired")), "{r}");
+    assert_eq!(recorded(&db), [("expired".to_string(), "t".to_string())]);
+}
+
+#[test]
+fn ids_stay_out_of_the_logs() {
+    let db = temp_db("logs");
+    let t = token(&db, "t");
+    let log = db.with_file_name("server.log");
+    let server = Server::start_logged(&["--db", db.to_str().unwrap()], &log);
+    let c = Client::with_auth(&server, &t);
+    let session = c.session("Sphere-FreeCamera-v1");
+    c.post(&format!("/v1/sessions/{session}/reset"), &json!({}));
+    let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
+    c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+    c.post(
+        &format!("/v1/evaluations/{id}/step"),
+        &json!({ "action": vec![0.0; 6] }),
+    );
+    c.get("/v1/no/such/0123456789abcdef0123456789abcdef");
+    drop(server);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("every log line is JSON"))
+        .collect();
+    let routes: Vec<&str> = lines.iter().filter_map(|l| l["span"]["route"].as_str()).collect();
+    assert!(routes.contains(&"/v1/evaluations/{evaluation_id}/step"), "{text}");
+    assert!(routes.contains(&"/v1/sessions/{session_id}/reset"), "{text}");
+    assert!(routes.iter().any(|r| r.starts_with("unmatched:")), "{text}");
+    for secret in [
+        &session,
+        &id,
+        &"0123456789abcdef0123456789abcdef".to_string(),
+        &t[7..].to_string(),
+    ] {
+        assert!(!text.contains(secret.as_str()), "{secret} is in the log:\n{text}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn the_database_is_readable_by_its_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    // Created by `token create`, and by the server.
+    let db = temp_db("mode");
+    token(&db, "t");
+    assert_eq!(mode(&db), 0o600);
+    let fresh = temp_db("mode-serve");
+    let server = Server::start(&["--db", fresh.to_str().unwrap()]);
+    Client::new(&server).get("/v1/leaderboard");
+    for suffix in ["", "-wal", "-shm"] {
+        let p = PathBuf::from(format!("{}{suffix}", fresh.display()));
+        if p.exists() {
+            assert_eq!(mode(&p), 0o600, "{}", p.display());
+        }
+    }
+    drop(server);
+    // A file an older server left readable to all is taken back.
+    std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    assert_eq!(mode(&db), 0o600);
+    drop(server);
+}
