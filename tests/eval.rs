@@ -100,7 +100,7 @@ fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
         .unwrap();
     let seeds: Vec<u64> = serde_json::from_str(&seeds).unwrap();
     assert_eq!(seeds, (1_000_000..1_000_012).collect::<Vec<u64>>());
-    assert_eq!(version, 1, "one migration applied");
+    assert_eq!(version, 2, "both migrations applied");
     // The table names every run.
     let table = cli(
         &db,

@@ -175,7 +175,7 @@ fn one_token_may_start_only_so_many_evaluations_an_hour() {
         assert_eq!(c.call_auth("DELETE", &format!("/v1/evaluations/{id}"), Some(&a)).0, 204);
     }
     let (s, r, retry) = c.post_auth_header("/v1/evaluations", Some(&a), &body, "retry-after");
-    assert_eq!((s, r["code"].as_str()), (429, Some("too_many_evaluations")), "{r}");
+    assert_eq!((s, r["code"].as_str()), (429, Some("rate_limited")), "{r}");
     let retry: u64 = retry.expect("a 429 says when to retry").parse().unwrap();
     assert!((1..=3600).contains(&retry), "{retry}");
     // Another token is not held back by it.
@@ -185,7 +185,7 @@ fn one_token_may_start_only_so_many_evaluations_an_hour() {
     let server = Server::start(&flags);
     let c = Client::new(&server);
     let (s, r) = c.post_auth("/v1/evaluations", Some(&a), &body);
-    assert_eq!((s, r["code"].as_str()), (429, Some("too_many_evaluations")), "{r}");
+    assert_eq!((s, r["code"].as_str()), (429, Some("rate_limited")), "{r}");
     // The evaluation b left open when the server stopped is over, and says so.
     let rows = recorded(&db);
     assert_eq!(rows.len(), 3, "refused starts are not recorded: {rows:?}");

@@ -233,7 +233,11 @@ fn deleted_envs_give_their_memory_back_to_the_os() {
             &json!({ "env_id": "SpecialSphere-ArmDynamic-v1", "n": 1024 }),
         );
         assert_eq!(status, 201, "{b}");
-        ids.push(b["batch_id"].as_str().unwrap().to_string());
+        let id = b["batch_id"].as_str().unwrap().to_string();
+        // An env builds its world at its first reset.
+        let (status, r) = c.post(&format!("/v1/batches/{id}/reset"), &json!({ "seed": 0 }));
+        assert_eq!(status, 200, "{r}");
+        ids.push(id);
     }
     let full = server.rss_kib();
     for id in &ids {

@@ -119,3 +119,59 @@ pub fn now() -> f64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schema_2_scrubs_the_hidden_seeds_a_schema_1_file_kept() {
+        let path = std::env::temp_dir().join(format!("servoarena-migrate-{}.db", std::process::id()));
+        std::fs::remove_file(&path).ok();
+        {
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(MIGRATIONS[0]).unwrap();
+            c.pragma_update(None, "user_version", 1).unwrap();
+            for (id, suite, seed) in [(1, "public", 1_000_000), (2, "hidden", 987_654_321)] {
+                c.execute(
+                    "INSERT INTO runs (id, env_id, spec_hash, server_version, controller, controller_kind, \
+                     controller_config, suite, episodes, seeds, success_rate, aggregate, started_at, finished_at) \
+                     VALUES (?1, 'Sphere-FreeCamera-v1', '0', '0', 'zero', 'builtin', '{}', ?2, 1, ?3, 0, '{}', 0, 0)",
+                    params![id, suite, format!("[{seed}]")],
+                )
+                .unwrap();
+                c.execute(
+                    "INSERT INTO episodes (run_id, episode, seed, success, steps, metrics) VALUES (?1, 0, ?2, 0, 1, '{}')",
+                    params![id, seed],
+                )
+                .unwrap();
+            }
+        }
+        let db = Db::open(&path).unwrap();
+        let rows: Vec<(String, Option<String>, Option<i64>)> = db
+            .conn
+            .prepare("SELECT r.suite, r.seeds, e.seed FROM runs r JOIN episodes e ON e.run_id = r.id ORDER BY r.id")
+            .unwrap()
+            .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+            .unwrap()
+            .collect::<Result<_>>()
+            .unwrap();
+        assert_eq!(
+            rows,
+            [
+                ("public".into(), Some("[1000000]".into()), Some(1_000_000)),
+                ("hidden".into(), None, None),
+            ]
+        );
+        drop(db);
+        let bytes = std::fs::read(&path).unwrap();
+        let wal = std::fs::read(format!("{}-wal", path.display())).unwrap_or_default();
+        for file in [&bytes, &wal] {
+            let text = String::from_utf8_lossy(file);
+            assert!(!text.contains("987654321"), "the hidden seed is left in the file");
+        }
+        for suffix in ["", "-wal", "-shm"] {
+            std::fs::remove_file(format!("{}{suffix}", path.display())).ok();
+        }
+    }
+}

@@ -150,6 +150,14 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
             }
             Err(e) => return Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_body", e.to_string())),
         };
+        // serde reads a struct from a JSON array too (field by field): every body is an object.
+        let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
+        if first != Some(&b'{') && serde_json::from_slice::<IgnoredAny>(&bytes).is_ok() {
+            return Err(ApiError::unprocessable(
+                "invalid_body",
+                "the request body must be a JSON object",
+            ));
+        }
         match Json::<T>::from_bytes(&bytes) {
             Ok(Json(v)) => Ok(Self(v)),
             // serde_json calls some type errors syntax errors (null for an enum: "expected

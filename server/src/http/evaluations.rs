@@ -233,7 +233,7 @@ pub async fn create_evaluation(
         let row = started.map_err(|limited| {
             let mut e = ApiError::new(
                 StatusCode::TOO_MANY_REQUESTS,
-                "too_many_evaluations",
+                "rate_limited",
                 format!(
                     "this token started {} evaluations in the last hour, its limit; retry in {} s",
                     limited.limit, limited.retry_after_s
