@@ -216,9 +216,12 @@ impl Gone {
 /// Remember this many ended sessions, so that they answer 410 rather than 404.
 const REMEMBERED: usize = 100_000;
 
+/// The ended sessions remembered, with their kind and why, and their ids oldest first.
+type Graveyard = (HashMap<SessionId, (Kind, Gone)>, VecDeque<SessionId>);
+
 pub struct Store {
     slots: Mutex<HashMap<SessionId, Slot>>,
-    gone: Mutex<(HashMap<SessionId, (Kind, Gone)>, VecDeque<SessionId>)>,
+    gone: Mutex<Graveyard>,
     /// Evaluations that expired, until the reaper records them (`take_expired_evaluations`).
     expired_evaluations: Mutex<Vec<Arc<Mutex<Session>>>>,
     /// Set when a session is dropped: the reaper then gives the freed heap back to the OS.
