@@ -10,18 +10,22 @@ VENV="${ST_VENV:-target/st-venv}"
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/python" -c 'import schemathesis' 2>/dev/null || "$VENV/bin/pip" install -q "schemathesis>=4,<5"
 
+# The binary under test: SERVOARENA_BIN, as for the Rust tests, else this checkout's release build.
+bin="${SERVOARENA_BIN:-./target/release/servoarena}"
+mkdir -p target
 out="$(mktemp)"
 db="$(mktemp -d)"
 # One stored run, so that the run, episode and figure routes have something to find.
-./target/release/servoarena eval --env ThreePoints-FreeCamera-v1 --controller s_sp --episodes 3 \
+"$bin" eval --env ThreePoints-FreeCamera-v1 --controller s_sp --episodes 3 \
     --db "$db/servoarena.db" > /dev/null
-token="$(./target/release/servoarena token create --name schemathesis --db "$db/servoarena.db" |
+token="$("$bin" token create --name schemathesis --db "$db/servoarena.db" |
     python3 -c 'import json, sys; print(json.load(sys.stdin)["token"])')"
-# Every request comes from this one address: it may hold the whole anonymous capacity, and a
-# short TTL gives back what the generated requests leave open. If POST /v1/evaluations gets a
-# per-token rate limit, raise it here (its flag) so that the generated evaluations are not 429.
-./target/release/servoarena serve --bind 127.0.0.1:0 --db "$db/servoarena.db" --session-ttl 5 \
-    --max-sessions-per-client 1024 --max-envs-per-client 8192 > "$out" 2> /dev/null &
+# Every request comes from this one address: it may hold the whole anonymous capacity (full, it
+# answers 429), and a TTL longer than the run keeps the stateful phase's sessions from expiring
+# under it (a 410 there is not an answer to its request). The one token may start as many
+# evaluations as the generated requests ask for (the rate limit has its own tests).
+"$bin" serve --bind 127.0.0.1:0 --db "$db/servoarena.db" --session-ttl 600 \
+    --max-sessions-per-client 1024 --max-envs-per-client 8192 --evaluations-per-hour 1000000 > "$out" 2> /dev/null &
 server=$!
 trap 'kill $server 2> /dev/null || true; rm -rf "$out" "$db"' EXIT
 for _ in $(seq 100); do grep -q listening "$out" && break; sleep 0.1; done

@@ -296,6 +296,15 @@ fn every_evaluation_route_needs_the_token_that_started_it() {
         &evaluation("Sphere-FreeCamera-v1", "public", "x", 1),
     );
     assert_eq!(s, 201, "{r}");
+    // The token is checked first: without one, a deleted or unknown id is 401 too, not 204 or 404.
+    assert_eq!(c.call_auth("DELETE", &path(""), Some(&a)).0, 204);
+    let unknown = "/v1/evaluations/0123456789abcdef0123456789abcdef";
+    for p in [path(""), unknown.to_string()] {
+        for method in ["GET", "DELETE"] {
+            let (s, r) = c.call_auth(method, &p, None);
+            assert_eq!((s, r["code"].as_str()), (401, Some("unauthorized")), "{method} {p}");
+        }
+    }
 }
 
 #[test]

@@ -352,6 +352,11 @@ fn bodies_in_another_charset_or_of_another_shape_are_refused_with_a_code() {
         error(c.post_raw("/v1/echo", Some("application/json"), b"[[0, 0, 0, 0, 0, 0]]")),
         (422, "invalid_body".into())
     );
+    // The echo takes what a step takes, as its schema says: 1 to 12 numbers.
+    for n in [0, 13] {
+        let r = c.post("/v1/echo", &json!({ "action": vec![0.0; n] }));
+        assert_eq!(error(r), (422, "bad_action".into()), "{n}");
+    }
     // A deleted batch says it is a batch that is gone.
     let (_, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
     let bid = b["batch_id"].as_str().unwrap();
@@ -386,4 +391,34 @@ fn a_config_whose_draw_would_overflow_is_refused_not_a_500() {
     } else {
         assert_eq!(error((status, created)).0, 422);
     }
+}
+
+/// JSON Schema's `integer` (what the document says of `n`, `episodes` and seeds) takes `961.0`
+/// as well as `961`; the server reads them alike, and still refuses a fraction or a negative.
+#[test]
+fn integers_written_with_a_zero_fraction_are_integers() {
+    let server = Server::start(&[]);
+    let c = Client::new(&server);
+    let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2.0 }));
+    assert_eq!((status, &b["n"]), (201, &json!(2)), "{b}");
+    let bid = b["batch_id"].as_str().unwrap();
+    let (status, by_float) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 7.0 }));
+    assert_eq!(status, 200, "{by_float}");
+    let (_, by_int) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 7 }));
+    assert_eq!(by_float["obs"], by_int["obs"]);
+    let sid = c.session("Sphere-FreeCamera-v1");
+    let reset = format!("/v1/sessions/{sid}/reset");
+    let (status, float_seed) = c.post(&reset, &json!({ "seed": 1e3 }));
+    assert_eq!(status, 200, "{float_seed}");
+    assert_eq!(float_seed["obs"], c.post(&reset, &json!({ "seed": 1000 })).1["obs"]);
+    for bad in [
+        json!({ "seed": 0.5 }),
+        json!({ "seed": -1 }),
+        json!({ "seed": -1.0 }),
+        json!({ "seed": "1" }),
+    ] {
+        assert_eq!(error(c.post(&reset, &bad)), (422, "invalid_body".into()), "{bad}");
+    }
+    let n = json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2.5 });
+    assert_eq!(error(c.post("/v1/batches", &n)), (422, "invalid_body".into()));
 }

@@ -1,6 +1,6 @@
 """Scored evaluations from Python: a built-in law driven through the server's evaluation session
 scores exactly as the same law evaluated in-process by `servoarena eval`; tokens are required;
-an abandoned evaluation stores nothing."""
+an abandoned evaluation stores nothing, nor does one whose token is revoked while it runs."""
 
 import json
 import subprocess
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import servoarena
-from servoarena.http import Client, RemoteValueError
+from servoarena.http import Client, RemoteStateError, RemoteValueError
 
 from conftest import BINARY
 
@@ -111,3 +111,27 @@ def test_the_readme_evaluate_example_runs_as_written(server_url, token):
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, timeout=300)
     rate, run_id = out.stdout.split()
     assert float(rate) == 0.0 and int(run_id) >= 1
+
+
+def test_revoking_the_token_mid_evaluation_ends_it_and_stores_nothing(server_url, server_db):
+    mine = json.loads(cli(server_db, "token", "create", "--name", "pytest-revoked"))["token"]
+    before = runs(server_url)
+    calls = []
+
+    def policy(obs, info):
+        if not calls:
+            cli(server_db, "token", "revoke", "pytest-revoked")
+        calls.append(1)
+        return np.zeros(6)
+
+    with pytest.raises(RemoteStateError) as e:
+        servoarena.evaluate(policy, "Sphere-FreeCamera-v1", url=server_url, token=mine,
+                            controller_name="revoked mid-run", episodes=1)
+    assert (e.value.status, e.value.code) == (410, "token_revoked")
+    assert len(calls) == 1, "the first step after the revocation ended it"
+    assert runs(server_url) == before
+    # The evaluation is over for good: the token opens no other.
+    with pytest.raises(RemoteValueError) as e:
+        servoarena.evaluate(policy, "Sphere-FreeCamera-v1", url=server_url, token=mine,
+                            controller_name="revoked mid-run", episodes=1)
+    assert (e.value.status, e.value.code) == (401, "unauthorized")

@@ -25,6 +25,7 @@ pub const MAX_BATCH: usize = servoarena_env::task::MAX_MEMBERS;
 pub struct CreateBatch {
     pub env_id: String,
     #[schema(minimum = 1, maximum = 1024)]
+    #[serde(deserialize_with = "super::wire::integer")]
     pub n: usize,
     #[serde(default = "next_step")]
     pub autoreset_mode: Autoreset,
@@ -57,7 +58,7 @@ pub struct BatchReset {
     #[serde(default)]
     #[schema(max_items = 1024, value_type = Option<Vec<Seed>>)]
     pub seeds: Option<Vec<u64>>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::wire::optional_integer")]
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     #[serde(default)]

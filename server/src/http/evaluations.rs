@@ -35,7 +35,7 @@ pub struct CreateEvaluation {
     #[schema(min_length = 1, max_length = 80, pattern = r"\S")]
     pub controller_name: String,
     /// The first N episodes of the suite (default and at most 100).
-    #[serde(default = "full")]
+    #[serde(default = "full", deserialize_with = "super::wire::integer")]
     #[schema(minimum = 1, maximum = 100)]
     pub episodes: usize,
 }
@@ -109,13 +109,17 @@ pub struct EvaluationStatus {
     pub run_id: Option<i64>,
 }
 
-/// The one check of every evaluation route: the caller's token id, from `Authorization: Bearer
-/// <token>` (the scheme in any case, RFC 7235), looked up in the database on every request so
-/// that a revocation from the CLI (another process) takes effect at once. 401 without a valid
-/// token. `of`: the evaluation the request is for: with another token it is 404
-/// `unknown_session` (its existence is not confirmed); once its own token is revoked it ends,
-/// recorded `revoked` and never stored, and answers 410 `token_revoked`.
-fn authorize(s: &AppState, headers: &HeaderMap, of: Option<(SessionId, &ScoredEvaluation)>) -> Result<i64, ApiError> {
+/// Who calls: the token of `Authorization: Bearer <token>` (the scheme in any case, RFC 7235),
+/// looked up in the database on every request so that a revocation from the CLI (another
+/// process) takes effect at once: its id, and whether it was revoked. 401 without a token the
+/// database knows, before anything else is looked at.
+#[derive(Clone, Copy)]
+struct Caller {
+    id: i64,
+    revoked: bool,
+}
+
+fn caller(s: &AppState, headers: &HeaderMap) -> Result<Caller, ApiError> {
     let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
     let value = headers
         .get(header::AUTHORIZATION)
@@ -130,11 +134,20 @@ fn authorize(s: &AppState, headers: &HeaderMap, of: Option<(SessionId, &ScoredEv
         .filter(|t| !t.is_empty())
         .ok_or_else(|| unauthorized("the Authorization header must be Bearer <token>"))?;
     let check = s.db().check_token(token).map_err(ApiError::store_unavailable)?;
-    let (id, revoked) = match check {
-        TokenCheck::Unknown => return Err(unauthorized("unknown or revoked token")),
-        TokenCheck::Valid(id) => (id, false),
-        TokenCheck::Revoked(id) => (id, true),
-    };
+    match check {
+        TokenCheck::Unknown => Err(unauthorized("unknown or revoked token")),
+        TokenCheck::Valid(id) => Ok(Caller { id, revoked: false }),
+        TokenCheck::Revoked(id) => Ok(Caller { id, revoked: true }),
+    }
+}
+
+/// The one check of every evaluation route, after `caller`: a revoked token starts nothing
+/// (401). `of`: the evaluation the request is for: with another token it is 404
+/// `unknown_session` (its existence is not confirmed); once its own token is revoked it ends,
+/// recorded `revoked` and never stored, and answers 410 `token_revoked`.
+fn authorize(s: &AppState, caller: Caller, of: Option<(SessionId, &ScoredEvaluation)>) -> Result<i64, ApiError> {
+    let Caller { id, revoked } = caller;
+    let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
     let Some((session_id, scored)) = of else {
         return if revoked {
             Err(unauthorized("unknown or revoked token"))
@@ -193,7 +206,7 @@ pub async fn create_evaluation(
 ) -> Result<(StatusCode, Json<EvaluationCreated>), ApiError> {
     let token_id = {
         let s = s.clone();
-        blocking(move || authorize(&s, &headers, None)).await?
+        blocking(move || authorize(&s, caller(&s, &headers)?, None)).await?
     };
     if req.episodes == 0 || req.episodes > SUITE_EPISODES {
         return Err(
@@ -298,11 +311,12 @@ pub async fn evaluation(
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationStatus>, ApiError> {
     let id = parse_id(&evaluation_id)?;
-    let session = s.sessions.get(id)?;
     blocking(move || {
+        let who = caller(&s, &headers)?;
+        let session = s.sessions.get(id)?;
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let e = g.evaluation();
-        authorize(&s, &headers, Some((id, e)))?;
+        authorize(&s, who, Some((id, e)))?;
         if e.evaluation.is_complete() && e.run_id.is_none() {
             e.run_id = Some(store(&s, id, e)?);
         }
@@ -341,15 +355,16 @@ pub async fn delete_evaluation(
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&evaluation_id)?;
-    let session = match s.sessions.get(id) {
-        Ok(session) => session,
-        Err(e) if e.status == StatusCode::GONE && e.code != "token_revoked" => return Ok(StatusCode::NO_CONTENT),
-        Err(e) => return Err(e),
-    };
     blocking(move || {
+        let who = caller(&s, &headers)?;
+        let session = match s.sessions.get(id) {
+            Ok(session) => session,
+            Err(e) if e.status == StatusCode::GONE && e.code != "token_revoked" => return Ok(StatusCode::NO_CONTENT),
+            Err(e) => return Err(e),
+        };
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let e = g.evaluation();
-        authorize(&s, &headers, Some((id, e)))?;
+        authorize(&s, who, Some((id, e)))?;
         s.sessions.remove(id, Kind::Evaluation)?;
         // A complete evaluation's record already says so; only a running one is abandoned.
         s.db()
@@ -371,11 +386,12 @@ pub async fn reset_evaluation(
     PathParam(evaluation_id): PathParam<String>,
 ) -> Result<Json<EvaluationReset>, ApiError> {
     let id = parse_id(&evaluation_id)?;
-    let session = s.sessions.get(id)?;
     blocking(move || {
+        let who = caller(&s, &headers)?;
+        let session = s.sessions.get(id)?;
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let scored = g.evaluation();
-        authorize(&s, &headers, Some((id, scored)))?;
+        authorize(&s, who, Some((id, scored)))?;
         let e = &mut scored.evaluation;
         let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
         let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
@@ -403,11 +419,12 @@ pub async fn step_evaluation(
     JsonBody(req): JsonBody<EvaluationStepRequest>,
 ) -> Result<Json<EvaluationStep>, ApiError> {
     let id = parse_id(&evaluation_id)?;
-    let session = s.sessions.get(id)?;
     blocking(move || {
+        let who = caller(&s, &headers)?;
+        let session = s.sessions.get(id)?;
         let mut g = lock_kind(&session, Kind::Evaluation)?;
         let scored = g.evaluation();
-        authorize(&s, &headers, Some((id, scored)))?;
+        authorize(&s, who, Some((id, scored)))?;
         let e = &mut scored.evaluation;
         let n = e.env().action_bounds().len();
         let action = super::wire::action(&req.action, n, "action")?;

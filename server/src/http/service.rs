@@ -43,8 +43,17 @@ pub async fn info(State(s): State<Arc<AppState>>) -> Result<Json<ServerInfo>, Ap
 
 /// Sends its body back: the floor of a round trip, for `servoarena bench-http`.
 #[utoipa::path(post, path = "/v1/echo", request_body = StepRequest, responses((status = 200, body = StepRequest)))]
-pub async fn echo(JsonBody(req): JsonBody<StepRequest>) -> Json<StepRequest> {
-    Json(req)
+pub async fn echo(JsonBody(req): JsonBody<StepRequest>) -> Result<Json<StepRequest>, ApiError> {
+    // What it sends back must be a step body, as the schema says: 1 to 12 numbers.
+    let n = req.action.len();
+    if !(1..=12).contains(&n) {
+        return Err(
+            ApiError::unprocessable("bad_action", format!("1 to 12 numbers expected, got {n}"))
+                .field("action")
+                .expected("1 to 12 numbers", n.to_string()),
+        );
+    }
+    Ok(Json(req))
 }
 
 /// Liveness.

@@ -203,7 +203,7 @@ pub struct SessionCreated {
 #[derive(Clone, Debug, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResetRequest {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "optional_integer")]
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     /// `initial` (c*Tc), `q` (joints), `desired` (c*To), `pixel_noise`.
@@ -263,4 +263,38 @@ pub struct SessionStatus {
     pub steps: u64,
     /// Unix time (s) at which the session expires if idle.
     pub expires_at: f64,
+}
+
+/// A non-negative JSON integer, also when written with a zero fraction (`961.0`): JSON Schema's
+/// `integer`, which the OpenAPI document promises, takes both.
+pub fn integer<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    use serde::de::{Error, Unexpected};
+    let n = serde_json::Number::deserialize(d)?;
+    let u = match (n.as_u64(), n.as_f64()) {
+        (Some(u), _) => u,
+        // Every f64 from 2^53 up to 2^64 is an integer, exactly a u64.
+        (None, Some(f)) if f.fract() == 0.0 && (0.0..18_446_744_073_709_551_616.0).contains(&f) => f as u64,
+        _ => {
+            return Err(D::Error::invalid_value(
+                Unexpected::Other(&n.to_string()),
+                &"a non-negative integer",
+            ));
+        }
+    };
+    T::try_from(u).map_err(|_| D::Error::invalid_value(Unexpected::Unsigned(u), &"an integer in range"))
+}
+
+/// `integer`, or null.
+pub fn optional_integer<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    #[derive(Deserialize)]
+    struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
+    Ok(Option::<Int<T>>::deserialize(d)?.map(|i| i.0))
 }
