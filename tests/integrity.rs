@@ -252,13 +252,18 @@ fn the_board_counts_attempts_and_comes_in_pages() {
         .cloned()
         .collect();
     assert_eq!(&paged, all["runs"].as_array().unwrap());
+    // The document says they are query parameters, and optional.
+    let doc = c.get("/v1/openapi.json").1;
+    for p in doc["paths"]["/v1/leaderboard"]["get"]["parameters"].as_array().unwrap() {
+        assert_eq!((&p["in"], &p["required"]), (&json!("query"), &json!(false)), "{p}");
+    }
     let (_, filtered) = c.get("/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1&limit=2");
     assert_eq!(filtered["total"], 3);
     assert_eq!(
         filtered["next"],
         "/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1&limit=2&offset=2"
     );
-    for bad in ["limit=0", "limit=501", "offset=-1", "limit=x"] {
+    for bad in ["limit=0", "limit=501", "offset=-1", "offset=2147483648", "limit=x"] {
         let (s, r) = c.get(&format!("/v1/leaderboard?{bad}"));
         assert_eq!(s, 422, "{bad}: {r}");
         assert!(r["code"].is_string(), "{bad}: {r}");

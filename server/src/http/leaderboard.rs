@@ -21,7 +21,9 @@ type Shared = State<Arc<AppState>>;
 const PAGE: u32 = 50;
 const MAX_PAGE: u32 = 500;
 
+/// Query parameters: utoipa cannot see that through `QueryParams`, and would call them path ones.
 #[derive(Clone, Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct LeaderboardQuery {
     /// Only this env id.
     pub env_id: Option<String>,
@@ -29,7 +31,7 @@ pub struct LeaderboardQuery {
     #[param(minimum = 1, maximum = 500, default = 50)]
     pub limit: Option<u32>,
     /// Runs skipped before this page, in the board's order (default 0).
-    #[param(minimum = 0, default = 0)]
+    #[param(minimum = 0, maximum = 2147483647, default = 0)]
     pub offset: Option<u32>,
 }
 
@@ -87,6 +89,14 @@ pub async fn leaderboard(
         );
     }
     let offset = q.offset.unwrap_or(0);
+    // The document's int32, which clients and schema checkers hold it to.
+    if offset > i32::MAX as u32 {
+        return Err(
+            ApiError::unprocessable("invalid_query", format!("offset must be 0 to {}", i32::MAX))
+                .field("offset")
+                .expected(format!("0..={}", i32::MAX), offset.to_string()),
+        );
+    }
     blocking(move || {
         let page = s
             .db()
