@@ -21,11 +21,13 @@ mod wire;
 
 use crate::db::Db;
 pub use connections::ConnectionLimits;
+pub use error::BODY_LIMIT;
 use router::app;
+pub use router::log_panics;
 use std::net::SocketAddr;
 use std::sync::Mutex;
-use std::time::Duration;
 use store::Store;
+pub use store::{Limits as SessionLimits, MAX_ENVS};
 use wire::EnvDescription;
 
 /// Everything the handlers share.
@@ -37,6 +39,8 @@ pub struct AppState {
     db: Mutex<Db>,
     /// What the hidden suites are drawn from (read from the database once).
     secret: [u8; 32],
+    /// Scored evaluations one token may start in an hour (`--evaluations-per-hour`).
+    evaluations_per_hour: u32,
 }
 
 impl AppState {
@@ -49,9 +53,8 @@ impl AppState {
 #[derive(Clone, Debug)]
 pub struct ServeConfig {
     pub bind: SocketAddr,
-    pub idle_ttl: Duration,
-    pub max_age: Duration,
-    pub max_sessions: usize,
+    /// Sessions' lifetimes, and the capacity each kind of client has.
+    pub sessions: SessionLimits,
     /// Request bodies above this many bytes get 413.
     pub body_limit: usize,
     /// The same for /v1/batches (n actions per request).
@@ -60,6 +63,9 @@ pub struct ServeConfig {
     pub db: std::path::PathBuf,
     /// What one client may hold: time to send a request, connections at once.
     pub connections: ConnectionLimits,
+    /// Scored evaluations one token may start in any hour, counted from the database (so across
+    /// restarts, and abandoned ones too).
+    pub evaluations_per_hour: u32,
 }
 
 /// Serves on a background thread (its own runtime) and returns the bound address: for

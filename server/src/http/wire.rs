@@ -112,8 +112,12 @@ pub struct ServerInfo {
     pub rapier: String,
     pub rapier_features: Vec<String>,
     pub envs: Vec<EnvSummary>,
-    /// Sessions, batches and evaluations open now.
+    /// Sessions open now (single envs).
     pub sessions: usize,
+    /// Batches open now.
+    pub batches: usize,
+    /// Scored evaluations open now.
+    pub evaluations: usize,
     /// Complete runs in the leaderboard database.
     pub leaderboard_runs: usize,
     /// The database's schema version (migrations applied).
@@ -199,7 +203,8 @@ pub struct SessionCreated {
 #[derive(Clone, Debug, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResetRequest {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "optional_integer")]
+    #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     /// `initial` (c*Tc), `q` (joints), `desired` (c*To), `pixel_noise`.
     #[serde(default)]
@@ -218,6 +223,8 @@ pub struct ResetResponse {
 #[derive(Clone, Debug, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StepRequest {
+    /// The env's action: as many numbers as its action space has (a camera twist: 6; joint velocities: one per joint, at most 12).
+    #[schema(min_items = 1, max_items = 12)]
     pub action: Vec<LosslessFloat>,
 }
 
@@ -256,4 +263,38 @@ pub struct SessionStatus {
     pub steps: u64,
     /// Unix time (s) at which the session expires if idle.
     pub expires_at: f64,
+}
+
+/// A non-negative JSON integer, also when written with a zero fraction (`961.0`): JSON Schema's
+/// `integer`, which the OpenAPI document promises, takes both.
+pub fn integer<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    use serde::de::{Error, Unexpected};
+    let n = serde_json::Number::deserialize(d)?;
+    let u = match (n.as_u64(), n.as_f64()) {
+        (Some(u), _) => u,
+        // Every f64 from 2^53 up to 2^64 is an integer, exactly a u64.
+        (None, Some(f)) if f.fract() == 0.0 && (0.0..18_446_744_073_709_551_616.0).contains(&f) => f as u64,
+        _ => {
+            return Err(D::Error::invalid_value(
+                Unexpected::Other(&n.to_string()),
+                &"a non-negative integer",
+            ));
+        }
+    };
+    T::try_from(u).map_err(|_| D::Error::invalid_value(Unexpected::Unsigned(u), &"an integer in range"))
+}
+
+/// `integer`, or null.
+pub fn optional_integer<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    #[derive(Deserialize)]
+    struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
+    Ok(Option::<Int<T>>::deserialize(d)?.map(|i| i.0))
 }
