@@ -47,9 +47,14 @@ pub struct PreparedReset {
     pub(super) episode: Episode,
 }
 
-/// Seeded draws give up after this many rejected initial poses: a wide tier keeps about one
-/// draw in a hundred, so a thousand failed one reset in a few hundred.
+/// Seeded draws give up after this many rejected initial poses of a free camera (a pose and a
+/// projection each): a wide tier keeps about one draw in a hundred, so a thousand failed one
+/// reset in a few hundred...
 const MAX_DRAWS: usize = 100_000;
+
+/// ... and after this many of an arm, each of which solves IK: what bounds the work of a reset
+/// whose draws are all refused.
+const MAX_ARM_DRAWS: usize = 1000;
 
 /// ... or after this many in view, each of which may cost a certification run: what bounds the
 /// work of a reset whose starts are seen but never certified.
@@ -133,7 +138,12 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
     };
     let mut why = String::new();
     let mut in_view = 0;
-    for _ in 0..if explicit { 1 } else { MAX_DRAWS } {
+    let draws = match (&plant, explicit) {
+        (_, true) => 1,
+        (Plant::Arm(_), false) => MAX_ARM_DRAWS,
+        (Plant::Free(_), false) => MAX_DRAWS,
+    };
+    for _ in 0..draws {
         if in_view == MAX_IN_VIEW {
             break;
         }
