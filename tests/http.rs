@@ -51,14 +51,22 @@ fn every_env_over_http_equals_the_in_process_run() {
             steps += 1;
             local = s.obs;
             if s.terminated || s.truncated {
-                assert_eq!(r["info"]["is_success"], true, "{id}: the built-in law succeeds");
-                assert_eq!(r["info"]["reason"], "success");
+                let reason = s.info.reason.as_ref().map(|r| r.code());
+                assert_eq!(r["info"]["reason"].as_str(), reason, "{id}: how it ended");
+                assert_eq!(r["info"]["is_success"], s.info.is_success);
+                // The perturbed tier is where the built-in laws may fail; elsewhere they succeed.
+                assert!(
+                    s.info.is_success || id.contains("-Perturbed-"),
+                    "{id}: ended by {reason:?}"
+                );
                 break;
             }
         }
         frame(&sid, &env);
         assert_eq!(c.delete(&format!("/v1/sessions/{sid}")).0, 204);
-        assert!(steps > 10, "{id}");
+        // Long enough to compare late images and commands too (up to 2 periods late).
+        let at_least = if id.contains("-Perturbed-") { 3 } else { 11 };
+        assert!(steps >= at_least, "{id}: {steps} steps");
     }
 }
 
