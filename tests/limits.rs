@@ -352,6 +352,20 @@ fn bodies_in_another_charset_or_of_another_shape_are_refused_with_a_code() {
         error(c.post_raw("/v1/echo", Some("application/json"), b"[[0, 0, 0, 0, 0, 0]]")),
         (422, "invalid_body".into())
     );
+    // Reset options nested as an array (serde would read their fields from it) likewise, on a
+    // session and on a batch.
+    let sid = c.session("Sphere-FreeCamera-v1");
+    let r = c.post(
+        &format!("/v1/sessions/{sid}/reset"),
+        &json!({ "options": [null], "seed": 0 }),
+    );
+    assert_eq!(error(r), (422, "invalid_body".into()));
+    let (_, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
+    let r = c.post(
+        &format!("/v1/batches/{}/reset", b["batch_id"].as_str().unwrap()),
+        &json!({ "options": [null] }),
+    );
+    assert_eq!(error(r), (422, "invalid_body".into()));
     // The echo takes what a step takes, as its schema says: 1 to 12 numbers.
     for n in [0, 13] {
         let r = c.post("/v1/echo", &json!({ "action": vec![0.0; n] }));

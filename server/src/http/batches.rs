@@ -61,7 +61,7 @@ pub struct BatchReset {
     #[serde(default, deserialize_with = "super::wire::optional_integer")]
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::wire::optional_object")]
     #[schema(value_type = Object)]
     pub options: Option<ResetOptions>,
     /// Reset only the members marked true (the others keep their episode and last obs).

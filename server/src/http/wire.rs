@@ -207,7 +207,7 @@ pub struct ResetRequest {
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     /// `initial` (c*Tc), `q` (joints), `desired` (c*To), `pixel_noise`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "optional_object")]
     #[schema(value_type = Object)]
     pub options: Option<servoarena_env::task::ResetOptions>,
 }
@@ -297,4 +297,19 @@ where
     #[derive(Deserialize)]
     struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
     Ok(Option::<Int<T>>::deserialize(d)?.map(|i| i.0))
+}
+
+/// A JSON object, or null: serde would read a struct from an array too (field by field), which
+/// the schema's `object` refuses.
+pub fn optional_object<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    use serde::de::Error;
+    match Option::<serde_json::Value>::deserialize(d)? {
+        None | Some(serde_json::Value::Null) => Ok(None),
+        Some(v @ serde_json::Value::Object(_)) => serde_json::from_value(v).map(Some).map_err(D::Error::custom),
+        Some(_) => Err(D::Error::custom("options must be a JSON object")),
+    }
 }
