@@ -13,7 +13,8 @@ import servoarena
 TRANSPORTS = ["in_process", "remote"]
 
 # Wide draws with a margin few of them keep: seed 1 finds a start, seed 2 does not.
-NARROW = {"initial": {"translation": [2.0, 2.0, 0.2], "rotation": 0.349, "margin": 118.0}}
+# Draws few of which fit 172 px inside the border: seed 1 finds a start, seed 3 none in 100,000.
+NARROW = {"initial": {"translation": [2.0, 2.0, 0.2], "rotation": 0.349, "margin": 172.0}}
 
 
 def open_sessions(url):
@@ -195,7 +196,7 @@ def test_a_refused_vector_reset_resets_no_member(server_url, transport):
     still = np.zeros((2, 6), dtype=np.float32)
     v.step(still)
     with pytest.raises(ValueError, match="member 1: no initial pose"):
-        v.reset(seed=[1, 2])
+        v.reset(seed=[1, 3])
     _, _, _, _, info = v.step(still)
     assert list(info["step"]) == [2, 2]
     v.close()
