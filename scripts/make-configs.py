@@ -12,7 +12,8 @@ def write(path, cfg):
         json.dump(cfg, f, indent=2)
         f.write("\n")
 
-# T-RO 2011 §IV-A: equilateral triangle, r = 0.5 m, c*t_o = (0, 0, 2.35) m.
+# T-RO 2011 §IV-A: equilateral triangle, r = 0.5 m, its points at z = 0.30 m, c*t_o = (0, 0, 2.35) m;
+# lambda = 0.1 and no velocity saturation (configs/README.md says why).
 CASES = {
     "rotation": ([0, 0, 0], [-0.20, 0.17, 0.79], None),
     "large-rotation": ([0, 0, 0], [0.21, -0.31, 0.47], None),
@@ -24,19 +25,20 @@ CASES = {
 }
 for case, (t, tu, scale) in CASES.items():
     for feature in ["s_sp", "s_pp"]:
-        law = {"gain": {"kind": "constant", "lambda": 0.5}}
+        law = {"gain": {"kind": "constant", "lambda": 0.1}}
         law["depth"] = {"kind": "scaled", "a": scale} if scale else {"kind": "true"}
         law["solver"] = "block_triangular" if feature == "s_sp" else "pseudo_inverse"
+        law["saturation"] = None
         write(f"configs/tro2011/{case}-{feature}.json", {
             "name": f"tro2011-{case}-{feature}",
-            "target": {"kind": "three_points", "r": 0.5},
+            "target": {"kind": "three_points", "r": 0.5, "z": 0.3},
             "feature": {"kind": feature},
             "law": law,
             "dt": 0.04,
             "desired": {"t": [0, 0, 2.35], "tu": [0, 0, 0]},
             "initial": {"t": t, "tu": tu},
             "threshold": 1e-4,
-            "max_iterations": 2000,
+            "max_iterations": 5000,
         })
 
 # T-RO 2009 §VI-A: a sphere, s* = (0, 0, tau*); modelling errors R^ = R, 10R, 0.1R and R^ < 0.

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 /// The digests of the runs' trajectories (every number but the image coordinates) and of their
 /// images.
-const PINNED: (&str, &str) = ("f0ceb9db830029a3", "c6c0f9925d6cf1ce");
+const PINNED: (&str, &str) = ("2f086dd863cea7e1", "50a8b3baa8c75937");
 
 fn configs() -> Vec<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs");

@@ -2,6 +2,7 @@
 //! target/results/tro2011-iva.json (which law converges where, final pose errors, cond(L_v)).
 
 use servoarena_env::features::{FeatureSet, Orientation};
+use servoarena_env::target::TargetSpec;
 use servoarena_env::task::{Run, ServoConfig, simulate};
 use std::path::PathBuf;
 
@@ -41,7 +42,7 @@ fn assert_rotation_only(run: &Run, lambda_dt: f64) {
 #[test]
 fn pure_rotation_s_sp_never_translates_and_s_pp_does() {
     let sp = run("rotation-s_sp");
-    assert_rotation_only(&sp, 0.5 * 0.04);
+    assert_rotation_only(&sp, 0.1 * 0.04);
     let pp = run("rotation-s_pp");
     assert!(
         pp.summary.max_translation_speed > 1e-2,
@@ -52,8 +53,34 @@ fn pure_rotation_s_sp_never_translates_and_s_pp_does() {
 
 #[test]
 fn large_rotation_s_sp_is_rotation_only_even_with_depth_errors() {
-    assert_rotation_only(&run("large-rotation-s_sp"), 0.02);
-    assert_rotation_only(&run("large-rotation-depth-errors-s_sp"), 0.02);
+    assert_rotation_only(&run("large-rotation-s_sp"), 0.1 * 0.04);
+    assert_rotation_only(&run("large-rotation-depth-errors-s_sp"), 0.1 * 0.04);
+}
+
+/// Distance of the camera centre from the cylinder's axis (the desired optical axis; radius 0.5 m).
+fn from_axis(t: [f64; 3]) -> f64 {
+    t[0].hypot(t[1])
+}
+
+#[test]
+fn large_rotation_s_pp_crosses_the_cylinder_to_another_minimum_only_with_the_points_at_0_30() {
+    // Fig. 6(a): with the points at z = 0.30 m s_pp's coupling translates the camera out of the
+    // cylinder, where the image error vanishes far from the desired pose; s_sp only rotates.
+    let pp = run("large-rotation-s_pp");
+    let end = pp.iterations.last().unwrap().pose.t;
+    assert!(pp.summary.converged());
+    assert!(
+        from_axis(pp.iterations[0].pose.t) < 0.5 && from_axis(end) > 0.5,
+        "ends at {end:?}"
+    );
+    assert!(pp.summary.final_translation_error > 0.5);
+    assert_rotation_only(&run("large-rotation-s_sp"), 0.1 * 0.04);
+    // The other reading of P0 = r(0, 1, 0.30), z = 0.15 m: s_pp reaches the desired pose.
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/tro2011/large-rotation-s_pp.json");
+    let mut config = ServoConfig::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
+    config.target = TargetSpec::ThreePoints { r: 0.5, z: Some(0.15) };
+    let low = simulate(&config).unwrap().summary;
+    assert!(low.converged() && low.final_translation_error < 0.05, "{low:?}");
 }
 
 #[test]
@@ -87,23 +114,24 @@ fn xi_and_xi_prime_give_the_same_control() {
 
 /// What each §IV-A case gives, as docs/core-results.md lists it: (case, iterations to
 /// convergence, final |c*t_c| (m), final angle of c*R_c (rad), path length (m)), the figures
-/// rounded to 3 decimals there. Every case converges in the image; near-cylinder-s_pp does so at
-/// another global minimum, 0.97 m from the desired pose, which is the point of that case.
+/// rounded to 3 decimals there. Every case converges in the image; large-rotation-s_pp and the
+/// near-cylinder s_pp runs do so at another global minimum, 0.97 m from the desired pose, which
+/// is the point of those cases (Figs. 6 and 9).
 const EXPECTED: [(&str, usize, f64, f64, f64); 14] = [
-    ("rotation-s_sp", 219, 0.000, 0.010, 0.000),
-    ("rotation-s_pp", 198, 0.016, 0.014, 0.489),
-    ("large-rotation-s_sp", 203, 0.000, 0.010, 0.000),
-    ("large-rotation-s_pp", 212, 0.023, 0.009, 0.908),
-    ("large-rotation-depth-errors-s_sp", 203, 0.000, 0.010, 0.000),
-    ("large-rotation-depth-errors-s_pp", 217, 0.037, 0.019, 0.054),
-    ("translation-s_sp", 139, 0.031, 0.003, 0.610),
-    ("translation-s_pp", 154, 0.023, 0.000, 0.601),
-    ("complex-s_sp", 181, 0.013, 0.011, 0.604),
-    ("complex-s_pp", 180, 0.017, 0.009, 0.802),
-    ("near-cylinder-s_sp", 200, 0.009, 0.010, 0.726),
-    ("near-cylinder-s_pp", 176, 0.973, 0.393, 1.289),
-    ("near-cylinder-depth-errors-s_sp", 269, 0.034, 0.002, 0.698),
-    ("near-cylinder-depth-errors-s_pp", 288, 0.033, 0.001, 0.977),
+    ("rotation-s_sp", 1104, 0.000, 0.010, 0.000),
+    ("rotation-s_pp", 991, 0.016, 0.015, 0.498),
+    ("large-rotation-s_sp", 1022, 0.000, 0.010, 0.000),
+    ("large-rotation-s_pp", 1063, 0.969, 0.361, 1.407),
+    ("large-rotation-depth-errors-s_sp", 1022, 0.000, 0.010, 0.000),
+    ("large-rotation-depth-errors-s_pp", 1083, 0.035, 0.018, 0.052),
+    ("translation-s_sp", 681, 0.034, 0.003, 0.606),
+    ("translation-s_pp", 763, 0.025, 0.000, 0.600),
+    ("complex-s_sp", 909, 0.014, 0.011, 0.603),
+    ("complex-s_pp", 909, 0.017, 0.009, 0.829),
+    ("near-cylinder-s_sp", 1002, 0.009, 0.010, 0.717),
+    ("near-cylinder-s_pp", 875, 0.974, 0.372, 1.587),
+    ("near-cylinder-depth-errors-s_sp", 1316, 0.037, 0.003, 0.688),
+    ("near-cylinder-depth-errors-s_pp", 1735, 0.975, 0.373, 1.310),
 ];
 
 /// Every case of configs/tro2011 that §IV-A runs ends as docs/core-results.md says, and the

@@ -189,3 +189,57 @@ pub fn trajectory(title: &str, runs: &[(String, Vec<[f64; 3]>)]) -> Result<Vec<u
         Ok(())
     })
 }
+
+/// Grouped bars: one group per category (labelled under it), one colour per series, the values
+/// rates between 0 and 1 (the legend above them).
+pub fn bars(title: &str, y_label: &str, categories: &[String], series: &[(String, Vec<f64>)]) -> Result<Vec<u8>> {
+    png(|root| {
+        let n = categories.len().max(1) as f64;
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(10)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0f64..n, -0.1f64..1.3)?;
+        chart
+            .configure_mesh()
+            .y_desc(y_label)
+            .x_label_formatter(&|_| String::new())
+            .disable_x_mesh()
+            .light_line_style(WHITE.mix(0.0))
+            .draw()?;
+        // The categories under their groups, inside the plot: a plotters axis labels numbers.
+        chart.draw_series(categories.iter().enumerate().map(|(i, c)| {
+            let style = ("sans-serif", 13)
+                .into_font()
+                .color(&BLACK)
+                .pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Center,
+                ));
+            Text::new(c.clone(), (i as f64 + 0.5, -0.05), style)
+        }))?;
+        chart.draw_series([PathElement::new(vec![(0.0, 0.0), (n, 0.0)], BLACK)])?;
+        let width = 0.8 / series.len().max(1) as f64;
+        for (k, (name, values)) in series.iter().enumerate() {
+            let colour = COLOURS[k % COLOURS.len()];
+            let left = |i: usize| i as f64 + 0.1 + k as f64 * width;
+            chart
+                .draw_series(
+                    values
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| Rectangle::new([(left(i), 0.0), (left(i) + width, *v)], colour.filled())),
+                )?
+                .label(name.as_str())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+        Ok(())
+    })
+}

@@ -68,11 +68,24 @@ fn every_case_holds_with_json_png_figures_and_a_report() {
                 _ => {}
             }
         }
-        // Errors and velocities per run, the trajectory and the image; a sweep is a table.
+        // Errors and velocities per run, the trajectory and the image; a sweep is a table, and a
+        // figure where it has one.
         assert!(sweep || pngs >= 4, "{case}: {pngs} figures");
-        assert!(!sweep || report.contains(&format!("## {case}")) && pngs == 0, "{case}");
+        assert!(!sweep || pngs <= 1, "{case}: {pngs} figures");
     }
-    // The paper's claims the checks stand for.
+    // The paper's claims the checks stand for, among them Table I with its draw and Fig. 6.
+    let holds = |case: &str| lines.iter().any(|l| l["case"] == case && l["holds"] == true);
+    for case in [
+        "tro2009-table-1",
+        "tro2009-table-1-orbit",
+        "tro2011-large-rotation",
+        "tro2011-readings",
+    ] {
+        assert!(holds(case), "{case}");
+    }
+    assert!(out.join("tro2009-table-1/success-by-zeta0.png").is_file());
+    assert!(report.contains("s_cc fails on a substantial share"));
+    assert!(report.contains("s_pp crosses the cylinder of singularities and ends at another global minimum"));
     assert!(report.contains("s_sp does not translate the camera; s_pp does"));
     assert!(report.contains("**Differs from the paper:**"));
     let _ = std::fs::remove_dir_all(&out);

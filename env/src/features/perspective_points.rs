@@ -77,7 +77,7 @@ mod tests {
         .to_pose();
         check_against_finite_differences(
             &PerspectivePoints { n: 3 },
-            &three_points(0.5),
+            &three_points(0.5, 0.15),
             &Camera::default(),
             &PoseDraws {
                 desired,

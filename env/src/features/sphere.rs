@@ -171,7 +171,7 @@ mod tests {
 
     #[test]
     fn missing_ball_is_an_error() {
-        let target = three_points(0.1);
+        let target = three_points(0.1, 0.03);
         let cam = Camera::default();
         let pose = at([0.0, 0.0, 1.0]);
         let view = View::capture(&cam, &cam, &pose, &target).unwrap();

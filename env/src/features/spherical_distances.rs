@@ -116,7 +116,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn camera_points(pose: &crate::geometry::Pose) -> [Vector3<f64>; 3] {
-        let t = three_points(0.5);
+        let t = three_points(0.5, 0.15);
         [0, 1, 2].map(|i| (pose * Point3::from(t.point(i))).coords)
     }
 
@@ -124,7 +124,7 @@ mod tests {
     fn s_t_interaction_matrix_matches_finite_differences() {
         check_against_finite_differences(
             &SphericalDistances,
-            &three_points(0.5),
+            &three_points(0.5, 0.15),
             &Camera::default(),
             &PoseDraws {
                 desired: tro2011_desired(),
@@ -139,7 +139,7 @@ mod tests {
     #[test]
     fn rotation_block_is_exactly_zero_and_distances_are_rotation_invariant() {
         let cam = Camera::unified(Default::default(), 0.0, 1.0);
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let mut rng = ChaCha8Rng::seed_from_u64(22);
         let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();
         for _ in 0..200 {
@@ -165,7 +165,7 @@ mod tests {
 
     #[test]
     fn det_lv_equals_its_factorised_form() {
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let cam = Camera::default();
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();

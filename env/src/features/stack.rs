@@ -73,21 +73,26 @@ mod tests {
                 tu: [0.2, -0.1, 0.3],
             }
             .to_pose();
-            let view = View::capture(&Camera::default(), &Camera::default(), &pose, &three_points(0.5)).unwrap();
-            let reference =
-                View::capture(&Camera::default(), &Camera::default(), &desired, &three_points(0.5)).unwrap();
+            let view = View::capture(&Camera::default(), &Camera::default(), &pose, &three_points(0.5, 0.15)).unwrap();
+            let reference = View::capture(
+                &Camera::default(),
+                &Camera::default(),
+                &desired,
+                &three_points(0.5, 0.15),
+            )
+            .unwrap();
             let m = f
                 .measure(
                     &view,
                     &reference,
-                    &crate::features::check::true_estimates(&three_points(0.5), &pose),
+                    &crate::features::check::true_estimates(&three_points(0.5, 0.15), &pose),
                 )
                 .unwrap();
             assert!(m.l.view((0, 3), (3, 3)).iter().all(|x| *x == 0.0));
             assert!(m.l.view((3, 0), (3, 3)).norm() > 1e-3);
             check_against_finite_differences(
                 f.as_ref(),
-                &three_points(0.5),
+                &three_points(0.5, 0.15),
                 &Camera::default(),
                 &PoseDraws {
                     desired,

@@ -153,7 +153,7 @@ mod tests {
             };
             check_against_finite_differences(
                 &f,
-                &three_points(0.5),
+                &three_points(0.5, 0.15),
                 &Camera::default(),
                 &PoseDraws {
                     desired: tro2011_desired(),
@@ -171,7 +171,7 @@ mod tests {
         let cam = Camera::unified(Default::default(), 0.7, 2.0);
         check_against_finite_differences(
             &TwoPointOrientation::default(),
-            &three_points(0.5),
+            &three_points(0.5, 0.15),
             &cam,
             &PoseDraws {
                 desired: tro2011_desired(),
@@ -186,7 +186,7 @@ mod tests {
     #[test]
     fn l_omega_inverse_maps_xi_to_minus_xi_and_xi_prime_is_minus_xi() {
         let mut rng = ChaCha8Rng::seed_from_u64(34);
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let cam = Camera::default();
         let reference = View::capture(&cam, &cam, &tro2011_desired(), &target).unwrap();
         let mut n = 0;

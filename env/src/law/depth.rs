@@ -58,7 +58,7 @@ mod tests {
 
     #[test]
     fn desired_depth_estimate_is_exact_for_a_parallel_image_plane() {
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let pose = PoseVector {
             t: [0.0, 0.0, 2.35],
             tu: [0.0; 3],

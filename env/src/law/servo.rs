@@ -254,7 +254,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn law(solver: Solver, depth: DepthSource) -> (ServoLaw, crate::geometry::Pose) {
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let desired = PoseVector {
             t: [0.0, 0.0, 2.35],
             tu: [0.0; 3],
@@ -287,7 +287,7 @@ mod tests {
 
     #[test]
     fn closed_form_eq_20_equals_the_pseudo_inverse_law_and_fixes_its_printed_sign() {
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let cam = Camera::default();
         let mut rng = ChaCha8Rng::seed_from_u64(61);
         for depth in [
@@ -332,7 +332,7 @@ mod tests {
     #[test]
     fn desired_and_mean_invert_l_star_and_the_average() {
         let (law, _) = law(Solver::PseudoInverse, DepthSource::True);
-        let target = three_points(0.5);
+        let target = three_points(0.5, 0.15);
         let cam = Camera::default();
         let pose = PoseVector {
             t: [0.1, -0.1, 2.2],

@@ -49,10 +49,13 @@ impl Target {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TargetSpec {
-    /// The equilateral triangle of T-RO 2011 §IV-A (circumradius `r`, default 0.5 m).
+    /// The equilateral triangle of T-RO 2011 §IV-A (circumradius `r`, default 0.5 m), its points
+    /// at height `z` in the object frame (default 0.3 r).
     ThreePoints {
         #[serde(default = "half")]
         r: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        z: Option<f64>,
     },
     /// The 4-point square of the classic IBVS tutorials (side `side`, default 0.2 m).
     FourPoints {
@@ -84,7 +87,8 @@ impl TargetSpec {
             false => Err(format!("the target's {what} must be positive and finite")),
         };
         match self {
-            Self::ThreePoints { r } => size(*r, "r"),
+            Self::ThreePoints { z: Some(z), .. } if !z.is_finite() => Err("the target's z must be finite".into()),
+            Self::ThreePoints { r, .. } => size(*r, "r"),
             Self::FourPoints { side } => size(*side, "side"),
             Self::Points { points } if points.is_empty() => Err("the target needs at least one point".into()),
             Self::Points { points } if points.iter().flatten().any(|x| !x.is_finite()) => {
@@ -104,7 +108,7 @@ impl TargetSpec {
 
     pub fn build(&self) -> Target {
         match self {
-            Self::ThreePoints { r } => three_points(*r),
+            Self::ThreePoints { r, z } => three_points(*r, z.unwrap_or(0.3 * r)),
             Self::FourPoints { side } => four_point_square(*side),
             Self::Points { points } => coplanar_points(points),
             Self::Sphere { radius } => sphere(*radius),

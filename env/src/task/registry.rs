@@ -92,7 +92,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let (target_spec, feature, depth) = match target {
         // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
         "ThreePoints" => (
-            TargetSpec::ThreePoints { r: 0.1 },
+            TargetSpec::ThreePoints { r: 0.1, z: None },
             FeatureSet::SSp {
                 orientation: Orientation::Xi,
             },

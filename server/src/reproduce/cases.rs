@@ -4,18 +4,27 @@
 //! One file past 500 lines on purpose: it is the table of cases, one entry per figure of the
 //! papers, read top to bottom beside them; its functions are the few checks the entries share.
 
-use super::sweeps::{Draw, poses};
-use servoarena_env::features::{FeatureSet, Marks};
+use super::sweeps::{Draw, Rotation, poses};
+use super::{readings, table_one};
 use servoarena_env::task::{Run, ServoConfig};
+use std::fmt::Write as _;
+use std::path::Path;
 
 /// What a case runs.
 pub enum Runs {
     /// Configs from `configs/` (label, JSON): each run is reported and plotted.
     Fixed(&'static [(&'static str, &'static str)]),
-    /// Configs drawn by a documented, seeded protocol (label, config): reported as counts per
-    /// label group (the label up to its last '/'), summaries only.
-    Sweep(fn() -> Vec<(String, ServoConfig)>),
+    /// Configs drawn by a documented, seeded protocol (label, config), kept as summaries (and
+    /// each run's first iteration) and reported by `tabulate`.
+    Sweep {
+        draw: fn() -> Vec<(String, ServoConfig)>,
+        tabulate: Tabulate,
+    },
 }
+
+/// A sweep's section of the report: markdown, and the figures it wrote into the folder it was
+/// given (none without one).
+pub type Tabulate = fn(&[(String, Run)], Option<&Path>) -> Result<(String, Vec<String>), Box<dyn std::error::Error>>;
 
 /// One simulation case: runs of one or more feature sets from the same start, or a sweep.
 pub struct Case {
@@ -99,6 +108,15 @@ pub fn groups(runs: &[(String, Run)]) -> Vec<(String, usize, usize, f64)> {
     out
 }
 
+/// The runs counted per label group: how many converged, and their mean path.
+fn counts(runs: &[(String, Run)], _: Option<&Path>) -> Result<(String, Vec<String>), Box<dyn std::error::Error>> {
+    let mut md = String::from("| runs | drawn | converged | mean path of the converged (m) |\n|---|---|---|---|\n");
+    for (group, n, ok, path) in groups(runs) {
+        let _ = writeln!(md, "| {group} | {n} | {ok} | {path:.3} |");
+    }
+    Ok((md, Vec::new()))
+}
+
 /// Every run of the sweep converged.
 fn all_converge(claim: &'static str) -> impl Fn(&[(String, Run)]) -> Check {
     move |runs| {
@@ -142,9 +160,12 @@ fn radius_sweep() -> Vec<(String, ServoConfig)> {
     let base = builtin(config!("tro2009/sphere-R.json"));
     let draw = Draw {
         translation: [0.2, 0.2, 0.25],
-        max_angle: 60f64.to_radians(),
+        rotation: Rotation::Bounded {
+            max_angle: 60f64.to_radians(),
+            orbit: false,
+        },
         margin: 10.0,
-        orbit: false,
+        grazing: None,
     };
     let starts = poses(&base, &draw, 2009, 4, 2);
     let mut out = Vec::new();
@@ -166,9 +187,12 @@ fn s_n_local_sweep() -> Vec<(String, ServoConfig)> {
     base.calibration_error = None;
     let draw = Draw {
         translation: [0.03, 0.03, 0.05],
-        max_angle: 10f64.to_radians(),
+        rotation: Rotation::Bounded {
+            max_angle: 10f64.to_radians(),
+            orbit: false,
+        },
         margin: 10.0,
-        orbit: false,
+        grazing: None,
     };
     let starts = poses(&base, &draw, 2010, 5, 0);
     let mut out = Vec::new();
@@ -184,32 +208,29 @@ fn s_n_local_sweep() -> Vec<(String, ServoConfig)> {
     out
 }
 
-/// T-RO 2009 Table I: 100 initial poses of the CC target's camera, 80 with the target at least
-/// 20 px inside the image and 20 near the visibility boundary (in the image, but closer than
-/// 20 px to its border); each run with s_cc and with s_n.
-fn table_one() -> Vec<(String, ServoConfig)> {
-    let cc = builtin(config!("tro2009/cc-target-s_cc.json"));
-    let draw = Draw {
-        translation: [0.3, 0.3, 0.3],
-        max_angle: 90f64.to_radians(),
-        margin: 20.0,
-        orbit: true,
-    };
-    let starts = poses(&cc, &draw, 20091, 80, 20);
-    let mut out = Vec::new();
-    for (name, feature) in [
-        ("s_cc", FeatureSet::SCc),
-        ("s_n", FeatureSet::SN { marks: Marks::Tangent }),
-    ] {
-        for (i, p) in starts.iter().enumerate() {
-            let mut c = cc.clone();
-            c.feature = feature.clone();
-            c.initial = *p;
-            c.law.saturation = None;
-            out.push((format!("{name}/{i}"), c));
-        }
-    }
-    out
+/// The camera centre's distance from the axis of the cylinder of singularities at the start and
+/// at the end: the axis is the desired optical axis (c*t_o = (0, 0, 2.35), the points' plane
+/// parallel to the image), the radius the circumradius, 0.5 m.
+fn from_axis(r: &Run) -> (f64, f64) {
+    let d = |t: [f64; 3]| t[0].hypot(t[1]);
+    let at = |i: Option<&servoarena_env::task::Iteration>| i.map_or(f64::NAN, |i| d(i.pose.t));
+    (at(r.iterations.first()), at(r.iterations.last()))
+}
+
+/// s_pp crosses the cylinder (r = 0.5 m) and its image error vanishes far from the desired pose.
+fn crosses_to_another_minimum(r: &Run) -> (bool, String) {
+    let (start, end) = from_axis(r);
+    let s = &r.summary;
+    (
+        converged(r) && s.final_translation_error > 0.1 && start < 0.5 && end > 0.5,
+        format!(
+            "s_pp: {} in {} iterations, {:.3} m from the desired pose; from the cylinder's axis {start:.2} m at the \
+             start, {end:.2} m at the end",
+            s.ending(),
+            s.iterations,
+            s.final_translation_error
+        ),
+    )
 }
 
 /// s_sp makes no translation for a pure rotation (T-RO 2011 §III: v = 0 when s_t = s_t*).
@@ -258,12 +279,18 @@ pub const CASES: &[Case] = &[
             ("s_sp", config!("tro2011/large-rotation-s_sp.json")),
             ("s_pp", config!("tro2011/large-rotation-s_pp.json")),
         ]),
-        check: no_translation,
+        check: |runs| {
+            let mut c = no_translation(runs);
+            let (crossed, pp) = crosses_to_another_minimum(&runs[1].1);
+            c.claim = "s_sp converges without translating the camera; s_pp crosses the cylinder of singularities \
+                       and ends at another global minimum";
+            c.holds &= crossed;
+            c.measured += &format!("; {pp}");
+            c
+        },
         differs: Some(
-            "Here s_pp reaches the desired pose (final error 0.023 m, 0.009 rad) instead of another minimum. \
-             The configuration (points, depths, gain, the 640 x 480 image) follows the paper as printed; the \
-             paper gives neither its gain nor its iteration count, and ViSP's simulator may not bound the \
-             image. Near the cylinder (Fig. 9's case) s_pp does reach another minimum here.",
+            "It comes out with the points at z = 0.30 m only; with z = 0.15 m (the other reading of P0 = r(0, 1, \
+             0.30)) s_pp reaches the desired pose under every gain and saturation tried (case tro2011-readings).",
         ),
     },
     Case {
@@ -339,20 +366,19 @@ pub const CASES: &[Case] = &[
             ("s_pp", config!("tro2011/near-cylinder-s_pp.json")),
         ]),
         check: |runs| {
-            let (sp, pp) = (&runs[0].1.summary, &runs[1].1.summary);
+            let sp = &runs[0].1.summary;
+            let (crossed, pp) = crosses_to_another_minimum(&runs[1].1);
             Check {
-                claim: "s_sp ends at the desired pose, s_pp at another global minimum (far from it)",
-                holds: converged(&runs[0].1) && sp.final_translation_error < 0.05 && pp.final_translation_error > 0.1,
-                measured: format!(
-                    "final |c*t_c|: s_sp {:.3} m, s_pp {:.3} m",
-                    sp.final_translation_error, pp.final_translation_error
-                ),
+                claim: "s_sp ends at the desired pose; s_pp crosses the cylinder and ends at another global minimum",
+                holds: converged(&runs[0].1) && sp.final_translation_error < 0.05 && crossed,
+                measured: format!("s_sp {:.3} m from the desired pose; {pp}", sp.final_translation_error),
             }
         },
         differs: Some(
-            "cond(L_v) at the start is 279 here against the paper's 'almost 70'. Readings tried (the points' \
-             plane at z = 0.15, 0.30 or 0; the inverse pose convention) give 264-293, or 27 with the points \
-             outside the image; the gap is not explained by them.",
+            "cond(L_v) at the start is 293 here against the paper's 'almost 70'; the points' plane at z = 0.15 m \
+             or 0 and the inverse pose convention give 264-279, or 27 with the points outside the image. The \
+             cause is unknown. s_pp's ending here is fragile: it flips between the desired pose and another \
+             minimum with the gain and the saturation under either reading (case tro2011-readings).",
         ),
     },
     Case {
@@ -376,7 +402,7 @@ pub const CASES: &[Case] = &[
             }
         },
         differs: Some(
-            "cond(L_v) at the start is 279 here, the same as without depth errors: T-RO 2011 §III-B shows \
+            "cond(L_v) at the start is 293 here, the same as without depth errors: T-RO 2011 §III-B shows \
              that a uniform depth error scales L by 1/alpha, which leaves cond unchanged, so the paper's \
              'almost 200' cannot be the condition number of the same matrix.",
         ),
@@ -505,7 +531,10 @@ pub const CASES: &[Case] = &[
         figure: "Theorem (GAS for R^ > 0)",
         reported: "With s, the classical law is globally asymptotically stable for any R^ > 0 (a modelling error \
                    on the radius only scales the gain), with a perspective or paracatadioptric camera.",
-        runs: Runs::Sweep(radius_sweep),
+        runs: Runs::Sweep {
+            draw: radius_sweep,
+            tabulate: counts,
+        },
         check: |runs| all_converge("s converges for every R^ in 0.1R..20R from every drawn start")(runs),
         differs: None,
     },
@@ -574,7 +603,10 @@ pub const CASES: &[Case] = &[
         },
         differs: Some(
             "Figs. 16-17 are robot experiments with a 9.5 cm ball; this is the same comparison on the simulated \
-             camera, from a start chosen here (0.8 m from the ball, 37 deg of rotation).",
+             camera, from a start chosen here (0.8 m from the ball, 37 deg of rotation). s_cc's zeta rows are the \
+             exact derivative of the theta-u of V V*^-1, [-L_w L_wv, L_w] (T-RO 2011 eqs. (6), (10)-(11)); eq. \
+             (26) prints [L_wv, -I], which agrees with it at the desired pose (zeta = 0) only. No run here uses \
+             the printed rows.",
         ),
     },
     Case {
@@ -602,7 +634,10 @@ pub const CASES: &[Case] = &[
         figure: "Local stability of s_n",
         reported: "With s_n, the law is locally asymptotically stable for R^ > 0 (a radius error scales the \
                    translation part only).",
-        runs: Runs::Sweep(s_n_local_sweep),
+        runs: Runs::Sweep {
+            draw: s_n_local_sweep,
+            tabulate: counts,
+        },
         check: |runs| all_converge("s_n converges for R^ = 0.5R..5R from starts near the desired pose")(runs),
         differs: None,
     },
@@ -610,43 +645,90 @@ pub const CASES: &[Case] = &[
         name: "tro2009-table-1",
         paper: "T-RO 2009 §VI-D1",
         figure: "Table I",
-        reported: "100 random initial poses, some near the visibility boundary, one desired pose: s_cc succeeds \
-                   51 times (the coupling of orientation and translation swings the camera sideways and mark \
-                   P1 leaves the image), s_n 100 times; over s_cc's successes the mean camera path is 1.05 m \
-                   against 0.56 m for s_n.",
-        runs: Runs::Sweep(table_one),
+        reported: TABLE_ONE,
+        runs: Runs::Sweep {
+            draw: table_one::uniform,
+            tabulate: table_one::tabulate,
+        },
         check: |runs| {
-            let gs = groups(runs);
-            let (cc, n) = (&gs[0], &gs[1]);
-            // Mean paths over the starts where both succeed.
-            let half = runs.len() / 2;
-            let both: Vec<(f64, f64)> = (0..half)
-                .filter(|&i| converged(&runs[i].1) && converged(&runs[half + i].1))
-                .map(|i| (runs[i].1.summary.path_length, runs[half + i].1.summary.path_length))
-                .collect();
-            let mean = |f: fn(&(f64, f64)) -> f64| both.iter().map(f).sum::<f64>() / both.len().max(1) as f64;
-            let (p_cc, p_n) = (mean(|p| p.0), mean(|p| p.1));
+            let t = table_one::tally(runs);
             Check {
-                claim: "s_n succeeds at least as often as s_cc, along a shorter mean path where both succeed",
-                holds: n.2 >= cc.2 && p_n < p_cc,
+                claim: "s_cc fails on a substantial share (at least 15%), s_n on almost none (at most 5%), \
+                        s_cc's mean path is longer",
+                holds: t.cc * 100 <= 85 * t.starts && t.n * 100 >= 95 * t.starts && t.path_cc > t.path_n,
+                measured: table_one::measured(&t),
+            }
+        },
+        differs: Some(
+            "The paper's region is not given; this draw reads \"randomly chosen initial poses\" as any orientation \
+             and a camera anywhere in a +-0.5 m box that sees the target (sweeps in server/src/reproduce/ \
+             table_one.rs). s_cc succeeds 73 times against the paper's 51, which lies outside the Wilson interval: \
+             a gap whose cause is unknown (the paper's region, share of starts near the boundary, gain and mark \
+             length are not given; the law here is unsaturated, lambda = 0.5, the mark R/2). What is measured: \
+             s_cc's failures are the starts whose mark frame is turned far (|zeta0| above 90 deg, table above), \
+             and every one is the mark P1 going behind the ball's rim, not P1 leaving the image as the paper \
+             writes; the ball hides the mark before the image border is reached.",
+        ),
+    },
+    Case {
+        name: "tro2009-table-1-orbit",
+        paper: "T-RO 2009 §VI-D1",
+        figure: "Table I, a narrower draw",
+        reported: TABLE_ONE,
+        runs: Runs::Sweep {
+            draw: table_one::orbit,
+            tabulate: table_one::tabulate,
+        },
+        check: |runs| {
+            let t = table_one::tally(runs);
+            Check {
+                claim: "s_n succeeds at least as often as s_cc, s_cc's mean path is longer",
+                holds: t.n >= t.cc && t.path_cc > t.path_n,
+                measured: table_one::measured(&t),
+            }
+        },
+        differs: Some(
+            "A draw that rotates the camera about the ball (up to 90 deg) barely turns the mark frame: the median \
+             |zeta0| is 25 deg and one start in 100 exceeds 90 deg, so s_cc fails once. This is why this draw \
+             cannot give the paper's count; tro2009-table-1 draws any orientation.",
+        ),
+    },
+    Case {
+        name: "tro2011-readings",
+        paper: "T-RO 2011 §IV-A",
+        figure: "Figs. 5-10, their settings",
+        reported: "The paper gives the points as P0 = r(0, 1, 0.30) with r = 0.5 m, and neither its gain nor \
+                   whether the velocities were bounded.",
+        runs: Runs::Sweep {
+            draw: readings::scan,
+            tabulate: readings::tabulate,
+        },
+        check: |runs| {
+            let sp = readings::count(runs, None, None, "s_sp", 'D');
+            let total = runs.len() / 2;
+            let large = |z| readings::count(runs, Some("large-rotation"), Some(z), "s_pp", 'M');
+            let configs = (0.3, 0.1, false);
+            let both = readings::reproducing(runs);
+            Check {
+                claim: "s_sp reaches the desired pose under every reading, gain and saturation; s_pp ends at another \
+                        minimum in the large-rotation case only with z = 0.30 m, and in both Figs. 6 and 9 under \
+                        the configs' setting (z = 0.30 m, λ = 0.1, unsaturated)",
+                holds: sp == total && large(0.15) == 0 && large(0.3) > 0 && both.contains(&configs),
                 measured: format!(
-                    "successes: s_cc {}/{}, s_n {}/{}; mean path where both succeed ({}): s_cc {p_cc:.3} m, \
-                     s_n {p_n:.3} m",
-                    cc.2,
-                    cc.1,
-                    n.2,
-                    n.1,
+                    "s_sp at the desired pose in {sp}/{total} runs; s_pp at another minimum in the large-rotation \
+                     case in {}/10 settings with z = 0.15, {}/10 with z = 0.30; both figures under {} of 20 \
+                     settings",
+                    large(0.15),
+                    large(0.3),
                     both.len()
                 ),
             }
         },
-        differs: Some(
-            "s_cc fails here on 1 start of 100 against 49 in the paper, though its coupling does lengthen the \
-             path. Draw regions tried: rotations about the camera centre up to 60 and 120 deg with the target \
-             at 1 m, a translation box of +-0.3 m with the target at 0.5 m, and views of the target from other \
-             directions up to 90 deg (the protocol kept); with and without velocity saturation: s_cc failed 0 \
-             or 1 times in each. The image is bounded and the ball hides marks behind it. The paper gives \
-             neither its region, its gain nor its mark length (R/2 here); the gap is not explained by these.",
-        ),
+        differs: None,
     },
 ];
+
+const TABLE_ONE: &str = "100 random initial poses, some near the visibility boundary, one desired pose: s_cc succeeds \
+                         51 times (the coupling of orientation and translation swings the camera sideways and mark \
+                         P1 leaves the image), s_n 100 times; over s_cc's successes the mean camera path is 1.05 m \
+                         against 0.56 m for s_n.";

@@ -3,7 +3,9 @@
 //! each result beside what the paper reports.
 
 mod cases;
+mod readings;
 mod sweeps;
+mod table_one;
 use crate::plot;
 
 use cases::{CASES, Case, Runs};
@@ -18,6 +20,8 @@ type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 struct Done<'a> {
     case: &'a Case,
     runs: Vec<(String, Run)>,
+    /// A sweep's section (its tabulation).
+    table: Option<String>,
     check: cases::Check,
     figures: Vec<String>,
 }
@@ -40,7 +44,7 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
                 .iter()
                 .map(|(label, json)| Ok((label.to_string(), ServoConfig::from_json(json)?)))
                 .collect::<Result<_>>()?,
-            Runs::Sweep(draw) => draw(),
+            Runs::Sweep { draw, .. } => draw(),
         };
         planned.push((case, configs));
     }
@@ -55,26 +59,30 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
         std::fs::create_dir_all(&dir)?;
         let mut results = Vec::new();
         for (label, config) in configs {
-            let r = simulate(&config)?;
+            let mut r = simulate(&config)?;
             bar.inc(1);
-            if let Runs::Fixed(_) = case.runs {
-                std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?;
+            match case.runs {
+                Runs::Fixed(_) => std::fs::write(dir.join(format!("{label}.json")), serde_json::to_string(&r)?)?,
+                // A sweep's runs are counted, not plotted: the start is all a table needs.
+                Runs::Sweep { .. } => r.iterations.truncate(1),
             }
             results.push((label, r));
         }
-        if let Runs::Sweep(_) = case.runs {
-            // One file of summaries: a sweep's runs are counted, not plotted one by one.
-            let summaries: Vec<_> = results
-                .iter()
-                .map(|(label, r)| serde_json::json!({ "label": label, "summary": r.summary }))
-                .collect();
-            std::fs::write(dir.join("runs.json"), serde_json::to_string(&summaries)?)?;
-        }
         let check = (case.check)(&results);
         let runs = results;
-        let figures = match case.runs {
-            Runs::Fixed(_) if !fast => figures(&dir, case, &runs)?,
-            _ => Vec::new(),
+        let (table, figures) = match case.runs {
+            Runs::Fixed(_) if fast => (None, Vec::new()),
+            Runs::Fixed(_) => (None, figures(&dir, case, &runs)?),
+            Runs::Sweep { tabulate, .. } => {
+                // One file of summaries.
+                let summaries: Vec<_> = runs
+                    .iter()
+                    .map(|(label, r)| serde_json::json!({ "label": label, "summary": r.summary }))
+                    .collect();
+                std::fs::write(dir.join("runs.json"), serde_json::to_string(&summaries)?)?;
+                let (md, figures) = tabulate(&runs, (!fast).then_some(dir.as_path()))?;
+                (Some(md), figures)
+            }
         };
         bar.suspend(|| {
             println!(
@@ -85,6 +93,7 @@ pub fn run(out: &Path, only: Option<&str>, fast: bool) -> Result<()> {
         done.push(Done {
             case,
             runs,
+            table,
             check,
             figures,
         });
@@ -177,9 +186,12 @@ fn report(done: &[Done]) -> String {
     let mut md = String::from(
         "# Reproduction of the papers' simulations\n\n\
          Written by `servoarena reproduce` from the configs in `configs/` (built into the binary): the \
-         free-flying camera of both papers, integrated as ViSP's simulator does. For each case: what the \
-         paper reports, what ran here, the check of the claim, and where the two differ, why. Nothing is \
-         tuned to hit a number.\n\n| case | paper | figure | claim | holds |\n|---|---|---|---|---|\n",
+         free-flying camera of both papers, its pose moved by the exponential map of the command over dt as \
+         ViSP's simulator does. That simulator bounds no velocity; here the T-RO 2011 §IV-A cases and Table I \
+         run unsaturated, and the other cases saturate at 1 m/s and 90 deg/s, a choice of this project. \
+         For each case: what the paper reports, what ran here, the check of the claim, and where the two \
+         differ, why (or that the cause is unknown). Where the paper leaves a setting open, the reading is \
+         chosen from the evidence of case tro2011-readings and configs/README.md says why.\n\n| case | paper | figure | claim | holds |\n|---|---|---|---|---|\n",
     );
     for d in done {
         let _ = writeln!(
@@ -199,11 +211,8 @@ fn report(done: &[Done]) -> String {
             "\n## {}\n\n{}, {}. **Paper:** {}\n\n",
             d.case.name, d.case.paper, d.case.figure, d.case.reported
         );
-        if let Runs::Sweep(_) = d.case.runs {
-            md.push_str("| runs | drawn | converged | mean path of the converged (m) |\n|---|---|---|---|\n");
-            for (group, n, ok, path) in cases::groups(&d.runs) {
-                let _ = writeln!(md, "| {group} | {n} | {ok} | {path:.3} |");
-            }
+        if let Some(table) = &d.table {
+            md.push_str(table);
         } else {
             md.push_str(
                 "| run | outcome | iterations | final ‖t‖ (m) | final θ (rad) | path (m) | max ‖v‖ (m/s) | cond(L_v) at start |\n\
