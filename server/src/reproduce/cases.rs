@@ -605,8 +605,8 @@ pub const CASES: &[Case] = &[
             "Figs. 16-17 are robot experiments with a 9.5 cm ball; this is the same comparison on the simulated \
              camera, from a start chosen here (0.8 m from the ball, 37 deg of rotation). s_cc's zeta rows are the \
              exact derivative of the theta-u of V V*^-1, [-L_w L_wv, L_w] (T-RO 2011 eqs. (6), (10)-(11)); eq. \
-             (26) prints [L_wv, -I], which agrees with it at the desired pose (zeta = 0) only. No run here uses \
-             the printed rows.",
+             (26) prints [L_wv, -I], with -I in place of L_w, the value L_w takes at zeta = 0 (the desired \
+             pose). No run here uses the printed rows.",
         ),
     },
     Case {
@@ -661,8 +661,8 @@ pub const CASES: &[Case] = &[
         },
         differs: Some(
             "The paper's region is not given; this draw reads \"randomly chosen initial poses\" as any orientation \
-             and a camera anywhere in a +-0.5 m box that sees the target (sweeps in server/src/reproduce/ \
-             table_one.rs). s_cc succeeds 73 times against the paper's 51, which lies outside the Wilson interval: \
+             and a camera anywhere in a +-0.5 m box that sees the target \
+             (server/src/reproduce/table_one.rs). s_cc succeeds 73 times against the paper's 51, which lies outside the Wilson interval: \
              a gap whose cause is unknown (the paper's region, share of starts near the boundary, gain and mark \
              length are not given; the law here is unsaturated, lambda = 0.5, the mark R/2). What is measured: \
              s_cc's failures are the starts whose mark frame is turned far (|zeta0| above 90 deg, table above), \
