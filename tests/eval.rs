@@ -4,29 +4,11 @@
 
 use rusqlite::Connection;
 use serde_json::{Value, json};
-use servoarena_tests::{Client, Server, binary};
+use servoarena_tests::{Client, Server, bearer, binary, cli, temp_db, token};
 use std::io::{BufRead, BufReader, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
-
-fn temp_db(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("servoarena-eval-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join("servoarena.db")
-}
-
-/// `servoarena <args> --db <db>`: its stdout, after checking it succeeded.
-fn cli(db: &Path, args: &[&str]) -> String {
-    let out = Command::new(binary()).args(args).arg("--db").arg(db).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// The JSON lines of `eval --json`.
 fn eval_json(db: &Path, args: &[&str]) -> Vec<Value> {
@@ -36,11 +18,6 @@ fn eval_json(db: &Path, args: &[&str]) -> Vec<Value> {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect()
-}
-
-fn token(db: &Path, name: &str) -> String {
-    let out: Value = serde_json::from_str(&cli(db, &["token", "create", "--name", name])).unwrap();
-    out["token"].as_str().unwrap().to_string()
 }
 
 /// Every run in the file is whole: as many episode rows as it declares, none orphaned.
@@ -70,7 +47,7 @@ fn check_consistent(db: &Path) -> usize {
 
 #[test]
 fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
-    let db = temp_db("twice");
+    let db = temp_db("eval-twice");
     let args = [
         "--env",
         "ThreePoints-Arm-v1",
@@ -143,7 +120,7 @@ fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
 
 #[test]
 fn sigkill_in_the_middle_of_an_eval_leaves_no_partial_run() {
-    let db = temp_db("sigkill");
+    let db = temp_db("eval-sigkill");
     cli(
         &db,
         &[
@@ -215,7 +192,7 @@ fn play_zero(c: &Client, id: &str, episodes: usize) -> Value {
 
 #[test]
 fn tokens_guard_scored_evaluations_and_the_session_scores_like_the_cli() {
-    let db = temp_db("tokens");
+    let db = temp_db("eval-tokens");
     let good = token(&db, "alice");
     let other = token(&db, "bob");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
@@ -298,8 +275,8 @@ fn tokens_guard_scored_evaluations_and_the_session_scores_like_the_cli() {
 
 #[test]
 fn an_evaluation_refuses_misuse_and_changes_nothing() {
-    let db = temp_db("misuse");
-    let t = format!("Bearer {}", token(&db, "t"));
+    let db = temp_db("eval-misuse");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::with_auth(&server, &t);
     let body = |v: Value| {
@@ -375,8 +352,8 @@ fn play_zero_rest(c: &Client, id: &str) {
 
 #[test]
 fn sigkill_of_the_server_mid_evaluation_stores_nothing() {
-    let db = temp_db("server-kill");
-    let t = format!("Bearer {}", token(&db, "t"));
+    let db = temp_db("eval-server-kill");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::with_auth(&server, &t);
     let (_, created) = start_evaluation(
@@ -447,7 +424,7 @@ fn zero_policy() -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
 
 #[test]
 fn a_policy_behind_a_url_scores_like_the_same_builtin() {
-    let db = temp_db("url");
+    let db = temp_db("eval-url");
     let (url, starts) = zero_policy();
     let args = |c: &str| -> Vec<String> {
         [
@@ -504,7 +481,7 @@ fn a_policy_behind_a_url_scores_like_the_same_builtin() {
 
 #[test]
 fn the_leaderboard_routes_serve_runs_replays_and_figures() {
-    let db = temp_db("routes");
+    let db = temp_db("eval-routes");
     for (env, controller, suite) in [
         ("ThreePoints-FreeCamera-v1", "s_pp", "public"),
         ("ThreePoints-FreeCamera-v1", "s_sp", "public"),

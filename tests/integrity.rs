@@ -5,34 +5,8 @@
 
 use rusqlite::Connection;
 use serde_json::{Value, json};
-use servoarena_tests::{Client, Server, servoarena};
+use servoarena_tests::{Client, Server, bearer, cli, temp_db};
 use std::path::{Path, PathBuf};
-
-fn temp_db(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("servoarena-integrity-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("servoarena.db");
-    for suffix in ["", "-wal", "-shm"] {
-        std::fs::remove_file(format!("{}{suffix}", db.display())).ok();
-    }
-    db
-}
-
-fn cli(db: &Path, args: &[&str]) -> String {
-    let out = servoarena().args(args).arg("--db").arg(db).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// `Bearer <token>` of a new token.
-fn token(db: &Path, name: &str) -> String {
-    let v: Value = serde_json::from_str(&cli(db, &["token", "create", "--name", name])).unwrap();
-    format!("Bearer {}", v["token"].as_str().unwrap())
-}
 
 fn evaluation(env_id: &str, suite: &str, name: &str, episodes: usize) -> Value {
     json!({ "env_id": env_id, "suite": suite, "controller_name": name, "episodes": episodes })
@@ -83,8 +57,8 @@ fn recorded(db: &Path) -> Vec<(String, String)> {
 
 #[test]
 fn every_evaluation_draws_its_own_hidden_starts() {
-    let db = temp_db("hidden");
-    let t = token(&db, "t");
+    let db = temp_db("integrity-hidden");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::with_auth(&server, &t);
     // The first observation of hidden episode 0 gives its start away: no two evaluations share it.
@@ -119,8 +93,8 @@ fn every_evaluation_draws_its_own_hidden_starts() {
 
 #[test]
 fn a_hidden_run_keeps_a_commitment_to_its_seeds_never_the_seeds() {
-    let db = temp_db("commitment");
-    let t = token(&db, "t");
+    let db = temp_db("integrity-commitment");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::with_auth(&server, &t);
     let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "hidden", "me", 2));
@@ -163,8 +137,8 @@ fn a_hidden_run_keeps_a_commitment_to_its_seeds_never_the_seeds() {
 
 #[test]
 fn one_token_may_start_only_so_many_evaluations_an_hour() {
-    let db = temp_db("rate");
-    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let db = temp_db("integrity-rate");
+    let (a, b) = (bearer(&db, "a"), bearer(&db, "b"));
     let flags = ["--db", db.to_str().unwrap(), "--evaluations-per-hour", "2"];
     let server = Server::start(&flags);
     let c = Client::new(&server);
@@ -194,8 +168,8 @@ fn one_token_may_start_only_so_many_evaluations_an_hour() {
 
 #[test]
 fn the_board_counts_attempts_and_comes_in_pages() {
-    let db = temp_db("board");
-    let t = token(&db, "t");
+    let db = temp_db("integrity-board");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::with_auth(&server, &t);
     let body = evaluation("Sphere-FreeCamera-v1", "public", "tries", 1);
@@ -272,8 +246,8 @@ fn the_board_counts_attempts_and_comes_in_pages() {
 
 #[test]
 fn every_evaluation_route_needs_the_token_that_started_it() {
-    let db = temp_db("bound");
-    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let db = temp_db("integrity-bound");
+    let (a, b) = (bearer(&db, "a"), bearer(&db, "b"));
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::new(&server);
     let id = start(&c, &a, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
@@ -314,8 +288,8 @@ fn every_evaluation_route_needs_the_token_that_started_it() {
 
 #[test]
 fn revoking_a_token_ends_its_open_evaluations() {
-    let db = temp_db("revoke");
-    let (a, b) = (token(&db, "a"), token(&db, "b"));
+    let db = temp_db("integrity-revoke");
+    let (a, b) = (bearer(&db, "a"), bearer(&db, "b"));
     let server = Server::start(&["--db", db.to_str().unwrap()]);
     let c = Client::new(&server);
     let body = evaluation("Sphere-FreeCamera-v1", "public", "me", 1);
@@ -353,8 +327,8 @@ fn revoking_a_token_ends_its_open_evaluations() {
 
 #[test]
 fn an_evaluation_left_idle_is_recorded_as_expired() {
-    let db = temp_db("expired");
-    let t = token(&db, "t");
+    let db = temp_db("integrity-expired");
+    let t = bearer(&db, "t");
     let server = Server::start(&["--db", db.to_str().unwrap(), "--session-ttl", "0.5"]);
     let c = Client::with_auth(&server, &t);
     let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
@@ -366,8 +340,8 @@ fn an_evaluation_left_idle_is_recorded_as_expired() {
 
 #[test]
 fn ids_stay_out_of_the_logs() {
-    let db = temp_db("logs");
-    let t = token(&db, "t");
+    let db = temp_db("integrity-logs");
+    let t = bearer(&db, "t");
     let log = db.with_file_name("server.log");
     let server = Server::start_logged(&["--db", db.to_str().unwrap()], &log);
     let c = Client::with_auth(&server, &t);
@@ -406,10 +380,10 @@ fn the_database_is_readable_by_its_owner_only() {
     use std::os::unix::fs::PermissionsExt;
     let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
     // Created by `token create`, and by the server.
-    let db = temp_db("mode");
-    token(&db, "t");
+    let db = temp_db("integrity-mode");
+    bearer(&db, "t");
     assert_eq!(mode(&db), 0o600);
-    let fresh = temp_db("mode-serve");
+    let fresh = temp_db("integrity-mode-serve");
     let server = Server::start(&["--db", fresh.to_str().unwrap()]);
     Client::new(&server).get("/v1/leaderboard");
     for suffix in ["", "-wal", "-shm"] {

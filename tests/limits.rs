@@ -4,7 +4,7 @@
 //! every limit the server enforces.
 
 use serde_json::{Value, json};
-use servoarena_tests::{Client, Server, servoarena};
+use servoarena_tests::{Client, Server, bearer, temp_db};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
@@ -16,34 +16,14 @@ fn error(r: (u16, Value)) -> (u16, String) {
     (status, body["code"].as_str().unwrap().to_string())
 }
 
-/// A bearer token in a fresh database.
-fn token(db: &std::path::Path) -> String {
-    let out = servoarena()
-        .args(["token", "create", "--name", "limits", "--db"])
-        .arg(db)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    format!("Bearer {}", v["token"].as_str().unwrap())
-}
-
-fn temp_db(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("servoarena-limits-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("servoarena.db");
-    std::fs::remove_file(&db).ok();
-    db
-}
-
 fn evaluation() -> Value {
     json!({ "env_id": "Sphere-FreeCamera-v1", "controller_name": "limits", "episodes": 1 })
 }
 
 #[test]
 fn anonymous_sessions_cannot_take_the_scored_evaluations_places() {
-    let db = temp_db("capacity");
-    let auth = token(&db);
+    let db = temp_db("limits-capacity");
+    let auth = bearer(&db, "limits");
     let server = Server::start(&[
         "--db",
         db.to_str().unwrap(),

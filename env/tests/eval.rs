@@ -8,7 +8,7 @@ use servoarena_env::eval::{
 use servoarena_env::task::{EnvSpec, Task, env_ids, make_spec};
 
 fn run(spec: &EnvSpec, suite: &Suite, b: &Builtin, parallel: bool) -> Vec<(EpisodeMetrics, Vec<f64>)> {
-    evaluate(spec, suite, &|| b.controller(), parallel, true, &|| {}).unwrap()
+    evaluate(spec, &suite.seeds, &|| b.controller(), parallel, true, &|| {}).unwrap()
 }
 
 #[test]
@@ -115,7 +115,17 @@ fn every_baseline_has_a_name_that_parses_back_and_runs() {
     }
     assert!(total >= 80, "{total}");
     let spec = make_spec("Sphere-Arm-v1").unwrap();
-    for bad in ["nope", "s/sideways", "s_pp/mean/z"] {
+    for bad in [
+        "nope",
+        "s/sideways",
+        "s_pp/mean/z",
+        "s/lambda=-1",
+        "s/lambda=x",
+        "s/lambda=1e999",
+        "s/lambda=1,2",
+        "s/adaptive=1,2,3",
+        "s/adaptive=4,1",
+    ] {
         assert!(Builtin::parse(bad, &spec).is_err(), "{bad}");
     }
 }

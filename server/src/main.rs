@@ -178,6 +178,15 @@ enum Command {
         #[arg(long)]
         fast: bool,
     },
+    /// Searches every law variant's constant and adaptive gain on training seeds, per env id, and
+    /// writes the file the built-in baselines read (env/tuned-gains.json).
+    Tune {
+        /// Only these env ids (every registered id when left out); the file's other ids are kept.
+        #[arg(long)]
+        env: Vec<String>,
+        #[arg(long, default_value = "env/tuned-gains.json")]
+        out: PathBuf,
+    },
     /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
     Bench {
         /// Timed repetitions per measurement.
@@ -308,6 +317,7 @@ fn main() -> ExitCode {
             summary_only,
         } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
         Command::Reproduce { out, case, fast } => reproduce::run(&out, case.as_deref(), fast),
+        Command::Tune { env, out } => cli::tune::run(&env, &out),
         Command::Bench { iterations } => cli::bench::run(iterations),
         Command::BenchHttp { steps } => cli::bench_http::run(steps),
         Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),

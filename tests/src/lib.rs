@@ -29,6 +29,37 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// A fresh database path, `servoarena.db` in its own empty folder under the temp dir (one per
+/// `name` and test process).
+pub fn temp_db(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("servoarena-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join("servoarena.db")
+}
+
+/// `servoarena <args> --db <db>`: its stdout, after checking it succeeded.
+pub fn cli(db: &Path, args: &[&str]) -> String {
+    let out = servoarena().args(args).arg("--db").arg(db).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// A new token named `name` in `db`, as `token create` prints it.
+pub fn token(db: &Path, name: &str) -> String {
+    let v: Value = serde_json::from_str(&cli(db, &["token", "create", "--name", name])).unwrap();
+    v["token"].as_str().unwrap().to_string()
+}
+
+/// `Bearer <token>` of a new token.
+pub fn bearer(db: &Path, name: &str) -> String {
+    format!("Bearer {}", token(db, name))
+}
+
 fn build_binary() -> PathBuf {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut build = Command::new(cargo);

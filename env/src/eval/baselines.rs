@@ -1,10 +1,11 @@
 //! The built-in controllers by name, and the variants `eval --all-baselines` runs per target:
 //! every feature set the papers pair with the target, with L^ at the current pose, at the desired
 //! pose or their mean (CURRENT, DESIRED, MEAN), with true or desired depths where L^ needs
-//! depths, and PBVS where the target gives a pose.
+//! depths, and PBVS where the target gives a pose; each law also with the gains tuned for the id.
 
+use super::tuned::{shipped, with_gain};
 use crate::features::{FeatureSet, Marks, Orientation};
-use crate::law::{DepthSource, Interaction, LawConfig};
+use crate::law::{DepthSource, Gain, Interaction, LawConfig};
 use crate::target::TargetSpec;
 use crate::task::{Controller, EnvSpec, LawController, Zero};
 use serde::{Deserialize, Serialize};
@@ -36,8 +37,9 @@ impl Builtin {
     }
 
     /// `zero`, `default` (the env's feature set with its paper's law), or
-    /// `<feature>[/current|/desired|/mean][/z-desired]` (e.g. `s_pp/mean/z-desired`): the names
-    /// `id` gives. On a CC target the s_n sets use its tangent mark.
+    /// `<feature>[/current|/desired|/mean][/z-desired][/lambda=X|/adaptive=l0,linf,slope0]` (e.g.
+    /// `s_pp/mean/z-desired/lambda=4`): the names `id` gives. On a CC target the s_n sets use its
+    /// tangent mark.
     pub fn parse(name: &str, spec: &EnvSpec) -> Result<Self, String> {
         if name == "zero" {
             return Ok(Builtin::Zero);
@@ -52,17 +54,25 @@ impl Builtin {
             })?;
             for_target(f, &spec.target)
         };
-        let (mut interaction, mut depth) = (Interaction::Current, DepthSource::True);
+        let (mut interaction, mut depth, mut gain) = (Interaction::Current, DepthSource::True, None);
         for p in parts {
-            match p {
-                "current" => interaction = Interaction::Current,
-                "desired" => interaction = Interaction::Desired,
-                "mean" => interaction = Interaction::Mean,
-                "z-desired" => depth = DepthSource::Desired,
-                _ => return Err(format!("unknown controller option {p:?} in {name:?}")),
+            match p.split_once('=') {
+                Some(("lambda", v)) => gain = Some(parse_gain(name, v, 1)?),
+                Some(("adaptive", v)) => gain = Some(parse_gain(name, v, 3)?),
+                _ => match p {
+                    "current" => interaction = Interaction::Current,
+                    "desired" => interaction = Interaction::Desired,
+                    "mean" => interaction = Interaction::Mean,
+                    "z-desired" => depth = DepthSource::Desired,
+                    _ => return Err(format!("unknown controller option {p:?} in {name:?}")),
+                },
             }
         }
-        Ok(Self::law(feature, interaction, depth))
+        let law = Self::law(feature, interaction, depth);
+        Ok(match gain {
+            Some(g) => with_gain(&law, g),
+            None => law,
+        })
     }
 
     /// The name `parse` reads back: the feature kind, then the non-default choices.
@@ -78,6 +88,11 @@ impl Builtin {
                 }
                 if law.depth == DepthSource::Desired {
                     id.push_str("/z-desired");
+                }
+                match law.gain {
+                    g if g == Gain::default() => {}
+                    Gain::Constant { lambda } => id.push_str(&format!("/lambda={lambda}")),
+                    Gain::Adaptive { l0, linf, slope0 } => id.push_str(&format!("/adaptive={l0},{linf},{slope0}")),
                 }
                 id
             }
@@ -97,6 +112,23 @@ fn kind_of(feature: &FeatureSet) -> String {
         .ok()
         .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(String::from))
         .unwrap_or_else(|| "law".into())
+}
+
+/// `lambda=X` (`count` 1) or `adaptive=l0,linf,slope0` (`count` 3): positive finite numbers,
+/// l0 > linf for the adaptive gain.
+fn parse_gain(name: &str, value: &str, count: usize) -> Result<Gain, String> {
+    let bad =
+        || format!("bad gain in {name:?}: use lambda=X or adaptive=l0,linf,slope0 with positive numbers and l0 > linf");
+    let xs: Vec<f64> = value
+        .split(',')
+        .map(|x| x.parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0))
+        .collect::<Option<_>>()
+        .ok_or_else(bad)?;
+    match xs[..] {
+        [lambda] if count == 1 => Ok(Gain::Constant { lambda }),
+        [l0, linf, slope0] if count == 3 && l0 > linf => Ok(Gain::Adaptive { l0, linf, slope0 }),
+        _ => Err(bad()),
+    }
 }
 
 /// The variant of `feature` that fits `target` (the s_n sets read a CC target's tangent mark).
@@ -152,7 +184,18 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
                 if i == Interaction::Desired && *d == DepthSource::Desired {
                     continue;
                 }
-                out.push(Builtin::law(feature.clone(), i, d.clone()));
+                let base = Builtin::law(feature.clone(), i, d.clone());
+                // Beside the papers' lambda = 0.5, the gains tuned for this id (env/tuned-gains.json).
+                let tuned = shipped().gains.get(&spec.id).and_then(|v| v.get(&base.id())).map(|t| {
+                    let [l0, linf, slope0] = t.adaptive.gain;
+                    [
+                        with_gain(&base, Gain::Constant { lambda: t.lambda.gain }),
+                        with_gain(&base, Gain::Adaptive { l0, linf, slope0 }),
+                    ]
+                });
+                let tuned: Vec<Builtin> = tuned.into_iter().flatten().filter(|b| *b != base).collect();
+                out.push(base);
+                out.extend(tuned);
             }
         }
     }

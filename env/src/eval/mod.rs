@@ -1,6 +1,7 @@
 //! Evaluation suites: fixed seed sets per env id (`suite`), what one episode scored (`metrics`),
 //! what a run of episodes scored (`aggregate`), the built-in baselines a suite is run with
-//! (`baselines`), the parallel runner (`runner`) and the client-driven form a server scores
+//! (`baselines`), the parallel runner (`runner`), the
+//! laws' gains tuned on training seeds (`tuned`) and the client-driven form a server scores
 //! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
 
 mod aggregate;
@@ -9,6 +10,7 @@ mod evaluation;
 mod metrics;
 mod runner;
 mod suite;
+pub mod tuned;
 
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};

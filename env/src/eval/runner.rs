@@ -1,7 +1,6 @@
 //! Runs a suite with a controller on this machine's cores, and replays one episode for its plots.
 
 use super::metrics::{EpisodeMetrics, Recorder};
-use super::suite::Suite;
 use crate::task::{Controller, Env, EnvError, EnvSpec, Event, Observation, ResetOptions, Task, drive};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -14,14 +13,14 @@ pub type MakeController<'a> = dyn Fn() -> Box<dyn Controller> + Sync + 'a;
 /// may want them one at a time); `done` is called after each one (a progress bar).
 pub fn evaluate(
     spec: &EnvSpec,
-    suite: &Suite,
+    seeds: &[u64],
     make: &MakeController,
     parallel: bool,
     keep_actions: bool,
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<(EpisodeMetrics, Vec<f64>)>, EnvError> {
     let mut first = Env::new(spec.clone())?;
-    let jobs: Vec<(usize, u64)> = suite.seeds.iter().copied().enumerate().collect();
+    let jobs: Vec<(usize, u64)> = seeds.iter().copied().enumerate().collect();
     let one = |env: &mut Env, controller: &mut Box<dyn Controller>, (i, seed): (usize, u64)| {
         let r = episode(env, controller.as_mut(), seed, i, keep_actions);
         done();

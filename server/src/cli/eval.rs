@@ -79,7 +79,7 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
             }
         };
         let started_at = crate::db::now();
-        let results = evaluate(&spec, &suite, &make, parallel, keep_actions, &|| bar.inc(1))?;
+        let results = evaluate(&spec, &suite.seeds, &make, parallel, keep_actions, &|| bar.inc(1))?;
         let run_id = db.insert_run(&NewRun {
             spec_hash: spec.hash(),
             controller: &controller,

@@ -9,3 +9,4 @@ pub mod eval;
 pub mod inspect;
 mod remote_policy;
 pub mod token;
+pub mod tune;

@@ -1,0 +1,237 @@
+"""Training a Stable-Baselines3 agent on the in-process env, saved with its observation
+normalisation, a card and its learning curves (the command line: ``python -m
+servoarena.rl.train``)."""
+
+import argparse
+import functools
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+
+import servoarena
+
+#: The curves' held-out seeds start here: above every training seed, below the public suites'.
+CURVE_SEED_BASE = 500_000
+#: The public suites' first seed (the env crate's PUBLIC_SEED_BASE).
+PUBLIC_SEED_BASE = 1_000_000
+
+_OWN = ("n_envs", "steps", "action_scale", "normalize", "policy")
+
+
+def family(env_id):
+    """The plant part of an id: ``ThreePoints-ArmDynamic-v1`` -> ``ArmDynamic``."""
+    return env_id.split("-")[1]
+
+
+def hyperparams(algo, env_id):
+    """The hyperparameters for ``algo`` on ``env_id``: its family's, with the id's overrides."""
+    table = json.loads((Path(__file__).parent / "hyperparams.json").read_text())[algo]
+    if family(env_id) not in table:
+        raise ValueError(f"no {algo} hyperparameters for the family of {env_id!r}")
+    return {**table[family(env_id)], **table["ids"].get(env_id, {})}
+
+
+class ScaleAction(gymnasium.ActionWrapper):
+    """The policy's [-1, 1] action times ``scale``, in the env's normalised action space."""
+
+    def __init__(self, env, scale):
+        super().__init__(env)
+        self.scale = scale
+
+    def action(self, action):
+        return np.clip(action, -1.0, 1.0) * self.scale
+
+
+def _make(env_id, scale):
+    return ScaleAction(servoarena.make(env_id), scale)
+
+
+def _curve_point(model, vec_env, env_id, scale, episodes):
+    """The deterministic policy on the held-out seeds: success rate, median final ||e|| and
+    mean episode length."""
+    env = servoarena.make(env_id)
+    successes, errors, lengths = 0, [], []
+    try:
+        for j in range(episodes):
+            obs, info = env.reset(seed=CURVE_SEED_BASE + j)
+            steps = 0
+            while True:
+                o = vec_env.normalize_obs(obs) if hasattr(vec_env, "normalize_obs") else obs
+                a, _ = model.predict(o, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(np.clip(a, -1.0, 1.0) * scale)
+                steps += 1
+                if terminated or truncated:
+                    break
+            successes += bool(info["is_success"])
+            errors.append(float(np.sqrt(info["e2"])))
+            lengths.append(steps)
+    finally:
+        env.close()
+    return {
+        "success_rate": successes / episodes,
+        "median_final_error": float(np.median(errors)),
+        "mean_length": float(np.mean(lengths)),
+    }
+
+
+def _plot(curve, env_id, algo, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [p["steps"] for p in curve]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for ax, key, label in zip(
+        axes,
+        ["success_rate", "median_final_error", "mean_length"],
+        ["success rate", "median final ||e||", "mean episode length (steps)"],
+    ):
+        ax.plot(steps, [p[key] for p in curve], marker="o")
+        ax.set_xlabel("env steps")
+        ax.set_title(label)
+        if key == "median_final_error":
+            ax.set_yscale("log")
+        if key == "success_rate":
+            ax.set_ylim(-0.05, 1.05)
+    fig.suptitle(f"{algo} on {env_id}: held-out seeds from {CURVE_SEED_BASE}")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def train(
+    env_id,
+    algo="ppo",
+    *,
+    out,
+    steps=None,
+    seed=0,
+    eval_every=None,
+    eval_episodes=10,
+    progress_bar=True,
+    overrides=None,
+):
+    """Trains ``algo`` (``"ppo"`` or ``"sac"``) on ``env_id`` for ``steps`` env steps (the
+    family's default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
+    ``card.json`` (command, seed, hyperparameters, wall time, machine, versions, the curve) and
+    ``curves.png``. ``overrides`` replaces hyperparameters. Returns ``out`` as a Path."""
+    import stable_baselines3
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    if algo not in ("ppo", "sac"):
+        raise ValueError(f"algo is 'ppo' or 'sac', got {algo!r}")
+    hp = {**hyperparams(algo, env_id), **(overrides or {})}
+    steps = int(steps or hp["steps"])
+    hp["steps"] = steps
+    n_envs, scale = int(hp["n_envs"]), float(hp["action_scale"])
+    if not 0 <= seed <= CURVE_SEED_BASE - n_envs:
+        raise ValueError(f"the training seeds must stay below {CURVE_SEED_BASE}, the curves' seeds")
+    eval_every = int(eval_every or max(steps // 20, 1))
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    vec_env = DummyVecEnv([functools.partial(_make, env_id, scale) for _ in range(n_envs)])
+    if hp["normalize"]:
+        vec_env = VecNormalize(vec_env, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
+    kwargs = {k: v for k, v in hp.items() if k not in _OWN}
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    model = cls(hp["policy"], vec_env, seed=seed, device="cpu", verbose=0, **kwargs)
+
+    curve = []
+
+    class Curve(BaseCallback):
+        """A point of the learning curve every ``eval_every`` env steps, and one at the end."""
+
+        def __init__(self):
+            super().__init__()
+            self.next = eval_every
+
+        def _on_step(self):
+            if self.num_timesteps >= self.next:
+                self.next += eval_every
+                curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, scale, eval_episodes)})
+            return True
+
+    started = time.time()
+    model.learn(total_timesteps=steps, callback=Curve(), progress_bar=progress_bar)
+    wall = time.time() - started
+    if not curve or curve[-1]["steps"] != model.num_timesteps:
+        curve.append({"steps": model.num_timesteps, **_curve_point(model, vec_env, env_id, scale, eval_episodes)})
+
+    model.save(out / "model.zip")
+    if hp["normalize"]:
+        vec_env.save(str(out / "vecnormalize.pkl"))
+    vec_env.close()
+    card = {
+        "env_id": env_id,
+        "algo": algo,
+        "seed": seed,
+        "steps": model.num_timesteps,
+        "hyperparams": hp,
+        "command": "python -m servoarena.rl.train "
+        + shlex.join(["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed), "--out", str(out)]),
+        "wall_s": round(wall, 1),
+        "machine": {"node": platform.node(), "cpus": os.cpu_count(), "platform": platform.platform()},
+        "versions": {
+            "servoarena": getattr(servoarena, "__version__", "0.1.0"),
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "python": sys.version.split()[0],
+        },
+        "curve_seeds": [CURVE_SEED_BASE, CURVE_SEED_BASE + eval_episodes],
+        "curve": curve,
+    }
+    (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    _plot(curve, env_id, algo, out / "curves.png")
+    return out
+
+
+def _value(text):
+    """A ``--hyper`` value: JSON where it parses (numbers, true, lists), else the string."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m servoarena.rl.train", description="Trains a Stable-Baselines3 agent on a servoarena env.")
+    p.add_argument("--env", required=True, choices=servoarena.env_ids(), metavar="ID")
+    p.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    p.add_argument("--steps", type=int, help="env steps (the family's default in hyperparams.json)")
+    p.add_argument("--out", required=True, help="the agent's directory (created)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--eval-every", type=int, help="env steps between curve points (steps / 20)")
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    overrides = {}
+    for item in args.hyper:
+        key, sep, value = item.partition("=")
+        if not sep:
+            p.error(f"--hyper takes KEY=VALUE, got {item!r}")
+        overrides[key] = _value(value)
+    out = train(
+        args.env,
+        args.algo,
+        out=args.out,
+        steps=args.steps,
+        seed=args.seed,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        progress_bar=not args.no_progress,
+        overrides=overrides,
+    )
+    print(out)

@@ -1,0 +1,108 @@
+"""The learning-agent path end to end, on tiny budgets and with no claim on success: train (the
+API and ``python -m servoarena.rl.train``), save, load, and score the loaded agent through a
+server's evaluation session exactly as an outside agent is scored."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import servoarena
+import servoarena.rl
+from servoarena.http import Client
+
+from conftest import BINARY
+
+ENV = "ThreePoints-FreeCamera-v1"
+TINY = {"n_envs": 2, "n_steps": 256, "batch_size": 64}
+
+
+@pytest.fixture(scope="module")
+def token(server_db, server_url):
+    out = subprocess.run(
+        [BINARY, "token", "create", "--name", "pytest-rl", "--db", server_db], check=True, capture_output=True, text=True
+    ).stdout
+    return json.loads(out)["token"]
+
+
+@pytest.fixture(scope="module")
+def agent_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("agent")
+    return servoarena.rl.train(
+        ENV, "ppo", out=out, steps=1024, seed=3, eval_every=512, eval_episodes=2, progress_bar=False, overrides=TINY
+    )
+
+
+def test_training_writes_the_model_its_normalisation_a_card_and_curves(agent_dir):
+    for name in ["model.zip", "vecnormalize.pkl", "card.json", "curves.png"]:
+        assert (agent_dir / name).stat().st_size > 0, name
+    assert (agent_dir / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    card = json.loads((agent_dir / "card.json").read_text())
+    assert (card["env_id"], card["algo"], card["seed"], card["steps"]) == (ENV, "ppo", 3, 1024)
+    assert card["hyperparams"]["n_envs"] == 2 and card["hyperparams"]["action_scale"] == 0.1
+    assert "--env ThreePoints-FreeCamera-v1" in card["command"] and card["wall_s"] > 0
+    assert [p["steps"] for p in card["curve"]] == [512, 1024]
+    for point in card["curve"]:
+        assert 0 <= point["success_rate"] <= 1 and point["median_final_error"] > 0
+        assert 1 <= point["mean_length"] <= 500
+    assert card["curve_seeds"][0] == servoarena.rl.CURVE_SEED_BASE < 1_000_000
+
+
+def test_a_loaded_agent_acts_deterministically_in_the_normalised_action_space(agent_dir):
+    a, b = servoarena.rl.load(agent_dir), servoarena.rl.load(agent_dir)
+    env = servoarena.make(ENV)
+    obs, info = env.reset(seed=7)
+    for _ in range(20):
+        action = a(obs, info)
+        assert action.shape == env.action_space.shape
+        assert np.all(np.abs(action) <= 0.1 + 1e-7)
+        np.testing.assert_array_equal(action, b(obs, info))
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+
+
+def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agent_dir, server_url, token):
+    agent = servoarena.rl.load(agent_dir)
+    run = servoarena.evaluate(
+        agent, ENV, url=server_url, token=token, controller_name="tiny ppo", episodes=2, normalize_actions=True
+    )
+    assert run["run"]["controller"] == "tiny ppo" and run["run"]["controller_kind"] == "external"
+    assert len(run["episodes"]) == 2
+    # The same agent on the same public seeds in-process ends every episode the same way.
+    env = servoarena.make(ENV)
+    for episode in run["episodes"]:
+        obs, info = env.reset(seed=episode["seed"])
+        steps = 0
+        while True:
+            obs, _, terminated, truncated, info = env.step(agent(obs, info))
+            steps += 1
+            if terminated or truncated:
+                break
+        assert (steps, info["is_success"]) == (episode["steps"], episode["success"])
+    board = Client(server_url).request("GET", f"/v1/leaderboard?env_id={ENV}&limit=500")
+    assert any(r["controller"] == "tiny ppo" for r in board["runs"])
+
+
+def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
+    out = tmp_path / "sac"
+    done = subprocess.run(
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "servoarena.rl.train", "--env", "Sphere-FreeCamera-v1",
+         "--algo", "sac", "--steps", "200", "--eval-every", "200", "--eval-episodes", "1", "--no-progress",
+         "--hyper", "learning_starts=100", "--hyper", "batch_size=32", "--out", str(out)],
+        capture_output=True, text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str(out)
+    agent = servoarena.rl.load(out)
+    obs, info = servoarena.make("Sphere-FreeCamera-v1").reset(seed=1)
+    assert agent(obs, info).shape == (6,)
+
+
+def test_training_refuses_an_unknown_algorithm_and_seeds_among_the_curves():
+    with pytest.raises(ValueError, match="algo"):
+        servoarena.rl.train(ENV, "dqn", out="unused")
+    with pytest.raises(ValueError, match="below 500000"):
+        servoarena.rl.train(ENV, "ppo", out="unused", seed=servoarena.rl.CURVE_SEED_BASE)
