@@ -106,3 +106,19 @@ def test_training_refuses_an_unknown_algorithm_and_seeds_among_the_curves():
         servoarena.rl.train(ENV, "dqn", out="unused")
     with pytest.raises(ValueError, match="below 500000"):
         servoarena.rl.train(ENV, "ppo", out="unused", seed=servoarena.rl.CURVE_SEED_BASE)
+
+
+def test_every_shipped_reference_agent_loads_and_acts_on_its_env():
+    import pathlib
+
+    from conftest import ROOT
+
+    dirs = sorted(d for d in (pathlib.Path(ROOT) / "agents").iterdir() if (d / "card.json").exists())
+    assert dirs, "no reference agent under agents/"
+    for d in dirs:
+        agent = servoarena.rl.load(d)
+        assert agent.env_id == d.name
+        env = servoarena.make(agent.env_id)
+        obs, info = env.reset(seed=servoarena.rl.CURVE_SEED_BASE)
+        action = agent(obs, info)
+        assert action.shape == env.action_space.shape and np.all(np.isfinite(action))
