@@ -4,9 +4,8 @@
 //! no chosen gain does worse on the training seeds than the papers' lambda = 0.5, which the grid
 //! holds.
 
-use servoarena_env::eval::tuned::{TRAINING_EPISODES, shipped, with_gain};
+use servoarena_env::eval::tuned::{TRAINING_EPISODES, shipped, tunable, with_gain};
 use servoarena_env::eval::{Aggregate, Builtin, all_baselines, evaluate};
-use servoarena_env::features::FeatureSet;
 use servoarena_env::law::Gain;
 use servoarena_env::task::{EnvSpec, PlantSpec, env_ids, make_spec};
 
@@ -25,11 +24,7 @@ fn the_shipped_gains_cover_every_variant_and_score_as_recorded() {
     for id in env_ids() {
         let spec = make_spec(&id).unwrap();
         let all = all_baselines(&spec);
-        let untuned = all.iter().filter(|b| match b {
-            Builtin::Law { feature, law } => *feature != FeatureSet::Pbvs && law.gain == Gain::default(),
-            Builtin::Zero => false,
-        });
-        for base in untuned {
+        for base in all.iter().filter(|b| tunable(b)) {
             let t = file
                 .gains
                 .get(&id)

@@ -5,6 +5,7 @@
 //! reads.
 
 use super::{Aggregate, Builtin, evaluate};
+use crate::features::FeatureSet;
 use crate::law::{Gain, LawConfig};
 use crate::task::{EnvError, EnvSpec};
 use serde::{Deserialize, Serialize};
@@ -59,10 +60,16 @@ pub fn about() -> String {
     )
 }
 
-/// The gains shipped with this build (env/tuned-gains.json).
+/// The gains of env/tuned-gains.json, compiled in.
 pub fn shipped() -> &'static TunedGains {
     static FILE: OnceLock<TunedGains> = OnceLock::new();
     FILE.get_or_init(|| serde_json::from_str(include_str!("../../tuned-gains.json")).expect("tuned-gains.json parses"))
+}
+
+/// Whether `all_baselines` gives `b` tuned twins: a law (ground-truth PBVS aside) with the
+/// papers' gain.
+pub fn tunable(b: &Builtin) -> bool {
+    matches!(b, Builtin::Law { feature, law } if *feature != FeatureSet::Pbvs && law.gain == Gain::default())
 }
 
 /// `base` with `gain`.

@@ -2,10 +2,8 @@
 //! (`servoarena_env::eval::tuned`), written as the one file `all_baselines` reads.
 
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::eval::tuned::{TunedGains, about, tune};
-use servoarena_env::eval::{Builtin, all_baselines};
-use servoarena_env::features::FeatureSet;
-use servoarena_env::law::Gain;
+use servoarena_env::eval::all_baselines;
+use servoarena_env::eval::tuned::{TunedGains, about, tunable, tune};
 use servoarena_env::task::{env_ids, make_spec};
 use std::path::Path;
 
@@ -24,17 +22,11 @@ pub fn run(only: &[String], out: &Path) -> Result<()> {
         Err(e) => return Err(e.into()),
     };
     file.about = about();
-    // The untuned variants: every law but ground-truth PBVS, with the papers' gain.
     let mut plan = Vec::new();
     for id in &ids {
         let spec = make_spec(id)?;
-        for b in all_baselines(&spec) {
-            if let Builtin::Law { feature, law } = &b
-                && *feature != FeatureSet::Pbvs
-                && law.gain == Gain::default()
-            {
-                plan.push((spec.clone(), b));
-            }
+        for b in all_baselines(&spec).into_iter().filter(tunable) {
+            plan.push((spec.clone(), b));
         }
     }
     let bar = ProgressBar::new(plan.len() as u64);

@@ -48,7 +48,7 @@ fn visible(config: &ServoConfig, initial: &PoseVector, margin: f64) -> bool {
 
 /// The angle (rad) between the ball's outward normal at the first mark and the line from the mark
 /// to the camera: 0 face-on, pi/2 on the rim. None for a target without a ball.
-pub fn mark_angle(config: &ServoConfig, initial: &PoseVector) -> Option<f64> {
+fn mark_angle(config: &ServoConfig, initial: &PoseVector) -> Option<f64> {
     let target = config.target.build();
     let ball = target.ball?;
     let c_t_o = initial.to_pose().inverse() * config.desired.to_pose();
