@@ -114,6 +114,12 @@ enum Command {
         /// One JSON line per run (aggregates and episodes) instead of the table.
         #[arg(long)]
         json: bool,
+        /// Stores runs of built-in variants on public suites computed elsewhere (a JSON list,
+        /// as `servoarena.ray.sweep` writes it; `-` reads standard input) instead of running
+        /// any: each is checked against this build (spec hash, name, one episode re-run here)
+        /// and all are stored in one transaction, or none.
+        #[arg(long, conflicts_with_all = ["env", "controller", "all_baselines", "episodes", "suite"])]
+        results: Option<PathBuf>,
     },
     /// Bearer tokens for starting scored evaluations over HTTP.
     Token {
@@ -284,6 +290,12 @@ fn main() -> ExitCode {
             evaluations_per_hour,
         }),
         Command::Eval {
+            db,
+            json,
+            results: Some(results),
+            ..
+        } => cli::eval::store(&results, &db, json),
+        Command::Eval {
             env,
             controller,
             all_baselines,
@@ -291,6 +303,7 @@ fn main() -> ExitCode {
             episodes,
             db,
             json,
+            results: None,
         } => cli::eval::run(cli::eval::Request {
             env: env.as_deref(),
             controller: controller.as_deref(),

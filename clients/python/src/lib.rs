@@ -1,8 +1,8 @@
 //! The native half of the `servoarena` Python package: the Rust env behind a small pyo3 class.
 //! Physics runs with the GIL released; observations come back as fresh float32 arrays.
 //!
-//! About 500 lines: the three native classes (env, vector env, baseline) and the action readers
-//! they share; each method is a thin call into the env crate (infos are built in `info`).
+//! About 500 lines: the three native classes (env, vector env, baseline), the action readers
+//! they share and the built-in runs a Ray sweep fans out; each method is a thin call into the env crate (infos are built in `info`).
 
 mod info;
 
@@ -12,7 +12,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
-use servoarena_env::eval::Builtin;
+use servoarena_env::eval::{Builtin, RunResults, all_baselines};
 use servoarena_env::task::{
     ActionFault, Autoreset, Controller, Description, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task,
     VectorEnv, VectorError, env_ids as ids, finite_action, make_spec_with,
@@ -488,6 +488,24 @@ fn max_seed(members: usize) -> u64 {
     servoarena_env::task::max_seed(members)
 }
 
+/// The built-in variants `servoarena eval --all-baselines` runs on `env_id`, by name.
+#[pyfunction]
+fn builtin_variants(env_id: &str) -> PyResult<Vec<String>> {
+    let spec = spec_of(env_id, None)?;
+    Ok(all_baselines(&spec).iter().map(Builtin::id).collect())
+}
+
+/// The built-in `controller` over the first `episodes` episodes of `env_id`'s public suite, scored
+/// as `servoarena eval` scores them, on this thread with the GIL released: the JSON run that
+/// `servoarena eval --results` checks and stores.
+#[pyfunction]
+fn evaluate_builtin(py: Python<'_>, env_id: &str, controller: &str, episodes: usize) -> PyResult<String> {
+    let run = py
+        .detach(|| RunResults::compute(env_id, controller, episodes))
+        .map_err(PyValueError::new_err)?;
+    serde_json::to_string(&run).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
 /// The env a spec (JSON) builds, as it describes itself: (the JSON the server's
 /// GET /v1/envs/{id} gives as `description`, the text `servoarena envs --full` prints).
 #[pyfunction]
@@ -508,6 +526,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(action_vector, m)?)?;
     m.add_function(wrap_pyfunction!(action_rows, m)?)?;
     m.add_function(wrap_pyfunction!(max_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(builtin_variants, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_builtin, m)?)?;
     m.add("MAX_MEMBERS", MAX_MEMBERS)?;
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Evaluation suites: fixed seed sets per env id (`suite`), what one episode scored (`metrics`),
 //! what a run of episodes scored (`aggregate`), the built-in baselines a suite is run with
-//! (`baselines`), the parallel runner (`runner`), the
+//! (`baselines`), the parallel runner (`runner`), a run computed elsewhere (`results`), the
 //! laws' gains tuned on training seeds (`tuned`) and the client-driven form a server scores
 //! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
 
@@ -8,6 +8,7 @@ mod aggregate;
 mod baselines;
 mod evaluation;
 mod metrics;
+mod results;
 mod runner;
 mod suite;
 pub mod tuned;
@@ -16,5 +17,6 @@ pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};
 pub use evaluation::{Evaluation, EvaluationError};
 pub use metrics::{EpisodeMetrics, Recorder};
+pub use results::RunResults;
 pub use runner::{MakeController, Recorded, ReplayStep, evaluate, replay};
 pub use suite::{Nonce, PUBLIC_SEED_BASE, SUITE_EPISODES, Suite, SuiteKind};

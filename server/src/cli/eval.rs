@@ -1,10 +1,11 @@
 //! `servoarena eval`: a suite run with a built-in law or a policy behind a URL, a progress bar,
-//! a table, and the run stored in the leaderboard database.
+//! a table, and the run stored in the leaderboard database; or runs computed elsewhere (a Ray
+//! sweep), checked and stored.
 
 use super::remote_policy::RemotePolicy;
 use crate::db::{Db, NewRun, RunController};
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::eval::{Aggregate, Builtin, Suite, SuiteKind, all_baselines, evaluate};
+use servoarena_env::eval::{Aggregate, Builtin, RunResults, Suite, SuiteKind, all_baselines, evaluate};
 use servoarena_env::task::{Controller, env_ids, make_spec};
 use std::path::Path;
 
@@ -98,6 +99,59 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
         });
     }
     bar.finish_and_clear();
+    Ok(())
+}
+
+/// `eval --results FILE`: every run in the file checked against this build (one episode of each
+/// re-run here), then all of them stored in one transaction, so a sweep lands whole or not at all.
+pub fn store(path: &Path, db: &Path, json: bool) -> Result<(), Box<dyn std::error::Error>> {
+    let text = if path == Path::new("-") {
+        std::io::read_to_string(std::io::stdin())?
+    } else {
+        std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?
+    };
+    let runs: Vec<RunResults> = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    if runs.is_empty() {
+        return Err(format!("{}: no runs", path.display()).into());
+    }
+    let mut checked = Vec::with_capacity(runs.len());
+    for r in &runs {
+        let (spec, builtin) = r.verify(1)?;
+        let suite = Suite::public(&r.env_id, r.episodes.len());
+        let results: Vec<_> = r.episodes.iter().map(|m| (m.clone(), Vec::new())).collect();
+        checked.push((spec.hash(), RunController::Builtin(builtin), suite, results));
+    }
+    let now = crate::db::now();
+    let new_runs: Vec<NewRun> = checked
+        .iter()
+        .map(|(spec_hash, controller, suite, results)| NewRun {
+            spec_hash: *spec_hash,
+            controller,
+            suite,
+            results,
+            started_at: now,
+        })
+        .collect();
+    let ids = Db::open(db)?.insert_runs(&new_runs)?;
+    if !json {
+        println!(
+            "{:<28} {:<22} {:>4} {:>18} {:>22} {:>9} {:>6}",
+            "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
+        );
+    }
+    for (r, run_id) in runs.iter().zip(ids) {
+        let a = Aggregate::of(&r.episodes);
+        println!(
+            "{}",
+            if json {
+                serde_json::json!({ "run_id": run_id, "env_id": r.env_id, "controller": r.controller,
+                    "suite": SuiteKind::Public, "aggregate": a, "episodes": r.episodes })
+                .to_string()
+            } else {
+                row(&r.env_id, &r.controller, &a, run_id)
+            }
+        );
+    }
     Ok(())
 }
 

@@ -210,10 +210,15 @@ impl Db {
     /// Stores a complete run of `servoarena eval` and its episodes in one transaction; returns
     /// its id.
     pub fn insert_run(&mut self, run: &NewRun) -> Result<i64> {
+        Ok(self.insert_runs(std::slice::from_ref(run))?[0])
+    }
+
+    /// Stores complete runs in one transaction (a sweep: all or none); returns their ids.
+    pub fn insert_runs(&mut self, runs: &[NewRun]) -> Result<Vec<i64>> {
         let tx = self.conn.transaction()?;
-        let run_id = write_run(&tx, run, None)?;
+        let ids = runs.iter().map(|r| write_run(&tx, r, None)).collect::<Result<_>>()?;
         tx.commit()?;
-        Ok(run_id)
+        Ok(ids)
     }
 
     /// One page of complete runs, best first per env id (success rate, then fewer steps; the run

@@ -45,6 +45,9 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     spends no CPU between steps (for many vector envs sharing a machine), at some speed.
     """
 
+    # Closed until built: gymnasium's __del__ closes an env whose constructor raised.
+    _closed = True
+
     def __init__(
         self,
         env_id,

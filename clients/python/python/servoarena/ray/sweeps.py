@@ -1,0 +1,75 @@
+"""The built-in variants × env ids × public suites fanned out over a Ray cluster, one task per
+run, and stored on the leaderboard by the driver.
+
+The workers score their episodes in Rust (``_native.evaluate_builtin``: the runner and
+``Recorder`` of ``servoarena eval``); the driver hands every run to ``servoarena eval
+--results``, which re-runs one episode of each on its own build, computes the aggregates and
+stores all the runs in one transaction. A sweep lands whole or not at all.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+
+from .._native import builtin_variants, evaluate_builtin
+from .rollouts import MAX_RETRIES
+
+
+def plan(env_ids, controllers=None):
+    """(env id, variant) pairs: ``controllers`` on every id, or every built-in variant of each."""
+    return [(e, c) for e in env_ids for c in (controllers if controllers is not None else builtin_variants(e))]
+
+
+def compute(pairs, episodes=100, *, local=False):
+    """Each pair's run over the first ``episodes`` public episodes: a list of the JSON documents
+    ``servoarena eval --results`` reads, in the order of ``pairs``."""
+    if local:
+        return [json.loads(evaluate_builtin(e, c, episodes)) for e, c in pairs]
+    import ray
+
+    task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False, scheduling_strategy="SPREAD")(
+        _remote_run
+    )
+    return ray.get([task.remote(e, c, episodes) for e, c in pairs])
+
+
+def _remote_run(env_id, controller, episodes):
+    import ray
+
+    run = json.loads(evaluate_builtin(env_id, controller, episodes))
+    run["node_id"] = ray.get_runtime_context().get_node_id()
+    return run
+
+
+def store(runs, db, *, binary=None):
+    """Stores ``runs`` in the leaderboard database ``db`` with ``servoarena eval --results``
+    (``binary``, else ``$SERVOARENA_BIN``, else ``servoarena`` on the PATH): one dict per stored
+    run (``run_id``, ``aggregate``, ``episodes``), as ``servoarena eval --json`` prints them."""
+    binary = binary or os.environ.get("SERVOARENA_BIN") or shutil.which("servoarena")
+    if not binary:
+        raise FileNotFoundError("no servoarena binary: pass binary=, set SERVOARENA_BIN or put it on the PATH")
+    docs = [{k: v for k, v in r.items() if k != "node_id"} for r in runs]
+    with tempfile.NamedTemporaryFile("w", suffix=".json") as f:
+        json.dump(docs, f)
+        f.flush()
+        done = subprocess.run(
+            [binary, "eval", "--results", f.name, "--db", str(db), "--json"], capture_output=True, text=True
+        )
+    if done.returncode != 0:
+        raise RuntimeError(f"servoarena eval --results stored nothing: {done.stderr.strip()}")
+    return [json.loads(line) for line in done.stdout.splitlines() if line.strip()]
+
+
+def sweep(env_ids, *, controllers=None, episodes=100, db, binary=None, local=False):
+    """Every (id, variant) of ``plan(env_ids, controllers)`` run on the cluster (``local=True``:
+    in this process) and stored in ``db`` only once every run is in: the stored rows, in plan
+    order, each with ``node_id`` (where it ran; None locally)."""
+    pairs = plan(env_ids, controllers)
+    runs = compute(pairs, episodes, local=local)
+    rows = store(runs, db, binary=binary)
+    return [dict(row, node_id=run.get("node_id")) for row, run in zip(rows, runs)]
+
+
+__all__ = ["compute", "plan", "store", "sweep"]
