@@ -1,9 +1,11 @@
 //! The benchmark end to end: `servoarena eval` and `token` against a real SQLite file, scored
 //! evaluation sessions over real HTTP (tokens, misuse, equality with the in-process runner), a
-//! policy behind a URL, SIGKILL in the middle of an eval, and the leaderboard routes.
+//! policy behind a URL, SIGKILL in the middle of an eval, runs computed elsewhere stored by
+//! `eval --results`, and the leaderboard routes.
 
 use rusqlite::Connection;
 use serde_json::{Value, json};
+use servoarena_env::eval::RunResults;
 use servoarena_tests::{Client, Server, bearer, binary, cli, temp_db, token};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::Path;
@@ -116,6 +118,61 @@ fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("error"), "{bad:?}");
     }
     assert_eq!(check_consistent(&db), 4);
+}
+
+#[test]
+fn runs_computed_elsewhere_are_checked_then_stored_all_or_none() {
+    let db = temp_db("eval-results");
+    let id = "Sphere-Arm-v1";
+    let runs: Vec<RunResults> = ["s", "zero"]
+        .iter()
+        .map(|c| RunResults::compute(id, c, 6).unwrap())
+        .collect();
+    let file = db.with_file_name("runs.json");
+    let store = |runs: &[RunResults]| {
+        std::fs::write(&file, serde_json::to_string(runs).unwrap()).unwrap();
+        Command::new(binary())
+            .args(["eval", "--json", "--results"])
+            .arg(&file)
+            .arg("--db")
+            .arg(&db)
+            .output()
+            .unwrap()
+    };
+    // One bad run in the file: none is stored, and the error says which and why.
+    let mut tampered = runs.clone();
+    tampered[1].episodes[0].steps += 1;
+    let mut other_build = runs.clone();
+    other_build[0].spec_hash = "0123456789abcdef".into();
+    let mut renumbered = runs.clone();
+    renumbered[1].episodes.swap(2, 3);
+    for (bad, why) in [
+        (&tampered, "re-run here it scores differently"),
+        (&other_build, "another build"),
+        (&renumbered, "numbered"),
+    ] {
+        let out = store(bad);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(why), "{err}");
+    }
+    assert!(!db.exists() || check_consistent(&db) == 0);
+    // The good file: both runs, scored as `eval` scores the same variant and episodes.
+    let out = store(&runs);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stored: Vec<Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let direct = eval_json(&db, &["--env", id, "--controller", "s", "--episodes", "6"]);
+    assert_eq!(stored.len(), 2);
+    assert_eq!(
+        (&stored[0]["aggregate"], &stored[0]["episodes"]),
+        (&direct[0]["aggregate"], &direct[0]["episodes"])
+    );
+    assert_eq!(stored[1]["controller"], "zero");
+    assert_eq!(check_consistent(&db), 3);
 }
 
 #[test]

@@ -254,3 +254,20 @@ def test_rllib_trains_two_iterations_on_the_cluster_and_its_checkpoint_acts(clus
         normalize_actions=True,
     )
     assert run["run"]["controller"] == "rllib-ppo-2-iterations" and run["run"]["episodes"] == 2
+
+
+def test_the_training_command_line_trains_on_the_cluster_and_saves_a_checkpoint(cluster, tmp_path):
+    c, _ = cluster
+    out = tmp_path / "cli-ppo"
+    done = subprocess.run(
+        [sys.executable, "-m", "servoarena.ray.train", "--env", "Sphere-FreeCamera-v1", "--env-runners", "2",
+         "--envs-per-runner", "2", "--iterations", "1", "--train-batch", "128", "--minibatch", "64", "--epochs", "1",
+         "--address", c.address, "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert [r["iteration"] for r in rows] == [1] and rows[0]["env_steps"] >= 128
+    env = servoarena.make("Sphere-FreeCamera-v1")
+    obs, _ = env.reset(seed=1)
+    assert env.action_space.contains(sr.load(out)(obs))

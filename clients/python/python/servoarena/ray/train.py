@@ -12,6 +12,8 @@ def main(argv=None):
     p.add_argument("--envs-per-runner", type=int, default=8, help="members of each runner's vector env")
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--train-batch", type=int, default=4000, help="env steps per iteration")
+    p.add_argument("--minibatch", type=int, default=128, help="env steps per SGD minibatch")
+    p.add_argument("--epochs", type=int, default=10, help="passes over each iteration's batch")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--address", default=None, help="a running Ray cluster (ray.init's address)")
     p.add_argument("--out", required=True, help="where the checkpoint goes")
@@ -31,6 +33,8 @@ def main(argv=None):
         envs_per_runner=a.envs_per_runner,
         seed=a.seed,
         train_batch=a.train_batch,
+        minibatch=a.minibatch,
+        epochs=a.epochs,
     )
 
 

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# servoarena on a multi-node Ray cluster on this machine (scripts/bench_ray.py): rollouts on one
+# node and on two, the Ray path's overhead per episode, and RLlib's sampling rate beside the same
+# RLlib on gymnasium's MuJoCo Reacher-v5. Uses the virtualenv scripts/pytest.sh sets up
+# (target/ray-venv, with the ray extra), adding MuJoCo, and writes docs/benchmarks/bench-ray.md
+# (BENCH_OUT=FILE writes FILE instead, BENCH_OUT= nothing). Run scripts/pytest.sh first.
+# Usage: scripts/bench-ray.sh [--episodes N] [--rounds R] [--sample-steps S]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${RAY_VENV:-target/ray-venv}"
+[ -x "$VENV/bin/python" ] || { echo "no $VENV: run scripts/pytest.sh first" >&2; exit 1; }
+"$VENV/bin/python" -c 'import mujoco' 2>/dev/null || "$VENV/bin/pip" install -q mujoco
+RAY_USAGE_STATS_ENABLED=0 "$VENV/bin/python" scripts/bench_ray.py \
+    --write "${BENCH_OUT-docs/benchmarks/bench-ray.md}" --command "scripts/bench-ray.sh $*" "$@"

@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""servoarena on Ray, measured on a multi-node cluster on this machine (``ray.cluster_utils``: a
+head with no CPUs and worker nodes of one CPU each, every one its own raylet and workers):
+
+- rollouts of the built-in default law over the same episodes with one worker node and with two
+  (env steps per second, and the ratio), each figure the median of ``--rounds`` rounds after a
+  warm-up round;
+- the Ray path's overhead per episode over the local path (``rollouts(..., local=True)`` in this
+  process) on one node, with one episode and with eight episodes per task;
+- RLlib's sampling rate (env steps per second of one local env runner of PPO's default module,
+  eight envs) on servoarena, whose runner steps the native vector env, beside the same RLlib on
+  gymnasium's MuJoCo Reacher-v5, vectorised by gymnasium, interleaved round by round.
+
+``--write FILE`` writes the figures with the machine, the commit and the load during the run
+(scripts/bench-ray.sh writes docs/benchmarks/bench-ray.md).
+"""
+
+import argparse
+import json
+import statistics
+import time
+
+import ray
+from ray.cluster_utils import Cluster
+
+import bench_report
+from servoarena.ray import rollouts, same_episodes
+from servoarena.ray.rllib import ppo_config, register_envs
+
+ENV = "ThreePoints-ArmDynamic-v1"
+
+
+def timed(f):
+    t0 = time.perf_counter()
+    out = f()
+    return out, time.perf_counter() - t0
+
+
+def rollout_rounds(episodes, per_task, rounds):
+    """(steps per second of each round, seconds of each round) after a warm-up round."""
+    rollouts("default", episodes, episodes_per_task=per_task)
+    rates, secs = [], []
+    for _ in range(rounds):
+        out, s = timed(lambda: rollouts("default", episodes, episodes_per_task=per_task))
+        rates.append(sum(r["steps"] for r in out) / s)
+        secs.append(s)
+    return rates, secs
+
+
+def sampling_rates(rounds, steps):
+    """RLlib's sampling rate on servoarena and on Reacher-v5, round by round."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    register_envs()
+    ours = ppo_config(ENV.replace("ArmDynamic", "FreeCamera"), env_runners=0, envs_per_runner=8).build_algo()
+    peer = (
+        PPOConfig()
+        .environment("Reacher-v5")
+        .env_runners(num_env_runners=0, num_envs_per_env_runner=8)
+        .learners(num_learners=0)
+        .build_algo()
+    )
+    runners = {"servoarena ThreePoints-FreeCamera-v1": ours.env_runner, "gymnasium Reacher-v5 (MuJoCo)": peer.env_runner}
+    rates = {k: [] for k in runners}
+    for r in runners.values():
+        r.sample(num_timesteps=steps, random_actions=False)
+    for _ in range(rounds):
+        for name, r in runners.items():
+            _, s = timed(lambda: r.sample(num_timesteps=steps, random_actions=False))
+            rates[name].append(steps / s)
+    ours.stop()
+    peer.stop()
+    return rates
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--sample-steps", type=int, default=4000)
+    p.add_argument("--write", default="")
+    p.add_argument("--command", default="scripts/bench-ray.sh")
+    a = p.parse_args()
+    load = bench_report.Load()
+    episodes = [(ENV, s) for s in range(a.episodes)]
+
+    local_out, _ = timed(lambda: rollouts("default", episodes, local=True))
+    local_secs = [timed(lambda: rollouts("default", episodes, local=True))[1] for _ in range(a.rounds)]
+    steps = sum(r["steps"] for r in local_out)
+
+    c = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    c.add_node(num_cpus=1)
+    ray.init(address=c.address, logging_level="error", log_to_driver=False)
+    c.wait_for_nodes()
+    one, one_secs = rollout_rounds(episodes, 8, a.rounds)
+    _, one_secs_1 = rollout_rounds(episodes, 1, a.rounds)
+    c.add_node(num_cpus=1)
+    c.wait_for_nodes()
+    two, _ = rollout_rounds(episodes, 8, a.rounds)
+    check = rollouts("default", episodes, episodes_per_task=8)
+    assert same_episodes(local_out, check), "the cluster's episodes differ from the local ones"
+    nodes = len({r["node_id"] for r in check})
+    ray.shutdown()
+    c.shutdown()
+
+    ray.init(num_cpus=1, logging_level="error", log_to_driver=False)
+    sampling = sampling_rates(a.rounds, a.sample_steps)
+    ray.shutdown()
+
+    med = statistics.median
+    ratio = med(two) / med(one)
+    overhead = lambda secs: 1e3 * (med(secs) - med(local_secs)) / a.episodes  # noqa: E731
+    rows = {
+        "local_steps_per_s": steps / med(local_secs),
+        "one_node_steps_per_s": med(one),
+        "two_nodes_steps_per_s": med(two),
+        "two_over_one": ratio,
+        "target_two_over_one": 1.7,
+        "met": ratio >= 1.7,
+        "overhead_ms_per_episode_8_per_task": overhead(one_secs),
+        "overhead_ms_per_episode_1_per_task": overhead(one_secs_1),
+        "rllib_sampling": {k: med(v) for k, v in sampling.items()},
+    }
+    print(json.dumps(rows))
+    spread = lambda xs: f"{min(xs):,.0f} to {max(xs):,.0f}"  # noqa: E731
+    scaling = bench_report.table(
+        ["path", "env steps / s (median)", "spread over the rounds"],
+        [
+            ["local (this process, one core)", f"{steps / med(local_secs):,.0f}", spread([steps / s for s in local_secs])],
+            ["Ray, 1 worker node of 1 CPU", f"{med(one):,.0f}", spread(one)],
+            [f"Ray, 2 worker nodes of 1 CPU (episodes ran on {nodes})", f"{med(two):,.0f}", spread(two)],
+        ],
+    )
+    scaling += (
+        f"\n\nTwo nodes over one: **{ratio:.2f}x** (target 1.7x: {'met' if ratio >= 1.7 else 'not met'}). "
+        f"{a.episodes} episodes of {ENV} with its default law, {steps:,} steps, 8 episodes per task; "
+        f"the episodes equal the local run's."
+    )
+    overheads = bench_report.table(
+        ["episodes per task", "Ray's overhead per episode over local (ms)"],
+        [["1", f"{overhead(one_secs_1):.2f}"], ["8", f"{overhead(one_secs):.2f}"]],
+    )
+    names = list(sampling)
+    rllib = bench_report.table(
+        ["env", "RLlib env steps / s (median)", "spread"],
+        [[k, f"{med(v):,.0f}", spread(v)] for k, v in sampling.items()],
+    )
+    rllib += (
+        f"\n\nservoarena over Reacher-v5: **{med(sampling[names[0]]) / med(sampling[names[1]]):.2f}x**, one local env "
+        f"runner of 8 envs, PPO's default module, {a.sample_steps:,} steps a round (the module's inference is in both)."
+    )
+    bench_report.write(
+        a.write,
+        "servoarena on Ray",
+        __doc__.split("\n\n", 1)[1].split("``--write")[0],
+        a.command,
+        load,
+        [("Rollouts: one node and two", scaling), ("Overhead per episode", overheads), ("RLlib sampling", rllib)],
+    )
+
+
+if __name__ == "__main__":
+    main()
