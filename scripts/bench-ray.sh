@@ -9,6 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${RAY_VENV:-target/ray-venv}"
 [ -x "$VENV/bin/python" ] || { echo "no $VENV: run scripts/pytest.sh first" >&2; exit 1; }
-"$VENV/bin/python" -c 'import mujoco' 2>/dev/null || "$VENV/bin/pip" install -q mujoco
+# gymnasium's MuJoCo extra at the version RLlib pinned, so that the pin stays.
+gym="$("$VENV/bin/python" -c 'import gymnasium; print(gymnasium.__version__)')"
+"$VENV/bin/python" -c 'import mujoco, imageio' 2>/dev/null || "$VENV/bin/pip" install -q "gymnasium[mujoco]==$gym"
 RAY_USAGE_STATS_ENABLED=0 "$VENV/bin/python" scripts/bench_ray.py \
     --write "${BENCH_OUT-docs/benchmarks/bench-ray.md}" --command "scripts/bench-ray.sh $*" "$@"

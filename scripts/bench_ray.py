@@ -2,11 +2,11 @@
 """servoarena on Ray, measured on a multi-node cluster on this machine (``ray.cluster_utils``: a
 head with no CPUs and worker nodes of one CPU each, every one its own raylet and workers):
 
-- rollouts of the built-in default law over the same episodes with one worker node and with two
-  (env steps per second, and the ratio), each figure the median of ``--rounds`` rounds after a
-  warm-up round;
+- rollouts of the built-in default law over the same episodes on one worker node (the tasks held
+  there by a resource only it has) and on two (env steps per second, and the ratio), each figure
+  the median of ``--rounds`` rounds, the paths interleaved round by round after a warm-up round;
 - the Ray path's overhead per episode over the local path (``rollouts(..., local=True)`` in this
-  process) on one node, with one episode and with eight episodes per task;
+  process, in the same rounds) on one node, with eight episodes and with one per task;
 - RLlib's sampling rate (env steps per second of one local env runner of PPO's default module,
   eight envs) on servoarena, whose runner steps the native vector env, beside the same RLlib on
   gymnasium's MuJoCo Reacher-v5, vectorised by gymnasium, interleaved round by round.
@@ -36,15 +36,24 @@ def timed(f):
     return out, time.perf_counter() - t0
 
 
-def rollout_rounds(episodes, per_task, rounds):
-    """(steps per second of each round, seconds of each round) after a warm-up round."""
-    rollouts("default", episodes, episodes_per_task=per_task)
-    rates, secs = [], []
-    for _ in range(rounds):
-        out, s = timed(lambda: rollouts("default", episodes, episodes_per_task=per_task))
-        rates.append(sum(r["steps"] for r in out) / s)
-        secs.append(s)
-    return rates, secs
+def rollout_rounds(episodes, rounds):
+    """Seconds of each round of each path, the paths interleaved round by round (so the machine's
+    drift hits all alike), after a warm-up round: local, one node with 8 and 1 episodes per task
+    (the tasks held to the node by its resource), and two nodes."""
+    one = {"resources": {"only_one": 0.001}}
+    paths = {
+        "local": lambda: rollouts("default", episodes, local=True),
+        "one node, 8 per task": lambda: rollouts("default", episodes, episodes_per_task=8, task_options=one),
+        "one node, 1 per task": lambda: rollouts("default", episodes, episodes_per_task=1, task_options=one),
+        "two nodes, 8 per task": lambda: rollouts("default", episodes, episodes_per_task=8),
+    }
+    secs = {k: [] for k in paths}
+    for r in range(rounds + 1):
+        for k, f in paths.items():
+            out, s = timed(f)
+            if r:
+                secs[k].append(s)
+    return secs, out
 
 
 def sampling_rates(rounds, steps):
@@ -76,7 +85,7 @@ def sampling_rates(rounds, steps):
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=64)
-    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--rounds", type=int, default=7)
     p.add_argument("--sample-steps", type=int, default=4000)
     p.add_argument("--write", default="")
     p.add_argument("--command", default="scripts/bench-ray.sh")
@@ -84,20 +93,14 @@ def main():
     load = bench_report.Load()
     episodes = [(ENV, s) for s in range(a.episodes)]
 
-    local_out, _ = timed(lambda: rollouts("default", episodes, local=True))
-    local_secs = [timed(lambda: rollouts("default", episodes, local=True))[1] for _ in range(a.rounds)]
+    local_out = rollouts("default", episodes, local=True)
     steps = sum(r["steps"] for r in local_out)
-
     c = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    c.add_node(num_cpus=1, resources={"only_one": 1})
     c.add_node(num_cpus=1)
     ray.init(address=c.address, logging_level="error", log_to_driver=False)
     c.wait_for_nodes()
-    one, one_secs = rollout_rounds(episodes, 8, a.rounds)
-    _, one_secs_1 = rollout_rounds(episodes, 1, a.rounds)
-    c.add_node(num_cpus=1)
-    c.wait_for_nodes()
-    two, _ = rollout_rounds(episodes, 8, a.rounds)
-    check = rollouts("default", episodes, episodes_per_task=8)
+    secs, check = rollout_rounds(episodes, a.rounds)
     assert same_episodes(local_out, check), "the cluster's episodes differ from the local ones"
     nodes = len({r["node_id"] for r in check})
     ray.shutdown()
@@ -108,37 +111,36 @@ def main():
     ray.shutdown()
 
     med = statistics.median
-    ratio = med(two) / med(one)
-    overhead = lambda secs: 1e3 * (med(secs) - med(local_secs)) / a.episodes  # noqa: E731
-    rows = {
-        "local_steps_per_s": steps / med(local_secs),
-        "one_node_steps_per_s": med(one),
-        "two_nodes_steps_per_s": med(two),
+    rate = {k: [steps / x for x in v] for k, v in secs.items()}
+    ratio = med(rate["two nodes, 8 per task"]) / med(rate["one node, 8 per task"])
+    overhead = {k: 1e3 * (med(v) - med(secs["local"])) / a.episodes for k, v in secs.items() if k.startswith("one")}
+    print(json.dumps({
+        "steps_per_s": {k: med(v) for k, v in rate.items()},
         "two_over_one": ratio,
         "target_two_over_one": 1.7,
         "met": ratio >= 1.7,
-        "overhead_ms_per_episode_8_per_task": overhead(one_secs),
-        "overhead_ms_per_episode_1_per_task": overhead(one_secs_1),
+        "overhead_ms_per_episode": overhead,
         "rllib_sampling": {k: med(v) for k, v in sampling.items()},
-    }
-    print(json.dumps(rows))
+    }))
     spread = lambda xs: f"{min(xs):,.0f} to {max(xs):,.0f}"  # noqa: E731
+    label = {
+        "local": "local (this process, one core)",
+        "one node, 8 per task": "Ray, 1 worker node of 1 CPU, 8 episodes per task",
+        "one node, 1 per task": "Ray, 1 worker node of 1 CPU, 1 episode per task",
+        "two nodes, 8 per task": f"Ray, 2 worker nodes of 1 CPU, 8 episodes per task (ran on {nodes})",
+    }
     scaling = bench_report.table(
         ["path", "env steps / s (median)", "spread over the rounds"],
-        [
-            ["local (this process, one core)", f"{steps / med(local_secs):,.0f}", spread([steps / s for s in local_secs])],
-            ["Ray, 1 worker node of 1 CPU", f"{med(one):,.0f}", spread(one)],
-            [f"Ray, 2 worker nodes of 1 CPU (episodes ran on {nodes})", f"{med(two):,.0f}", spread(two)],
-        ],
+        [[label[k], f"{med(v):,.0f}", spread(v)] for k, v in rate.items()],
     )
     scaling += (
         f"\n\nTwo nodes over one: **{ratio:.2f}x** (target 1.7x: {'met' if ratio >= 1.7 else 'not met'}). "
-        f"{a.episodes} episodes of {ENV} with its default law, {steps:,} steps, 8 episodes per task; "
+        f"{a.episodes} episodes of {ENV} with its default law, {steps:,} steps, {a.rounds} rounds; "
         f"the episodes equal the local run's."
     )
     overheads = bench_report.table(
-        ["episodes per task", "Ray's overhead per episode over local (ms)"],
-        [["1", f"{overhead(one_secs_1):.2f}"], ["8", f"{overhead(one_secs):.2f}"]],
+        ["episodes per task", "Ray's overhead per episode over local (ms, medians)"],
+        [[k.split(", ")[1].split()[0], f"{v:.2f}"] for k, v in overhead.items()],
     )
     names = list(sampling)
     rllib = bench_report.table(
@@ -152,7 +154,7 @@ def main():
     bench_report.write(
         a.write,
         "servoarena on Ray",
-        __doc__.split("\n\n", 1)[1].split("``--write")[0],
+        __doc__.split("``--write")[0],
         a.command,
         load,
         [("Rollouts: one node and two", scaling), ("Overhead per episode", overheads), ("RLlib sampling", rllib)],

@@ -87,7 +87,7 @@ def _chunks(episodes, size):
     return out
 
 
-def rollouts(policy, episodes, *, episodes_per_task=8, config=None, local=False):
+def rollouts(policy, episodes, *, episodes_per_task=8, config=None, local=False, task_options=None):
     """``policy`` over ``episodes`` (a list of ``(env_id, seed)``), in that order: one dict per
     episode (see ``run_episodes``), with ``node_id``, the Ray node that ran it (None locally).
 
@@ -96,7 +96,8 @@ def rollouts(policy, episodes, *, episodes_per_task=8, config=None, local=False)
     task whose node dies is retried on the others. ``policy`` is what ``policy_for`` reads; a
     callable is shipped to the workers with cloudpickle, a name or a directory is resolved there
     (the package, and for an agent Stable-Baselines3, installed on every node). A policy that
-    raises ends the call with a ``RolloutError`` naming the episode.
+    raises ends the call with a ``RolloutError`` naming the episode. ``task_options`` go to
+    Ray's ``.options`` for every task (``resources``, ``runtime_env``, a scheduling strategy).
     """
     episodes = [(str(e), int(s)) for e, s in episodes]
     chunks = _chunks(episodes, max(1, int(episodes_per_task)))
@@ -106,9 +107,7 @@ def rollouts(policy, episodes, *, episodes_per_task=8, config=None, local=False)
 
     import ray
 
-    task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False, scheduling_strategy="SPREAD")(
-        _remote_chunk
-    )
+    task = remote(_remote_chunk, task_options)
     ref = ray.put(policy)
     try:
         results = ray.get([task.remote(ref, env_id, jobs, config) for env_id, jobs in chunks])
@@ -118,6 +117,14 @@ def rollouts(policy, episodes, *, episodes_per_task=8, config=None, local=False)
             raise RolloutError(str(cause.args[0]) if cause.args else str(cause)) from None
         raise
     return [r for rs in results for r in rs]
+
+
+def remote(f, task_options=None):
+    """``f`` as a Ray task of one CPU, spread over the nodes, retried where its node dies."""
+    import ray
+
+    defaults = {"num_cpus": 1, "max_retries": MAX_RETRIES, "retry_exceptions": False, "scheduling_strategy": "SPREAD"}
+    return ray.remote(f).options(**{**defaults, **(task_options or {})})
 
 
 def _remote_chunk(policy, env_id, jobs, config):

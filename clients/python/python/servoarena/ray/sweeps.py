@@ -14,7 +14,7 @@ import subprocess
 import tempfile
 
 from .._native import builtin_variants, evaluate_builtin
-from .rollouts import MAX_RETRIES
+from .rollouts import remote
 
 
 def plan(env_ids, controllers=None):
@@ -22,16 +22,15 @@ def plan(env_ids, controllers=None):
     return [(e, c) for e in env_ids for c in (controllers if controllers is not None else builtin_variants(e))]
 
 
-def compute(pairs, episodes=100, *, local=False):
+def compute(pairs, episodes=100, *, local=False, task_options=None):
     """Each pair's run over the first ``episodes`` public episodes: a list of the JSON documents
-    ``servoarena eval --results`` reads, in the order of ``pairs``."""
+    ``servoarena eval --results`` reads, in the order of ``pairs`` (``task_options`` as for
+    ``rollouts``)."""
     if local:
         return [json.loads(evaluate_builtin(e, c, episodes)) for e, c in pairs]
     import ray
 
-    task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False, scheduling_strategy="SPREAD")(
-        _remote_run
-    )
+    task = remote(_remote_run, task_options)
     return ray.get([task.remote(e, c, episodes) for e, c in pairs])
 
 
@@ -62,12 +61,12 @@ def store(runs, db, *, binary=None):
     return [json.loads(line) for line in done.stdout.splitlines() if line.strip()]
 
 
-def sweep(env_ids, *, controllers=None, episodes=100, db, binary=None, local=False):
+def sweep(env_ids, *, controllers=None, episodes=100, db, binary=None, local=False, task_options=None):
     """Every (id, variant) of ``plan(env_ids, controllers)`` run on the cluster (``local=True``:
     in this process) and stored in ``db`` only once every run is in: the stored rows, in plan
     order, each with ``node_id`` (where it ran; None locally)."""
     pairs = plan(env_ids, controllers)
-    runs = compute(pairs, episodes, local=local)
+    runs = compute(pairs, episodes, local=local, task_options=task_options)
     rows = store(runs, db, binary=binary)
     return [dict(row, node_id=run.get("node_id")) for row, run in zip(rows, runs)]
 
