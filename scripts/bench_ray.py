@@ -6,7 +6,8 @@ head with no CPUs and worker nodes of one CPU each, every one its own raylet and
   there by a resource only it has) and on two (env steps per second, and the ratio), each figure
   the median of ``--rounds`` rounds, the paths interleaved round by round after a warm-up round;
 - the Ray path's overhead per episode over the local path (``rollouts(..., local=True)`` in this
-  process, in the same rounds) on one node, with eight episodes and with one per task;
+  process, in the same rounds) on one node, with eight episodes and with one per task, and the
+  machine's own ceiling for two (two plain processes, each half the episodes, no Ray);
 - RLlib's sampling rate (env steps per second of one local env runner of PPO's default module,
   eight envs) on servoarena, whose runner steps the native vector env, beside the same RLlib on
   gymnasium's MuJoCo Reacher-v5, vectorised by gymnasium, interleaved round by round.
@@ -19,6 +20,7 @@ import argparse
 import json
 import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import ray
 from ray.cluster_utils import Cluster
@@ -41,8 +43,11 @@ def rollout_rounds(episodes, rounds):
     drift hits all alike), after a warm-up round: local, one node with 8 and 1 episodes per task
     (the tasks held to the node by its resource), and two nodes."""
     one = {"resources": {"only_one": 0.001}}
+    pool = ProcessPoolExecutor(2)
+    halves = [episodes[: len(episodes) // 2], episodes[len(episodes) // 2 :]]
     paths = {
         "local": lambda: rollouts("default", episodes, local=True),
+        "two local processes": lambda: [r for h in pool.map(_local, halves) for r in h],
         "one node, 8 per task": lambda: rollouts("default", episodes, episodes_per_task=8, task_options=one),
         "one node, 1 per task": lambda: rollouts("default", episodes, episodes_per_task=1, task_options=one),
         "two nodes, 8 per task": lambda: rollouts("default", episodes, episodes_per_task=8),
@@ -53,7 +58,12 @@ def rollout_rounds(episodes, rounds):
             out, s = timed(f)
             if r:
                 secs[k].append(s)
+    pool.shutdown()
     return secs, out
+
+
+def _local(episodes):
+    return rollouts("default", episodes, local=True)
 
 
 def sampling_rates(rounds, steps):
@@ -84,7 +94,7 @@ def sampling_rates(rounds, steps):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--episodes", type=int, default=128)
     p.add_argument("--rounds", type=int, default=7)
     p.add_argument("--sample-steps", type=int, default=4000)
     p.add_argument("--write", default="")
@@ -113,10 +123,12 @@ def main():
     med = statistics.median
     rate = {k: [steps / x for x in v] for k, v in secs.items()}
     ratio = med(rate["two nodes, 8 per task"]) / med(rate["one node, 8 per task"])
-    overhead = {k: 1e3 * (med(v) - med(secs["local"])) / a.episodes for k, v in secs.items() if k.startswith("one")}
+    ceiling = med(rate["two local processes"]) / med(rate["local"])
+    overhead = {k: 1e3 * (med(v) - med(secs["local"])) / a.episodes for k, v in secs.items() if k.startswith("one node")}
     print(json.dumps({
         "steps_per_s": {k: med(v) for k, v in rate.items()},
         "two_over_one": ratio,
+        "machine_two_processes_over_one": ceiling,
         "target_two_over_one": 1.7,
         "met": ratio >= 1.7,
         "overhead_ms_per_episode": overhead,
@@ -125,6 +137,7 @@ def main():
     spread = lambda xs: f"{min(xs):,.0f} to {max(xs):,.0f}"  # noqa: E731
     label = {
         "local": "local (this process, one core)",
+        "two local processes": "two local processes, no Ray (half the episodes each)",
         "one node, 8 per task": "Ray, 1 worker node of 1 CPU, 8 episodes per task",
         "one node, 1 per task": "Ray, 1 worker node of 1 CPU, 1 episode per task",
         "two nodes, 8 per task": f"Ray, 2 worker nodes of 1 CPU, 8 episodes per task (ran on {nodes})",
@@ -136,7 +149,8 @@ def main():
     scaling += (
         f"\n\nTwo nodes over one: **{ratio:.2f}x** (target 1.7x: {'met' if ratio >= 1.7 else 'not met'}). "
         f"{a.episodes} episodes of {ENV} with its default law, {steps:,} steps, {a.rounds} rounds; "
-        f"the episodes equal the local run's."
+        f"the episodes equal the local run's. The machine's own ceiling in the same rounds, two plain processes "
+        f"over one, no Ray: {ceiling:.2f}x."
     )
     overheads = bench_report.table(
         ["episodes per task", "Ray's overhead per episode over local (ms, medians)"],
