@@ -6,7 +6,9 @@ the start, the policy fixes the actions), so a chunk Ray retries after losing it
 what the lost one would have: the results are bit for bit the local ones.
 """
 
+import functools
 import hashlib
+import json
 from pathlib import Path
 
 # Tasks lost with their node are retried this many times on the nodes left; an exception the
@@ -24,9 +26,7 @@ def policy_for(policy, env):
     if callable(policy):
         return policy
     if isinstance(policy, (str, Path)) and (Path(policy) / "card.json").is_file():
-        from ..rl import load
-
-        return load(policy)
+        return _agent(str(Path(policy).resolve()))
     if isinstance(policy, str):
         from ..baseline import baseline
 
@@ -34,18 +34,29 @@ def policy_for(policy, env):
     raise TypeError(f"a policy is a callable, a reference agent's directory or a built-in name, not {policy!r}")
 
 
-def run_episodes(policy, env_id, jobs, config=None):
-    """Each ``(index, seed)`` of ``jobs`` as one episode of ``env_id`` (one env, reset per
-    episode), a dict per episode: the counts, the outcome, the final state hash and a SHA-256
-    over every step's state hash (the trajectory, bit for bit)."""
+@functools.lru_cache(maxsize=8)
+def _agent(path):
+    from ..rl import load
+
+    return load(path)
+
+
+@functools.lru_cache(maxsize=64)
+def _env(env_id, config_json):
+    """One env per id and config in each process, kept across tasks: a reset depends on its seed
+    and options only, never on the episodes before it, and building an arm costs milliseconds."""
     from ..env import make
 
-    env = make(env_id, **(config or {}))
-    try:
-        act = policy_for(policy, env)
-        return [_episode(env, act, env_id, i, seed) for i, seed in jobs]
-    finally:
-        env.close()
+    return make(env_id, **json.loads(config_json))
+
+
+def run_episodes(policy, env_id, jobs, config=None):
+    """Each ``(index, seed)`` of ``jobs`` as one episode of ``env_id`` (this process's env of
+    that id and config, reset per episode), a dict per episode: the counts, the outcome, the
+    final state hash and a SHA-256 over every step's state hash (the trajectory, bit for bit)."""
+    env = _env(env_id, json.dumps(config or {}, sort_keys=True))
+    act = policy_for(policy, env)
+    return [_episode(env, act, env_id, i, seed) for i, seed in jobs]
 
 
 def _episode(env, act, env_id, index, seed):
