@@ -80,7 +80,8 @@ def main():
                 name = f"{card['algo']} (servoarena.rl, {card['steps']:,} steps)"
                 for suite in ["public", "hidden"]:
                     r = servoarena.evaluate(agent, agent.env_id, url=url, token=token,
-                                            controller_name=name, suite=suite, normalize_actions=True)
+                                            controller_name=name, suite=suite, normalize_actions=True,
+                                            controller_card=card)
                     rate, iqm = cell(r["run"]["aggregate"])
                     rows.append([agent.env_id, name, suite, rate, iqm, ends(r["episodes"])])
                     print(" | ".join(rows[-1]))

@@ -348,6 +348,12 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
         (json!({ "controller_name": "" }), 422, "bad_controller_name"),
         (json!({ "suite": "secret" }), 422, "invalid_body"),
         (json!({ "results": [1.0] }), 422, "invalid_body"),
+        (json!({ "controller_card": ["learned"] }), 422, "invalid_body"),
+        (
+            json!({ "controller_card": { "notes": "x".repeat(16 * 1024) } }),
+            422,
+            "bad_controller_card",
+        ),
     ] {
         let (s, r) = start_evaluation(&c, Some(&t), &body(extra.clone()));
         assert_eq!((s, r["code"].as_str()), (status, Some(code)), "{extra}: {r}");
@@ -385,8 +391,9 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     let (s, _) = c.post_raw(&path("/reset"), None, b"");
     assert_eq!(s, 410);
     assert_eq!(check_consistent(&db), 0);
-    // A complete evaluation has no next episode.
-    let (_, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1 })));
+    // A complete evaluation has no next episode. Its card is kept as declared, and marks it.
+    let card = json!({ "kind": "learned", "algo": "ppo", "steps": 3_000_000 });
+    let (_, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1, "controller_card": card })));
     let id = created["evaluation_id"].as_str().unwrap().to_string();
     let (_, reset) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     assert_eq!(reset["seed"], 1_000_000);
@@ -394,6 +401,29 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     assert_eq!((s, r["code"].as_str()), (409, Some("evaluation_complete")));
     assert_eq!(check_consistent(&db), 1);
+    let (_, done) = c.get(&format!("/v1/evaluations/{id}"));
+    let (_, run) = c.get(&format!("/v1/runs/{}", done["run_id"]));
+    assert_eq!(run["controller_config"]["card"], card);
+    assert_eq!(
+        (&run["run"]["learned"], &run["run"]["controller_kind"]),
+        (&json!(true), &json!("external"))
+    );
+    // Without a card, or with another kind, a run is not marked.
+    for card in [json!(null), json!({ "kind": "law" })] {
+        let (_, created) = start_evaluation(&c, Some(&t), &body(json!({ "episodes": 1, "controller_card": card })));
+        let id = created["evaluation_id"].as_str().unwrap().to_string();
+        c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+        play_zero_rest(&c, &id);
+    }
+    let (_, board) = c.get("/v1/leaderboard?env_id=ThreePoints-FreeCamera-v1");
+    let marks: Vec<_> = board["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["learned"].clone())
+        .collect();
+    assert_eq!(marks.iter().filter(|m| **m == json!(true)).count(), 1, "{marks:?}");
+    assert_eq!(marks.len(), 3);
 }
 
 /// Steps the running episode to its end with zero actions.

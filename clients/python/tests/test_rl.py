@@ -67,9 +67,19 @@ def test_a_loaded_agent_acts_deterministically_in_the_normalised_action_space(ag
 def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agent_dir, server_url, token):
     agent = servoarena.rl.load(agent_dir)
     run = servoarena.evaluate(
-        agent, ENV, url=server_url, token=token, controller_name="tiny ppo", episodes=2, normalize_actions=True
+        agent,
+        ENV,
+        url=server_url,
+        token=token,
+        controller_name="tiny ppo",
+        episodes=2,
+        normalize_actions=True,
+        controller_card=agent.card,
     )
     assert run["run"]["controller"] == "tiny ppo" and run["run"]["controller_kind"] == "external"
+    # Marked on the board as a learning agent, with the card it declared.
+    assert run["run"]["learned"] and run["controller_config"]["card"] == json.loads(json.dumps(agent.card))
+    assert run["controller_config"]["card"]["command"].startswith("python -m servoarena.rl.train")
     assert len(run["episodes"]) == 2
     # The same agent on the same public seeds in-process ends every episode the same way.
     env = servoarena.make(ENV)
@@ -83,7 +93,8 @@ def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agen
                 break
         assert (steps, info["is_success"]) == (episode["steps"], episode["success"])
     board = Client(server_url).request("GET", f"/v1/leaderboard?env_id={ENV}&limit=500")
-    assert any(r["controller"] == "tiny ppo" for r in board["runs"])
+    assert any(r["controller"] == "tiny ppo" and r["learned"] for r in board["runs"])
+    assert not any(r["learned"] for r in board["runs"] if r["controller_kind"] == "builtin")
 
 
 def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):

@@ -225,6 +225,7 @@ mod tests {
         let controller = RunController::Client {
             name: "me".into(),
             token_id: a,
+            card: None,
         };
         let run = NewRun {
             spec_hash: 1,

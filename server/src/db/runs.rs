@@ -23,8 +23,13 @@ pub enum RunController {
     Builtin(Builtin),
     /// A policy behind a URL, run by `servoarena eval`.
     Url(String),
-    /// A client of a scored evaluation session (POST /v1/evaluations), named by it.
-    Client { name: String, token_id: i64 },
+    /// A client of a scored evaluation session (POST /v1/evaluations), named by it, with the
+    /// card it declared of itself (unchecked).
+    Client {
+        name: String,
+        token_id: i64,
+        card: Option<serde_json::Map<String, serde_json::Value>>,
+    },
 }
 
 impl RunController {
@@ -50,7 +55,10 @@ impl RunController {
         match self {
             Self::Builtin(b) => serde_json::to_value(b),
             Self::Url(u) => Ok(serde_json::json!({ "url": u })),
-            Self::Client { .. } => Ok(serde_json::json!({ "via": "POST /v1/evaluations" })),
+            Self::Client { card: None, .. } => Ok(serde_json::json!({ "via": "POST /v1/evaluations" })),
+            Self::Client { card: Some(card), .. } => {
+                Ok(serde_json::json!({ "via": "POST /v1/evaluations", "card": card }))
+            }
         }
     }
 
@@ -73,6 +81,9 @@ pub struct RunRow {
     pub controller: String,
     /// `builtin` or `external`.
     pub controller_kind: String,
+    /// An external run whose client declared itself a learning agent (its card's `kind` is
+    /// `learned`; the card is in the run's `controller_config`, unchecked).
+    pub learned: bool,
     pub suite: SuiteKind,
     pub episodes: usize,
     pub aggregate: Aggregate,
@@ -119,7 +130,11 @@ const RUN_COLUMNS: &str = "r.id, r.env_id, r.spec_hash, r.server_version, r.cont
      (SELECT COUNT(*) FROM evaluations v WHERE v.token_id IS r.token_id AND v.env_id = r.env_id \
         AND v.suite = r.suite AND v.controller_name = r.controller) \
      + (SELECT COUNT(*) FROM runs x WHERE x.evaluation_id IS NULL AND x.token_id IS r.token_id \
-        AND x.env_id = r.env_id AND x.suite = r.suite AND x.controller = r.controller)";
+        AND x.env_id = r.env_id AND x.suite = r.suite AND x.controller = r.controller), \
+     COALESCE(json_extract(r.controller_config, '$.card.kind') = 'learned', 0)";
+
+/// How many columns `RUN_COLUMNS` has: a query's own columns follow.
+const RUN_COLUMN_COUNT: usize = 13;
 
 fn suite_kind(s: &str) -> SuiteKind {
     if s == "hidden" {
@@ -146,6 +161,7 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
         started_at: r.get(9)?,
         finished_at: r.get(10)?,
         attempts: r.get::<_, i64>(11)? as u64,
+        learned: r.get::<_, i64>(12)? != 0,
     })
 }
 
@@ -249,7 +265,7 @@ impl Db {
             .query_row(
                 &format!("SELECT {RUN_COLUMNS}, r.controller_config FROM runs r WHERE r.id = ?1"),
                 params![run_id],
-                |r| Ok((run_row(r)?, r.get::<_, String>(12)?)),
+                |r| Ok((run_row(r)?, r.get::<_, String>(RUN_COLUMN_COUNT)?)),
             )
             .optional()?;
         let Some((row, config)) = row else { return Ok(None) };

@@ -38,7 +38,17 @@ pub struct CreateEvaluation {
     #[serde(default = "full", deserialize_with = "super::wire::integer")]
     #[schema(minimum = 1, maximum = 100)]
     pub episodes: usize,
+    /// What the client says of its controller (a reference agent's card: algorithm, training
+    /// command, seed, wall time, versions), kept with the run and shown on its page as declared,
+    /// unchecked: a JSON object of at most 16 KiB. `"kind": "learned"` marks the run on the board
+    /// as a learning agent's.
+    #[serde(default, deserialize_with = "super::wire::optional_object")]
+    #[schema(value_type = Object)]
+    pub controller_card: Option<serde_json::Map<String, serde_json::Value>>,
 }
+
+/// The largest `controller_card`, serialised.
+pub const CARD_BYTES: usize = 16 * 1024;
 
 fn public() -> SuiteKind {
     SuiteKind::Public
@@ -222,6 +232,17 @@ pub async fn create_evaluation(
                 .field("controller_name"),
         );
     }
+    let card = req.controller_card.clone();
+    if let Some(c) = &card {
+        let bytes = serde_json::to_string(c).map_or(usize::MAX, |t| t.len());
+        if bytes > CARD_BYTES {
+            return Err(ApiError::unprocessable(
+                "bad_controller_card",
+                format!("controller_card must be at most {CARD_BYTES} bytes of JSON, not {bytes}"),
+            )
+            .field("controller_card"));
+        }
+    }
     let spec = spec_with(&req.env_id, None)?;
     let (env_id, kind, episodes) = (req.env_id.clone(), req.suite, req.episodes);
     let (evaluation, row, name, s) = blocking(move || {
@@ -274,7 +295,7 @@ pub async fn create_evaluation(
             env: SessionEnv::Evaluation(Box::new(ScoredEvaluation {
                 row,
                 evaluation,
-                controller: RunController::Client { name, token_id },
+                controller: RunController::Client { name, token_id, card },
                 started_at: crate::db::now(),
                 run_id: None,
             })),

@@ -310,6 +310,6 @@ where
     match Option::<serde_json::Value>::deserialize(d)? {
         None | Some(serde_json::Value::Null) => Ok(None),
         Some(v @ serde_json::Value::Object(_)) => serde_json::from_value(v).map(Some).map_err(D::Error::custom),
-        Some(_) => Err(D::Error::custom("options must be a JSON object")),
+        Some(_) => Err(D::Error::custom("expected a JSON object")),
     }
 }

@@ -17,6 +17,7 @@ def evaluate(
     episodes=100,
     normalize_actions=False,
     on_reset=None,
+    controller_card=None,
 ):
     """Runs ``policy(obs, info) -> action`` through ``episodes`` episodes of ``env_id``'s suite
     (``"public"`` or ``"hidden"``) on the server at ``url``, with the bearer ``token`` that
@@ -25,6 +26,9 @@ def evaluate(
 
     Actions are in the env's physical units, or in [-1, 1] with ``normalize_actions=True``, read as
     the envs read them (a 1-D array or sequence of numbers; the server clips and flags them).
+    ``controller_card`` (a JSON-able dict of at most 16 KiB, e.g. a reference agent's
+    ``agent.card``) is kept with the run as what the client declares of its controller; with
+    ``"kind": "learned"`` the board marks the run as a learning agent's.
     ``on_reset(episode, seed, obs, info)`` is called when each episode starts (``seed`` is None on
     the hidden suite). An exception from the policy abandons the evaluation (nothing is stored).
     """
@@ -33,7 +37,13 @@ def evaluate(
         created = client.request(
             "POST",
             "/v1/evaluations",
-            {"env_id": env_id, "suite": suite, "controller_name": controller_name, "episodes": episodes},
+            {
+                "env_id": env_id,
+                "suite": suite,
+                "controller_name": controller_name,
+                "episodes": episodes,
+                **({} if controller_card is None else {"controller_card": controller_card}),
+            },
         )
     except BaseException:
         client.close()

@@ -16,7 +16,8 @@ class Agent:
         from stable_baselines3 import PPO, SAC
 
         path = Path(path)
-        self.card = json.loads((path / "card.json").read_text())
+        # What a scored evaluation declares of the agent (`controller_card`): a learning agent.
+        self.card = {"kind": "learned", **json.loads((path / "card.json").read_text())}
         self.env_id = self.card["env_id"]
         algo = {"ppo": PPO, "sac": SAC}[self.card["algo"]]
         self.model = algo.load(path / "model.zip", device="cpu")

@@ -174,6 +174,7 @@ def train(
         vec_env.save(str(out / "vecnormalize.pkl"))
     vec_env.close()
     card = {
+        "kind": "learned",
         "env_id": env_id,
         "algo": algo,
         "seed": seed,
