@@ -18,7 +18,7 @@ for v in "$VENV" "$RAY_VENV" "$FLOOR_VENV"; do [ -x "$v/bin/python" ] || python3
 rm -f target/wheels/servoarena-*.whl
 PATH="$PWD/$VENV/bin:$PATH" maturin build -q --release --out target/wheels -m clients/python/Cargo.toml
 wheel="$(ls target/wheels/servoarena-*.whl)"
-install() { # venv, extras, more packages: the fresh wheel over any older one, then what it needs
+install() { # venv, extras, more packages: the wheel just built, replacing what is installed, then what it needs
     "$1/bin/pip" install -q --force-reinstall --no-deps "$wheel"
     "$1/bin/pip" install -q "$wheel$2" pytest "${@:3}"
 }

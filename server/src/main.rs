@@ -116,7 +116,7 @@ enum Command {
         json: bool,
         /// Stores runs of built-in variants on public suites computed elsewhere (a JSON list,
         /// as `servoarena.ray.sweep` writes it; `-` reads standard input) instead of running
-        /// any: each is checked against this build (spec hash, name, one episode re-run here)
+        /// any: each is checked by this binary (spec hash, name, one episode re-run here)
         /// and all are stored in one transaction, or none.
         #[arg(long, conflicts_with_all = ["env", "controller", "all_baselines", "episodes", "suite"])]
         results: Option<PathBuf>,

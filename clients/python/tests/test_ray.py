@@ -153,12 +153,12 @@ def test_a_worker_node_killed_mid_rollouts_leaves_the_results_complete_and_equal
 
 
 def test_a_policy_that_raises_ends_the_rollouts_with_an_error_naming_the_episode(cluster):
-    def fails_on_seed_5(obs, calls=[0]):
+    def never_acts(obs):
         raise ValueError("no action for this observation")
 
     episodes = [("Sphere-FreeCamera-v1", s) for s in range(3)]
     with pytest.raises(RolloutError, match=r"episode 0 \(Sphere-FreeCamera-v1, seed 0\): ValueError: no action"):
-        rollouts(fails_on_seed_5, episodes)
+        rollouts(never_acts, episodes)
     with pytest.raises(ValueError, match="no-such-law"):
         rollouts("no-such-law", episodes, local=True)
 

@@ -40,7 +40,7 @@ impl RunResults {
         })
     }
 
-    /// The spec and variant the run claims, once it matches this build: the registered spec
+    /// The spec and variant the run claims, once it matches the running binary: the registered spec
     /// hash, the variant's own name, episodes numbered 0.. within a suite's size, and `recheck`
     /// of them (spread over the run) re-run here equal to the last bit, as deterministic
     /// episodes must be.
@@ -49,7 +49,7 @@ impl RunResults {
         let ours = format!("{:016x}", spec.hash());
         if self.spec_hash != ours {
             return Err(format!(
-                "{}: computed on spec {} but this build's is {ours}: the workers run another build",
+                "{}: computed on spec {} but the registered one is {ours}: the workers run another build",
                 self.env_id, self.spec_hash
             ));
         }

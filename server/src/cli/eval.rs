@@ -5,7 +5,7 @@
 use super::remote_policy::RemotePolicy;
 use crate::db::{Db, NewRun, RunController};
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::eval::{Aggregate, Builtin, RunResults, Suite, SuiteKind, all_baselines, evaluate};
+use servoarena_env::eval::{Aggregate, Builtin, EpisodeMetrics, RunResults, Suite, SuiteKind, all_baselines, evaluate};
 use servoarena_env::task::{Controller, env_ids, make_spec};
 use std::path::Path;
 
@@ -57,10 +57,7 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
     // Rows go to stdout (the bar, on stderr, draws only on a terminal).
     let print = |line: String| bar.suspend(|| println!("{line}"));
     if !req.json {
-        print(format!(
-            "{:<28} {:<22} {:>4} {:>18} {:>22} {:>9} {:>6}",
-            "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
-        ));
+        print(header());
     }
     for (id, controller) in plan {
         let spec = make_spec(&id)?;
@@ -89,20 +86,13 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
             started_at,
         })?;
         let metrics: Vec<_> = results.into_iter().map(|(m, _)| m).collect();
-        let a = Aggregate::of(&metrics);
-        print(if req.json {
-            serde_json::json!({ "run_id": run_id, "env_id": id, "controller": name,
-                "suite": req.suite, "aggregate": a, "episodes": metrics })
-            .to_string()
-        } else {
-            row(&id, &name, &a, run_id)
-        });
+        print(line(req.json, run_id, &id, &name, req.suite, &metrics));
     }
     bar.finish_and_clear();
     Ok(())
 }
 
-/// `eval --results FILE`: every run in the file checked against this build (one episode of each
+/// `eval --results FILE`: every run in the file checked by this binary (one episode of each
 /// re-run here), then all of them stored in one transaction, so a sweep lands whole or not at all.
 pub fn store(path: &Path, db: &Path, json: bool) -> Result<(), Box<dyn std::error::Error>> {
     let text = if path == Path::new("-") {
@@ -134,25 +124,33 @@ pub fn store(path: &Path, db: &Path, json: bool) -> Result<(), Box<dyn std::erro
         .collect();
     let ids = Db::open(db)?.insert_runs(&new_runs)?;
     if !json {
-        println!(
-            "{:<28} {:<22} {:>4} {:>18} {:>22} {:>9} {:>6}",
-            "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
-        );
+        println!("{}", header());
     }
     for (r, run_id) in runs.iter().zip(ids) {
-        let a = Aggregate::of(&r.episodes);
-        println!(
-            "{}",
-            if json {
-                serde_json::json!({ "run_id": run_id, "env_id": r.env_id, "controller": r.controller,
-                    "suite": SuiteKind::Public, "aggregate": a, "episodes": r.episodes })
-                .to_string()
-            } else {
-                row(&r.env_id, &r.controller, &a, run_id)
-            }
-        );
+        let printed = line(json, run_id, &r.env_id, &r.controller, SuiteKind::Public, &r.episodes);
+        println!("{printed}");
     }
     Ok(())
+}
+
+fn header() -> String {
+    format!(
+        "{:<28} {:<22} {:>4} {:>18} {:>22} {:>9} {:>6}",
+        "env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "path (m)", "run"
+    )
+}
+
+/// What `eval` prints of one stored run: a JSON line (aggregates and episodes) with `--json`,
+/// else a table row.
+fn line(json: bool, run_id: i64, id: &str, name: &str, suite: SuiteKind, episodes: &[EpisodeMetrics]) -> String {
+    let a = Aggregate::of(episodes);
+    if json {
+        serde_json::json!({ "run_id": run_id, "env_id": id, "controller": name,
+            "suite": suite, "aggregate": a, "episodes": episodes })
+        .to_string()
+    } else {
+        row(id, name, &a, run_id)
+    }
 }
 
 fn row(id: &str, name: &str, a: &Aggregate, run_id: i64) -> String {

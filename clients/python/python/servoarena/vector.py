@@ -45,7 +45,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     spends no CPU between steps (for many vector envs sharing a machine), at some speed.
     """
 
-    # Closed until built: gymnasium's __del__ closes an env whose constructor raised.
+    # Closed until the constructor finishes: gymnasium's __del__ closes an env whose constructor raised.
     _closed = True
 
     def __init__(

@@ -11,7 +11,6 @@ import json
 import os
 import shutil
 import subprocess
-import tempfile
 
 from .._native import builtin_variants, evaluate_builtin
 from .rollouts import remote
@@ -50,12 +49,12 @@ def store(runs, db, *, binary=None):
     if not binary:
         raise FileNotFoundError("no servoarena binary: pass binary=, set SERVOARENA_BIN or put it on the PATH")
     docs = [{k: v for k, v in r.items() if k != "node_id"} for r in runs]
-    with tempfile.NamedTemporaryFile("w", suffix=".json") as f:
-        json.dump(docs, f)
-        f.flush()
-        done = subprocess.run(
-            [binary, "eval", "--results", f.name, "--db", str(db), "--json"], capture_output=True, text=True
-        )
+    done = subprocess.run(
+        [binary, "eval", "--results", "-", "--db", str(db), "--json"],
+        input=json.dumps(docs),
+        capture_output=True,
+        text=True,
+    )
     if done.returncode != 0:
         raise RuntimeError(f"servoarena eval --results stored nothing: {done.stderr.strip()}")
     return [json.loads(line) for line in done.stdout.splitlines() if line.strip()]
