@@ -2,12 +2,12 @@
 # servoarena on a multi-node Ray cluster on this machine (scripts/bench_ray.py): rollouts on one
 # node and on two, the Ray path's overhead per episode, and RLlib's sampling rate beside the same
 # RLlib on gymnasium's MuJoCo Reacher-v5. Uses the virtualenv scripts/pytest.sh sets up
-# (target/ray-venv, with the ray extra), adding MuJoCo, and writes docs/benchmarks/bench-ray.md
+# (target/py-venv, with the ray extra), adding MuJoCo, and writes docs/benchmarks/bench-ray.md
 # (BENCH_OUT=FILE writes FILE instead, BENCH_OUT= nothing). Run scripts/pytest.sh first.
 # Usage: scripts/bench-ray.sh [--episodes N] [--rounds R] [--sample-steps S]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VENV="${RAY_VENV:-target/ray-venv}"
+VENV="${PY_VENV:-target/py-venv}"
 [ -x "$VENV/bin/python" ] || { echo "no $VENV: run scripts/pytest.sh first" >&2; exit 1; }
 # gymnasium's MuJoCo extra at the version RLlib pinned, so that the pin stays.
 gym="$("$VENV/bin/python" -c 'import gymnasium; print(gymnasium.__version__)')"
