@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # schemathesis (PyPI) against the real server's /v1/openapi.json, with every check and its
 # stateful phase, authenticated with a bearer token: over 1,000 generated requests, none may get
-# a 5xx, an undocumented status or a response that violates the schema, and bodies the schema
-# refuses must be refused. Not every body it allows is accepted: an action's length and a config's
-# fields depend on the env, which one schema does not state (positive_data_acceptance is left out).
+# a 5xx, an undocumented status or a response that violates the schema; bodies the schema
+# refuses must be refused, and bodies it allows accepted, but for a 422 where the env refuses what
+# no schema can state (scripts/schemathesis.toml says which operations).
 # Sets up its own virtualenv (target/st-venv) on first use.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,8 +32,8 @@ trap 'kill $server 2> /dev/null || true; rm -rf "$out" "$db"' EXIT
 for _ in $(seq 100); do grep -q listening "$out" && break; sleep 0.1; done
 url="$(awk '{print $NF}' "$out")"
 
-"$VENV/bin/schemathesis" run "$url/v1/openapi.json" --header "Authorization: Bearer $token" \
-    --checks all --exclude-checks positive_data_acceptance --phases examples,coverage,fuzzing,stateful --max-examples 80 --seed 1 \
+"$VENV/bin/schemathesis" --config-file scripts/schemathesis.toml run "$url/v1/openapi.json" \
+    --header "Authorization: Bearer $token" --checks all --phases examples,coverage,fuzzing,stateful --max-examples 80 --seed 1 \
     --warnings off > target/schemathesis.log 2>&1 \
     || { tail -80 target/schemathesis.log; exit 1; }
 grep -E "generated" target/schemathesis.log

@@ -346,9 +346,9 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
         (json!({ "episodes": 101 }), 422, "bad_episodes"),
         (json!({ "env_id": "Nope-v1" }), 404, "unknown_env"),
         (json!({ "controller_name": "" }), 422, "bad_controller_name"),
-        (json!({ "suite": "secret" }), 422, "invalid_body"),
-        (json!({ "results": [1.0] }), 422, "invalid_body"),
-        (json!({ "controller_card": ["learned"] }), 422, "invalid_body"),
+        (json!({ "suite": "secret" }), 400, "invalid_body"),
+        (json!({ "results": [1.0] }), 400, "invalid_body"),
+        (json!({ "controller_card": ["learned"] }), 400, "invalid_body"),
         (
             json!({ "controller_card": { "notes": "x".repeat(16 * 1024) } }),
             422,
@@ -369,13 +369,13 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
     assert!(first["seed"].is_null(), "hidden seeds stay on the server");
     let (s, r) = c.post_raw(&path("/reset"), None, b"");
     assert_eq!((s, r["code"].as_str()), (409, Some("episode_running")));
-    for bad in [
-        json!({ "action": zeros(5) }),
-        json!({ "action": ["nan", 0, 0, 0, 0, 0] }),
-        json!({ "act": [] }),
+    for (bad, status) in [
+        (json!({ "action": zeros(5) }), 422),
+        (json!({ "action": ["nan", 0, 0, 0, 0, 0] }), 422),
+        (json!({ "act": [] }), 400),
     ] {
         let (s, r) = c.post(&path("/step"), &bad);
-        assert_eq!(s, 422, "{bad}: {r}");
+        assert_eq!(s, status, "{bad}: {r}");
     }
     // Nothing moved: the first good step is step 1.
     let (s, r) = c.post(&path("/step"), &json!({ "action": zeros(6) }));

@@ -182,13 +182,13 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
             br#"{"action": [0, "-inf", 0, 0, 0, 0]}"#.to_vec(),
         ),
         (
-            422,
+            400,
             "invalid_body",
             Some("application/json"),
             br#"{"action": "fast"}"#.to_vec(),
         ),
         (
-            422,
+            400,
             "invalid_body",
             Some("application/json"),
             br#"{"actions": [0, 0, 0, 0, 0, 0]}"#.to_vec(),
@@ -227,14 +227,18 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
             String::from_utf8_lossy(&body[..body.len().min(60)])
         );
     }
+    // A body that does not fit the schema is 400; one that fits but the env refuses, 422.
     let bad_resets = [
-        json!({ "seed": -1 }),
-        json!({ "options": { "q": [0, 0] } }),
-        json!({ "options": { "initial": { "t": [0, 0, 1], "tu": [0, 0, 0] } } }),
-        json!({ "options": { "warp": 1 } }),
+        (json!({ "seed": -1 }), 400),
+        (json!({ "options": { "q": [0, 0] } }), 422),
+        (
+            json!({ "options": { "initial": { "t": [0, 0, 1], "tu": [0, 0, 0] } } }),
+            422,
+        ),
+        (json!({ "options": { "warp": 1 } }), 400),
     ];
-    for b in &bad_resets {
-        assert_eq!(error(c.post(&reset, b)).0, 422, "{b}");
+    for (b, status) in &bad_resets {
+        assert_eq!(error(c.post(&reset, b)).0, *status, "{b}");
     }
     // Unknown env, session, route; a wrong method.
     assert_eq!(
@@ -268,19 +272,19 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
     assert_eq!(error(c.get(&format!("/v1/sessions/+{}", "0".repeat(31)))).0, 404);
     assert_eq!(
         error(c.get("/v1/leaderboard?env_id=a&env_id=b")),
-        (422, "invalid_query".into())
+        (400, "invalid_query".into())
     );
-    // Valid JSON that does not fit (serde_json calls null for an enum a syntax error): 422.
+    // Valid JSON that does not fit (serde_json calls null for an enum a syntax error): 400.
     assert_eq!(
         error(c.post(
             "/v1/batches",
             &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2, "autoreset_mode": null })
         )),
-        (422, "invalid_body".into())
+        (400, "invalid_body".into())
     );
     assert_eq!(
         error(c.post_raw(&step, Some("application/json; charset=utf-8"), b"{\"action\": null}")),
-        (422, "invalid_body".into())
+        (400, "invalid_body".into())
     );
     // A batch's id on a session's route deletes nothing and reads nothing.
     let (status, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
@@ -605,7 +609,7 @@ fn a_batch_steps_n_envs_like_n_sessions_with_each_autoreset_mode() {
     let body = serde_json::to_vec(&json!({ "actions": long, "pad": " ".repeat(70 * 1024) })).unwrap();
     assert_eq!(
         error(c.post_raw(&format!("/v1/batches/{bid}/step"), Some("application/json"), &body)).0,
-        422,
+        400,
         "unknown field, not 413"
     );
 }

@@ -239,7 +239,7 @@ fn the_board_counts_attempts_and_comes_in_pages() {
     );
     for bad in ["limit=0", "limit=501", "offset=-1", "offset=2147483648", "limit=x"] {
         let (s, r) = c.get(&format!("/v1/leaderboard?{bad}"));
-        assert_eq!(s, 422, "{bad}: {r}");
+        assert_eq!(s, 400, "{bad}: {r}");
         assert!(r["code"].is_string(), "{bad}: {r}");
     }
 }

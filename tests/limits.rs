@@ -297,7 +297,7 @@ fn the_openapi_document_states_every_limit_the_server_enforces() {
     let past = br#"{"seed": 18446744073709551616}"#;
     assert_eq!(
         error(c.post_raw(&reset, Some("application/json"), past)),
-        (422, "invalid_body".into())
+        (400, "invalid_body".into())
     );
     for n in [0, 1025] {
         let b = json!({ "env_id": "Sphere-FreeCamera-v1", "n": n });
@@ -322,15 +322,15 @@ fn bodies_in_another_charset_or_of_another_shape_are_refused_with_a_code() {
     ] {
         assert_eq!(c.post_raw("/v1/sessions", Some(ct), body).0, 201, "{ct}");
     }
-    // A JSON array where the schema says object: 422, like any body that does not fit.
+    // A JSON array where the schema says object: 400, like any body that does not fit.
     let array = br#"[{"env_id": "Sphere-FreeCamera-v1"}]"#;
     assert_eq!(
         error(c.post_raw("/v1/sessions", Some("application/json"), array)),
-        (422, "invalid_body".into())
+        (400, "invalid_body".into())
     );
     assert_eq!(
         error(c.post_raw("/v1/echo", Some("application/json"), b"[[0, 0, 0, 0, 0, 0]]")),
-        (422, "invalid_body".into())
+        (400, "invalid_body".into())
     );
     // Reset options nested as an array (serde would read their fields from it) likewise, on a
     // session and on a batch.
@@ -339,13 +339,13 @@ fn bodies_in_another_charset_or_of_another_shape_are_refused_with_a_code() {
         &format!("/v1/sessions/{sid}/reset"),
         &json!({ "options": [null], "seed": 0 }),
     );
-    assert_eq!(error(r), (422, "invalid_body".into()));
+    assert_eq!(error(r), (400, "invalid_body".into()));
     let (_, b) = c.post("/v1/batches", &json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2 }));
     let r = c.post(
         &format!("/v1/batches/{}/reset", b["batch_id"].as_str().unwrap()),
         &json!({ "options": [null] }),
     );
-    assert_eq!(error(r), (422, "invalid_body".into()));
+    assert_eq!(error(r), (400, "invalid_body".into()));
     // The echo takes what a step takes, as its schema says: 1 to 12 numbers.
     for n in [0, 13] {
         let r = c.post("/v1/echo", &json!({ "action": vec![0.0; n] }));
@@ -387,7 +387,7 @@ fn a_config_whose_draw_would_overflow_is_refused_not_a_500() {
     }
 }
 
-/// JSON Schema's `integer` (what the document says of `n`, `episodes` and seeds) takes `961.0`
+/// JSON Schema's `integer` (what the document says of `n`, `episodes`, `seed` and `seeds`) takes `961.0`
 /// as well as `961`; the server reads them alike, and still refuses a fraction or a negative.
 #[test]
 fn integers_written_with_a_zero_fraction_are_integers() {
@@ -400,6 +400,15 @@ fn integers_written_with_a_zero_fraction_are_integers() {
     assert_eq!(status, 200, "{by_float}");
     let (_, by_int) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seed": 7 }));
     assert_eq!(by_float["obs"], by_int["obs"]);
+    // ... and so does each of a list of seeds.
+    let (status, list) = c.post(&format!("/v1/batches/{bid}/reset"), &json!({ "seeds": [7.0, 8.0] }));
+    assert_eq!(status, 200, "{list}");
+    assert_eq!(list["obs"], by_int["obs"]);
+    let fraction = json!({ "seeds": [7, 8.5] });
+    assert_eq!(
+        error(c.post(&format!("/v1/batches/{bid}/reset"), &fraction)),
+        (400, "invalid_body".into())
+    );
     let sid = c.session("Sphere-FreeCamera-v1");
     let reset = format!("/v1/sessions/{sid}/reset");
     let (status, float_seed) = c.post(&reset, &json!({ "seed": 1e3 }));
@@ -411,8 +420,8 @@ fn integers_written_with_a_zero_fraction_are_integers() {
         json!({ "seed": -1.0 }),
         json!({ "seed": "1" }),
     ] {
-        assert_eq!(error(c.post(&reset, &bad)), (422, "invalid_body".into()), "{bad}");
+        assert_eq!(error(c.post(&reset, &bad)), (400, "invalid_body".into()), "{bad}");
     }
     let n = json!({ "env_id": "Sphere-FreeCamera-v1", "n": 2.5 });
-    assert_eq!(error(c.post("/v1/batches", &n)), (422, "invalid_body".into()));
+    assert_eq!(error(c.post("/v1/batches", &n)), (400, "invalid_body".into()));
 }

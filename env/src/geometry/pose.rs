@@ -9,10 +9,14 @@ pub type Pose = IsometryMatrix3<f64>;
 
 /// A pose on the wire: translation in metres and theta-u in radians, like ViSP's vpPoseVector.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
 pub struct PoseVector {
     /// Translation (m).
+    #[cfg_attr(feature = "schema", schema(min_items = 3, max_items = 3))]
     pub t: [f64; 3],
     /// theta-u (rad).
+    #[cfg_attr(feature = "schema", schema(min_items = 3, max_items = 3))]
     pub tu: [f64; 3],
 }
 

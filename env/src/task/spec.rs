@@ -224,6 +224,31 @@ pub struct EnvSpec {
     pub reward: RewardSpec,
 }
 
+impl EnvSpec {
+    /// Every top-level field but `id`: the names a `config` may replace (`with_overrides`), which
+    /// the server's schema lists so that a config naming anything else is refused by the schema too.
+    pub const OVERRIDABLE: &'static [&'static str] = &[
+        "target",
+        "plant",
+        "camera",
+        "calibration_error",
+        "pixel_noise",
+        "feature",
+        "desired",
+        "initial",
+        "depths",
+        "perturbations",
+        "action",
+        "twist_bounds",
+        "out_of_bounds",
+        "threshold",
+        "max_steps",
+        "max_cond_j",
+        "max_range",
+        "reward",
+    ];
+}
+
 fn twist_bounds() -> [f64; 2] {
     [1.0, std::f64::consts::FRAC_PI_2]
 }
@@ -365,5 +390,30 @@ impl EnvSpec {
             h.write(UR5E_URDF.as_bytes());
         }
         h.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::EnvSpec;
+    use crate::task::make_spec;
+    use std::collections::BTreeSet;
+
+    #[test]
+    fn overridable_names_every_field_but_the_id() {
+        // A tier with perturbations serialises every field (`perturbations` is skipped when none).
+        let spec = make_spec("ThreePoints-FreeCamera-Perturbed-v1").unwrap();
+        assert!(spec.perturbations.is_some());
+        let serde_json::Value::Object(fields) = serde_json::to_value(&spec).unwrap() else {
+            panic!()
+        };
+        let mut names: BTreeSet<&str> = fields.keys().map(String::as_str).collect();
+        assert!(names.remove("id"));
+        assert_eq!(names, EnvSpec::OVERRIDABLE.iter().copied().collect());
+        // ... and each may be replaced by its own value.
+        for name in EnvSpec::OVERRIDABLE {
+            let patch = serde_json::Map::from_iter([(name.to_string(), fields[*name].clone())]);
+            assert_eq!(spec.clone().with_overrides(patch).unwrap(), spec, "{name}");
+        }
     }
 }

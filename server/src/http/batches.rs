@@ -30,7 +30,7 @@ pub struct CreateBatch {
     #[serde(default = "next_step")]
     pub autoreset_mode: Autoreset,
     #[serde(default)]
-    #[schema(value_type = Object)]
+    #[schema(schema_with = super::wire::spec_overrides)]
     pub config: Option<serde_json::Map<String, Value>>,
 }
 
@@ -55,14 +55,13 @@ pub struct BatchCreated {
 #[serde(deny_unknown_fields)]
 pub struct BatchReset {
     /// One seed per member; or `seed`, which gives member i the seed `seed + i`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::wire::optional_integers")]
     #[schema(max_items = 1024, value_type = Option<Vec<Seed>>)]
     pub seeds: Option<Vec<u64>>,
     #[serde(default, deserialize_with = "super::wire::optional_integer")]
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     #[serde(default, deserialize_with = "super::wire::optional_object")]
-    #[schema(value_type = Object)]
     pub options: Option<ResetOptions>,
     /// Reset only the members marked true (the others keep their episode and last obs).
     #[serde(default)]

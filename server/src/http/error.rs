@@ -59,8 +59,15 @@ impl ApiError {
         Self::new(StatusCode::NOT_FOUND, code, message)
     }
 
+    /// A request the env refuses although it fits the schema (a start out of view, an action of
+    /// another length than the env's).
     pub fn unprocessable(code: &'static str, message: impl Into<String>) -> Self {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, code, message)
+    }
+
+    /// A request that does not fit the schema: 400, so that a 422 always means the env's refusal.
+    pub fn bad_request(code: &'static str, message: impl Into<String>) -> Self {
+        Self::new(StatusCode::BAD_REQUEST, code, message)
     }
 
     /// A failure of the leaderboard database: logged, and a 503 the client may retry.
@@ -88,7 +95,7 @@ impl IntoResponse for ApiError {
     }
 }
 
-/// Maps env errors to statuses: call order 409, bad input 422, the rest of the spec 422.
+/// Maps env errors to statuses: call order 409, input the env refuses 422.
 impl From<servoarena_env::task::EnvError> for ApiError {
     fn from(e: servoarena_env::task::EnvError) -> Self {
         use servoarena_env::task::EnvError as E;
@@ -112,8 +119,8 @@ pub const BODY_LIMIT: usize = 64 * 1024;
 #[derive(Clone, Copy, Debug)]
 pub struct BodyLimit(pub usize);
 
-/// `axum::Json` whose rejections are `ApiError`s: malformed JSON 400, a body that does not fit
-/// the schema 422, a missing or wrong content type 415 (and a charset other than UTF-8), a body
+/// `axum::Json` whose rejections are `ApiError`s: malformed JSON or a body that does not fit the
+/// schema 400, a missing or wrong content type 415 (and a charset other than UTF-8), a body
 /// over the limit 413 (at once when its Content-Length says so), a body that does not arrive in
 /// time 408.
 pub struct JsonBody<T>(pub T);
@@ -153,7 +160,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
         // serde reads a struct from a JSON array too (field by field): every body is an object.
         let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
         if first != Some(&b'{') && serde_json::from_slice::<IgnoredAny>(&bytes).is_ok() {
-            return Err(ApiError::unprocessable(
+            return Err(ApiError::bad_request(
                 "invalid_body",
                 "the request body must be a JSON object",
             ));
@@ -163,7 +170,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
             // serde_json calls some type errors syntax errors (null for an enum: "expected
             // value"): JSON that parses is a body that does not fit the schema.
             Err(JsonRejection::JsonSyntaxError(e)) if serde_json::from_slice::<IgnoredAny>(&bytes).is_ok() => {
-                Err(ApiError::unprocessable("invalid_body", e.body_text()))
+                Err(ApiError::bad_request("invalid_body", e.body_text()))
             }
             Err(rejection) => Err(rejection_error(rejection)),
         }
@@ -238,7 +245,7 @@ impl<S: Send + Sync, T: DeserializeOwned + Send> FromRequestParts<S> for PathPar
     }
 }
 
-/// `axum::extract::Query` whose rejection (a repeated or ill-typed parameter) is a JSON 422.
+/// `axum::extract::Query` whose rejection (a repeated or ill-typed parameter) is a JSON 400.
 pub struct QueryParams<T>(pub T);
 
 impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for QueryParams<T> {
@@ -247,7 +254,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for QueryParams<T>
     async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
         match Query::<T>::from_request_parts(parts, state).await {
             Ok(Query(v)) => Ok(Self(v)),
-            Err(r) => Err(ApiError::unprocessable("invalid_query", r.body_text())),
+            Err(r) => Err(ApiError::bad_request("invalid_query", r.body_text())),
         }
     }
 }
@@ -255,7 +262,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for QueryParams<T>
 fn rejection_error(r: JsonRejection) -> ApiError {
     let text = r.body_text();
     match r {
-        JsonRejection::JsonDataError(_) => ApiError::unprocessable("invalid_body", text),
+        JsonRejection::JsonDataError(_) => ApiError::bad_request("invalid_body", text),
         JsonRejection::JsonSyntaxError(_) => ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", text),
         JsonRejection::MissingJsonContentType(_) => unsupported_media_type(),
         JsonRejection::BytesRejection(b) if b.status() == StatusCode::PAYLOAD_TOO_LARGE => {

@@ -67,7 +67,7 @@ pub struct EpisodeReplay {
 
 /// Complete runs (no partial run is ever listed).
 #[utoipa::path(get, path = "/v1/leaderboard", params(LeaderboardQuery),
-    responses((status = 200, body = Leaderboard), (status = 404, body = ApiError), (status = 422, body = ApiError)))]
+    responses((status = 200, body = Leaderboard), (status = 400, body = ApiError), (status = 404, body = ApiError)))]
 pub async fn leaderboard(
     State(s): Shared,
     QueryParams(q): QueryParams<LeaderboardQuery>,
@@ -83,7 +83,7 @@ pub async fn leaderboard(
     let limit = q.limit.unwrap_or(PAGE);
     if !(1..=MAX_PAGE).contains(&limit) {
         return Err(
-            ApiError::unprocessable("invalid_query", format!("limit must be 1 to {MAX_PAGE}"))
+            ApiError::bad_request("invalid_query", format!("limit must be 1 to {MAX_PAGE}"))
                 .field("limit")
                 .expected(format!("1..={MAX_PAGE}"), limit.to_string()),
         );
@@ -92,7 +92,7 @@ pub async fn leaderboard(
     // The document's int32, which clients and schema checkers hold it to.
     if offset > i32::MAX as u32 {
         return Err(
-            ApiError::unprocessable("invalid_query", format!("offset must be 0 to {}", i32::MAX))
+            ApiError::bad_request("invalid_query", format!("offset must be 0 to {}", i32::MAX))
                 .field("offset")
                 .expected(format!("0..={}", i32::MAX), offset.to_string()),
         );

@@ -227,8 +227,8 @@ async fn close_if_unread(req: Request, next: Next) -> Response {
 }
 
 /// Adds, to every operation that takes a body, the refusals any body can get: 400 (malformed
-/// JSON), 408 (sent too slowly), 413 (too large), 415 (not JSON) and 422 (not the schema), all
-/// `ApiError`.
+/// JSON, or not the schema), 408 (sent too slowly), 413 (too large) and 415 (not JSON), all
+/// `ApiError`. A 422 (the env refuses what the schema allows) each operation states itself.
 fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
     let error = serde_json::json!({
         "description": "refused: see code and message",
@@ -241,7 +241,7 @@ fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
                     continue;
                 }
                 if let Some(responses) = op["responses"].as_object_mut() {
-                    for status in ["400", "408", "413", "415", "422"] {
+                    for status in ["400", "408", "413", "415"] {
                         responses.entry(status).or_insert_with(|| error.clone());
                     }
                 }

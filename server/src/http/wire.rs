@@ -179,8 +179,27 @@ pub struct CreateSession {
     /// Fields of the env's spec to override (e.g. `{"pixel_noise": 0.5}`); the session's spec
     /// hash says which spec it runs.
     #[serde(default)]
-    #[schema(value_type = Object)]
+    #[schema(schema_with = spec_overrides)]
     pub config: Option<serde_json::Map<String, serde_json::Value>>,
+}
+
+/// The schema of a `config`: an object of the spec's top-level fields (`EnvSpec::OVERRIDABLE`),
+/// each any JSON value. Which values an env accepts depends on the env (GET /v1/envs/{id}
+/// lists its fields and values), so the schema bounds only the names.
+pub fn spec_overrides() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{AdditionalProperties, Object, ObjectBuilder, SchemaType, Type};
+    let any = || Object::with_type(SchemaType::AnyValue);
+    servoarena_env::task::EnvSpec::OVERRIDABLE
+        .iter()
+        .fold(ObjectBuilder::new().schema_type(Type::Object), |o, name| {
+            o.property(*name, any())
+        })
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        .description(Some(
+            "Fields of the env's spec to replace, each with a value of that field's type; which values an \
+             env accepts depends on the env (a 422 `bad_config` says why)",
+        ))
+        .build()
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
@@ -206,9 +225,7 @@ pub struct ResetRequest {
     #[serde(default, deserialize_with = "optional_integer")]
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
-    /// `initial` (c*Tc), `q` (joints), `desired` (c*To), `pixel_noise`.
     #[serde(default, deserialize_with = "optional_object")]
-    #[schema(value_type = Object)]
     pub options: Option<servoarena_env::task::ResetOptions>,
 }
 
@@ -297,6 +314,17 @@ where
     #[derive(Deserialize)]
     struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
     Ok(Option::<Int<T>>::deserialize(d)?.map(|i| i.0))
+}
+
+/// A list of `integer`s, or null.
+pub fn optional_integers<'de, D, T>(d: D) -> Result<Option<Vec<T>>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: TryFrom<u64>,
+{
+    #[derive(Deserialize)]
+    struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
+    Ok(Option::<Vec<Int<T>>>::deserialize(d)?.map(|v| v.into_iter().map(|i| i.0).collect()))
 }
 
 /// A JSON object, or null: serde would read a struct from an array too (field by field), which
