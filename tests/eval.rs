@@ -658,3 +658,75 @@ fn the_leaderboard_routes_serve_runs_replays_and_figures() {
 fn zeros(n: usize) -> Value {
     json!(vec![0.0; n])
 }
+
+/// GET /v1/families: a controller with a run on every tier of a family gets one score, the mean
+/// of its latest runs' success rates with the interval `family_score` gives; one without a run
+/// on every tier gets none; runs carry their family and tier.
+#[test]
+fn a_family_scores_each_controllers_latest_run_on_every_tier() {
+    let db = temp_db("eval-families");
+    let family = "ThreePoints-FreeCamera";
+    let tiers = ["v1", "Wide-v1", "Roll-v1", "Perturbed-v1"];
+    let eval = |env: &str, controller: &str, episodes: &str| {
+        cli(
+            &db,
+            &["eval", "--env", env, "--controller", controller, "--episodes", episodes],
+        );
+    };
+    for tier in tiers {
+        eval(&format!("{family}-{tier}"), "s_sp", "2");
+    }
+    eval(&format!("{family}-v1"), "s_pp", "2");
+    // A later run of s_sp on the base scenario replaces the earlier one in the score.
+    eval(&format!("{family}-v1"), "s_sp", "1");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::new(&server);
+
+    let (s, boards) = c.get(&format!("/v1/families?family={family}"));
+    assert_eq!(s, 200, "{boards}");
+    let boards = boards.as_array().unwrap();
+    assert_eq!(boards.len(), 2, "a public and a hidden board");
+    let public = boards.iter().find(|b| b["suite"] == "public").unwrap();
+    let ids: Vec<String> = tiers.iter().map(|t| format!("{family}-{t}")).collect();
+    assert_eq!(public["env_ids"], json!(ids));
+    let entries = public["entries"].as_array().unwrap();
+    assert_eq!(entries.len(), 1, "only s_sp ran on every tier: {entries:?}");
+    let entry = &entries[0];
+    assert_eq!(entry["controller"], "s_sp");
+    let runs = entry["runs"].as_array().unwrap();
+    assert_eq!(runs[0]["episodes"], 1, "the latest base run");
+    assert_eq!(
+        runs.iter().map(|r| r["tier"].clone()).collect::<Vec<_>>(),
+        json!(["base", "Wide", "Roll", "Perturbed"]).as_array().unwrap().clone()
+    );
+    // The same runs as the leaderboard lists, and the score from their counts.
+    let mut counts = Vec::new();
+    for r in runs {
+        let (_, detail) = c.get(&format!("/v1/runs/{}", r["run_id"]));
+        assert_eq!(detail["run"]["env_id"], r["env_id"]);
+        assert_eq!(detail["run"]["family"], family);
+        assert_eq!(detail["run"]["tier"], r["tier"]);
+        let a = &detail["run"]["aggregate"];
+        counts.push((
+            a["successes"].as_u64().unwrap() as usize,
+            a["episodes"].as_u64().unwrap() as usize,
+        ));
+    }
+    let (score, ci) = servoarena_env::eval::family_score(&counts).unwrap();
+    assert_eq!(entry["score"].as_f64().unwrap(), score);
+    assert_eq!(entry["score_ci"], json!({ "low": ci.low, "high": ci.high }));
+    assert_eq!(entry["attempts"], 5, "two base runs and one a tier");
+    let hidden = boards.iter().find(|b| b["suite"] == "hidden").unwrap();
+    assert_eq!(hidden["entries"], json!([]));
+
+    let (_, all) = c.get("/v1/families");
+    let families: Vec<&str> = all
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["family"].as_str().unwrap())
+        .collect();
+    assert!(families.contains(&"Sphere-Arm") && families.contains(&family));
+    let (s, r) = c.get("/v1/families?family=Nope");
+    assert_eq!((s, r["code"].as_str()), (404, Some("unknown_family")));
+}

@@ -31,10 +31,12 @@ ENV = "ThreePoints-FreeCamera-v1"
 
 @pytest.fixture(scope="module")
 def board(tmp_path_factory):
-    """A server on a database with three baseline runs."""
+    """A server on a database with three baseline runs, and s_sp's on the family's tiers too."""
     db = str(tmp_path_factory.mktemp("web") / "servoarena.db")
-    for law in ("s_sp", "s_pp", "pbvs"):
-        subprocess.run([BINARY, "eval", "--env", ENV, "--controller", law, "--episodes", "6", "--db", db],
+    runs = [(ENV, law) for law in ("s_sp", "s_pp", "pbvs")]
+    runs += [(f"ThreePoints-FreeCamera-{tier}-v1", "s_sp") for tier in ("Wide", "Roll", "Perturbed")]
+    for env_id, law in runs:
+        subprocess.run([BINARY, "eval", "--env", env_id, "--controller", law, "--episodes", "6", "--db", db],
                        check=True, capture_output=True)
     proc = subprocess.Popen([BINARY, "serve", "--bind", "127.0.0.1:0", "--db", db], stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)
@@ -69,6 +71,17 @@ def test_the_leaderboard_page_lists_the_baseline_runs(board, tmp_path):
     assert sorted(c for _, c in rows) == ["pbvs", "s_pp", "s_sp"], dom[:3000]
     assert f"Leaderboard: {ENV}" in dom
     assert "1.00 [0.61, 1.00]" in dom, "success rates with their Wilson intervals"
+
+
+def test_the_family_table_scores_a_controller_with_a_run_on_every_tier(board, tmp_path):
+    dom = browse(f"{board}/#env={ENV}", tmp_path, "family.png")
+    assert "Family: ThreePoints-FreeCamera (4 tiers)" in dom
+    family = dom[dom.index('id="family"'):]
+    # Only s_sp ran on every tier: one row, public suite, its score beside its four tiers.
+    assert re.findall(r'<tr data-controller="([^"]+)">', family) == ["s_sp"], family[:2000]
+    for tier in ("base", "Wide", "Roll", "Perturbed"):
+        assert re.search(f"<th[^>]*>{tier}</th>", family), tier
+    assert re.search(r"<td>\d\.\d\d \[\d\.\d\d, \d\.\d\d\]</td>", family), "a score with its interval"
 
 
 def test_the_leaderboard_sorts_by_a_column(board, tmp_path):

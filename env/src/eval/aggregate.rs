@@ -81,10 +81,14 @@ impl Aggregate {
 
 /// Wilson's score interval for `k` successes in `n` trials at 95%; [0, 1] when n = 0.
 pub fn wilson(k: usize, n: usize) -> Interval {
-    if n == 0 {
+    wilson_rate(if n == 0 { 0.0 } else { k as f64 / n as f64 }, n as f64)
+}
+
+/// Wilson's 95% interval of a rate `p` observed over `n` trials (`n` need not be whole).
+pub(super) fn wilson_rate(p: f64, n: f64) -> Interval {
+    if n <= 0.0 {
         return Interval { low: 0.0, high: 1.0 };
     }
-    let (n, p) = (n as f64, k as f64 / n as f64);
     let z2 = Z95 * Z95;
     let denom = 1.0 + z2 / n;
     let centre = (p + z2 / (2.0 * n)) / denom;

@@ -1,5 +1,6 @@
 //! Evaluation suites: fixed seed sets per env id (`suite`), what one episode scored (`metrics`),
-//! what a run of episodes scored (`aggregate`), the built-in baselines a suite is run with
+//! what a run of episodes scored (`aggregate`), one score across a family's tiers (`family`),
+//! the built-in baselines a suite is run with
 //! (`baselines`), the parallel runner (`runner`), a run computed elsewhere (`results`), the
 //! laws' gains tuned on training seeds (`tuned`) and the client-driven form a server scores
 //! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
@@ -7,6 +8,7 @@
 mod aggregate;
 mod baselines;
 mod evaluation;
+mod family;
 mod metrics;
 mod results;
 mod runner;
@@ -16,6 +18,7 @@ pub mod tuned;
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};
 pub use evaluation::{Evaluation, EvaluationError};
+pub use family::family_score;
 pub use metrics::{EpisodeMetrics, Recorder};
 pub use results::RunResults;
 pub use runner::{MakeController, Recorded, ReplayStep, evaluate, replay};

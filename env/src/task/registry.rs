@@ -61,6 +61,27 @@ pub fn env_ids() -> Vec<String> {
     base.chain(tiers).collect()
 }
 
+/// The family (`<Target>-<Plant>`) and tier (`base` for the base scenario, else the tier's
+/// name) of a registered id.
+pub fn family_of(id: &str) -> Option<(String, String)> {
+    if !env_ids().iter().any(|e| e == id) {
+        return None;
+    }
+    match id.split('-').collect::<Vec<_>>()[..] {
+        [target, plant, _version] => Some((format!("{target}-{plant}"), "base".to_string())),
+        [target, plant, tier, _version] => Some((format!("{target}-{plant}"), tier.to_string())),
+        _ => None,
+    }
+}
+
+/// The ids of a family, its base scenario first, then its tiers in registration order.
+pub fn family_ids(family: &str) -> Vec<String> {
+    env_ids()
+        .into_iter()
+        .filter(|id| family_of(id).is_some_and(|(f, _)| f == family))
+        .collect()
+}
+
 /// The spec of a registered env id with the top-level fields of `config` replaced (the HTTP
 /// sessions' and the Python envs' `config`; see `EnvSpec::with_overrides`).
 pub fn make_spec_with(

@@ -76,6 +76,10 @@ impl RunController {
 pub struct RunRow {
     pub run_id: i64,
     pub env_id: String,
+    /// The id's family (`<Target>-<Plant>`) and tier (`base` or the tier's name); null for an
+    /// id the server does not register.
+    pub family: Option<String>,
+    pub tier: Option<String>,
     pub spec_hash: String,
     pub server_version: String,
     pub controller: String,
@@ -147,9 +151,13 @@ fn suite_kind(s: &str) -> SuiteKind {
 fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
     let aggregate: String = r.get(8)?;
     let suite: String = r.get(6)?;
+    let env_id: String = r.get(1)?;
+    let (family, tier) = servoarena_env::task::family_of(&env_id).unzip();
     Ok(RunRow {
         run_id: r.get(0)?,
-        env_id: r.get(1)?,
+        env_id,
+        family,
+        tier,
         spec_hash: r.get(2)?,
         server_version: r.get(3)?,
         controller: r.get(4)?,
@@ -259,6 +267,26 @@ impl Db {
     }
 
     /// One run with its controller config and episodes.
+    /// The latest run of every controller (a name, kind and token) on each `(env id, spec hash)`
+    /// and suite, with its token: what a family's score combines. Runs of another spec of an id
+    /// are left out, since they are not comparable.
+    pub fn latest_runs(&self, specs: &[(String, String)]) -> Result<Vec<(RunRow, Option<i64>)>> {
+        let mut q = self.conn.prepare_cached(&format!(
+            "SELECT {RUN_COLUMNS}, r.token_id FROM runs r \
+             WHERE EXISTS (SELECT 1 FROM json_each(?1) j \
+                 WHERE json_extract(j.value, '$[0]') = r.env_id AND json_extract(j.value, '$[1]') = r.spec_hash) \
+             AND r.id = (SELECT x.id FROM runs x WHERE x.env_id = r.env_id AND x.spec_hash = r.spec_hash \
+                 AND x.suite = r.suite AND x.controller = r.controller AND x.controller_kind = r.controller_kind \
+                 AND x.token_id IS r.token_id ORDER BY x.finished_at DESC, x.id DESC LIMIT 1) \
+             ORDER BY r.id"
+        ))?;
+        let specs = serde_json::to_string(specs).map_err(|e| rusqlite::Error::ToSqlConversionFailure(Box::new(e)))?;
+        let rows = q
+            .query_map(params![specs], |r| Ok((run_row(r)?, r.get(RUN_COLUMN_COUNT)?)))?
+            .collect::<Result<_>>()?;
+        Ok(rows)
+    }
+
     pub fn run(&self, run_id: i64) -> Result<Option<(RunRow, serde_json::Value, Vec<EpisodeRow>)>> {
         let row = self
             .conn

@@ -1,6 +1,6 @@
 //! `servoarena serve`: the gym-style HTTP API (axum, tokio) over the same `env` code the CLI and
 //! the Python package use. The routes are declared in `router`; each resource's handlers in its
-//! own file (`envs`, `sessions`, `batches`, `evaluations`, `leaderboard`, `service`); what every
+//! own file (`envs`, `sessions`, `batches`, `evaluations`, `leaderboard`, `families`, `service`); what every
 //! kind of session holds in `store`; bodies in `wire`, errors in `error`.
 
 // An `ApiError` is ~140 bytes; it is built once per refused request, so boxing it buys nothing.
@@ -12,6 +12,7 @@ mod connections;
 mod envs;
 mod error;
 mod evaluations;
+mod families;
 mod leaderboard;
 mod router;
 mod service;
