@@ -675,6 +675,7 @@ fn a_family_scores_each_controllers_latest_run_on_every_tier() {
     };
     for tier in tiers {
         eval(&format!("{family}-{tier}"), "s_sp", "2");
+        eval(&format!("{family}-{tier}"), "pbvs", "1");
     }
     eval(&format!("{family}-v1"), "s_pp", "2");
     // A later run of s_sp on the base scenario replaces the earlier one in the score.
@@ -690,9 +691,13 @@ fn a_family_scores_each_controllers_latest_run_on_every_tier() {
     let ids: Vec<String> = tiers.iter().map(|t| format!("{family}-{t}")).collect();
     assert_eq!(public["env_ids"], json!(ids));
     let entries = public["entries"].as_array().unwrap();
-    assert_eq!(entries.len(), 1, "only s_sp ran on every tier: {entries:?}");
+    // s_pp has no run on the tiers; pbvs, which reads the true pose, comes after every ranked entry.
+    let names: Vec<_> = entries
+        .iter()
+        .map(|e| (e["controller"].clone(), e["oracle"].clone()))
+        .collect();
+    assert_eq!(names, vec![(json!("s_sp"), json!(false)), (json!("pbvs"), json!(true))]);
     let entry = &entries[0];
-    assert_eq!(entry["controller"], "s_sp");
     let runs = entry["runs"].as_array().unwrap();
     assert_eq!(runs[0]["episodes"], 1, "the latest base run");
     assert_eq!(

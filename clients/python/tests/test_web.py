@@ -71,6 +71,10 @@ def test_the_leaderboard_page_lists_the_baseline_runs(board, tmp_path):
     assert sorted(c for _, c in rows) == ["pbvs", "s_pp", "s_sp"], dom[:3000]
     assert f"Leaderboard: {ENV}" in dom
     assert "1.00 [0.61, 1.00]" in dom, "success rates with their Wilson intervals"
+    # pbvs reads the true pose: it is listed apart, as the oracle, not ranked.
+    oracles = dom[dom.index('id="oracles"'):]
+    assert re.findall(r'<tr class="run" data-run-id="\d+" data-controller="([^"]+)">', oracles) == ["pbvs"]
+    assert "oracle (true pose)" in oracles
 
 
 def test_the_family_table_scores_a_controller_with_a_run_on_every_tier(board, tmp_path):
@@ -90,7 +94,8 @@ def test_the_leaderboard_sorts_by_a_column(board, tmp_path):
         return [c for c in re.findall(r'<tr class="run" data-run-id="\d+" data-controller="([^"]+)">', dom)]
 
     # Runs 1, 2, 3 are s_sp, s_pp, pbvs; their mean paths order them s_pp > s_sp > pbvs.
-    assert order("controller") == ["pbvs", "s_pp", "s_sp"]
+    # The oracle's table (pbvs) comes after the ranked one.
+    assert order("controller") == ["s_pp", "s_sp", "pbvs"]
     assert order("run") == ["s_sp", "s_pp", "pbvs"]
     assert order("-path") == ["s_pp", "s_sp", "pbvs"]
 

@@ -75,6 +75,18 @@ impl Builtin {
         })
     }
 
+    /// Whether it reads the true pose from the simulation (PBVS on `features::pose`): the
+    /// privileged reference that certifies the tiers' starts, not a competitor.
+    pub fn is_oracle(&self) -> bool {
+        matches!(
+            self,
+            Builtin::Law {
+                feature: FeatureSet::Pbvs,
+                ..
+            }
+        )
+    }
+
     /// The name `parse` reads back: the feature kind, then the non-default choices.
     pub fn id(&self) -> String {
         match self {

@@ -85,6 +85,9 @@ pub struct RunRow {
     pub controller: String,
     /// `builtin` or `external`.
     pub controller_kind: String,
+    /// A built-in that reads the true pose from the simulation (`pbvs`): a reference for what
+    /// the task allows, shown apart from the ranking.
+    pub oracle: bool,
     /// An external run whose client declared itself a learning agent (its card's `kind` is
     /// `learned`; the card is in the run's `controller_config`, unchecked).
     pub learned: bool,
@@ -135,10 +138,12 @@ const RUN_COLUMNS: &str = "r.id, r.env_id, r.spec_hash, r.server_version, r.cont
         AND v.suite = r.suite AND v.controller_name = r.controller) \
      + (SELECT COUNT(*) FROM runs x WHERE x.evaluation_id IS NULL AND x.token_id IS r.token_id \
         AND x.env_id = r.env_id AND x.suite = r.suite AND x.controller = r.controller), \
-     COALESCE(json_extract(r.controller_config, '$.card.kind') = 'learned', 0)";
+     COALESCE(json_extract(r.controller_config, '$.card.kind') = 'learned', 0), r.controller_config";
 
+/// Where `RUN_COLUMNS` puts the controller config.
+const CONFIG_COLUMN: usize = 13;
 /// How many columns `RUN_COLUMNS` has: a query's own columns follow.
-const RUN_COLUMN_COUNT: usize = 13;
+const RUN_COLUMN_COUNT: usize = 14;
 
 fn suite_kind(s: &str) -> SuiteKind {
     if s == "hidden" {
@@ -153,6 +158,9 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
     let suite: String = r.get(6)?;
     let env_id: String = r.get(1)?;
     let (family, tier) = servoarena_env::task::family_of(&env_id).unzip();
+    let kind: String = r.get(5)?;
+    let oracle = kind == "builtin"
+        && serde_json::from_str::<Builtin>(&r.get::<_, String>(CONFIG_COLUMN)?).is_ok_and(|b| b.is_oracle());
     Ok(RunRow {
         run_id: r.get(0)?,
         env_id,
@@ -161,7 +169,8 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
         spec_hash: r.get(2)?,
         server_version: r.get(3)?,
         controller: r.get(4)?,
-        controller_kind: r.get(5)?,
+        controller_kind: kind,
+        oracle,
         suite: suite_kind(&suite),
         episodes: r.get::<_, i64>(7)? as usize,
         aggregate: serde_json::from_str(&aggregate)
@@ -266,7 +275,6 @@ impl Db {
         })
     }
 
-    /// One run with its controller config and episodes.
     /// The latest run of every controller (a name, kind and token) on each `(env id, spec hash)`
     /// and suite, with its token: what a family's score combines. Runs of another spec of an id
     /// are left out, since they are not comparable.
@@ -287,13 +295,14 @@ impl Db {
         Ok(rows)
     }
 
+    /// One run with its controller config and episodes.
     pub fn run(&self, run_id: i64) -> Result<Option<(RunRow, serde_json::Value, Vec<EpisodeRow>)>> {
         let row = self
             .conn
             .query_row(
-                &format!("SELECT {RUN_COLUMNS}, r.controller_config FROM runs r WHERE r.id = ?1"),
+                &format!("SELECT {RUN_COLUMNS} FROM runs r WHERE r.id = ?1"),
                 params![run_id],
-                |r| Ok((run_row(r)?, r.get::<_, String>(RUN_COLUMN_COUNT)?)),
+                |r| Ok((run_row(r)?, r.get::<_, String>(CONFIG_COLUMN)?)),
             )
             .optional()?;
         let Some((row, config)) = row else { return Ok(None) };

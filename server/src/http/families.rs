@@ -4,6 +4,7 @@
 use super::AppState;
 use super::blocking::blocking;
 use super::error::{ApiError, QueryParams};
+use crate::db::RunRow;
 use axum::Json;
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
@@ -27,7 +28,7 @@ pub struct FamilyBoard {
     /// Its ids: the base scenario, then its tiers.
     pub env_ids: Vec<String>,
     pub suite: SuiteKind,
-    /// Controllers with a run on every id, best score first.
+    /// Controllers with a run on every id, best score first; the oracles after them.
     pub entries: Vec<FamilyEntry>,
 }
 
@@ -36,6 +37,8 @@ pub struct FamilyEntry {
     pub controller: String,
     pub controller_kind: String,
     pub learned: bool,
+    /// A built-in that reads the true pose (`pbvs`): listed after every ranked entry.
+    pub oracle: bool,
     /// The mean of the tiers' success rates, each tier weighted alike.
     pub score: f64,
     /// Wilson's 95% interval of the score read as a rate over (tiers × the fewest episodes of a
@@ -95,15 +98,10 @@ pub async fn families(
 }
 
 /// The entries of one family and suite, from every controller's latest runs.
-fn board(
-    family: &str,
-    ids: &[(String, String)],
-    suite: SuiteKind,
-    runs: &[(crate::db::RunRow, Option<i64>)],
-) -> FamilyBoard {
+fn board(family: &str, ids: &[(String, String)], suite: SuiteKind, runs: &[(RunRow, Option<i64>)]) -> FamilyBoard {
     let env_ids: Vec<String> = ids.iter().map(|(id, _)| id.clone()).collect();
     // Who ran: a name, a kind and a token (two tokens' runs under one name are two entries).
-    let mut by_controller: BTreeMap<(&str, &str, Option<i64>), Vec<&crate::db::RunRow>> = BTreeMap::new();
+    let mut by_controller: BTreeMap<(&str, &str, Option<i64>), Vec<&RunRow>> = BTreeMap::new();
     for (run, token) in runs {
         if run.suite == suite && env_ids.contains(&run.env_id) {
             let key = (run.controller.as_str(), run.controller_kind.as_str(), *token);
@@ -113,7 +111,7 @@ fn board(
     let mut entries: Vec<FamilyEntry> = by_controller
         .into_iter()
         .filter_map(|((controller, kind, _), runs)| {
-            let ordered: Vec<&crate::db::RunRow> = env_ids
+            let ordered: Vec<&RunRow> = env_ids
                 .iter()
                 .map(|id| runs.iter().find(|r| &r.env_id == id).copied())
                 .collect::<Option<_>>()?;
@@ -126,6 +124,7 @@ fn board(
                 controller: controller.to_string(),
                 controller_kind: kind.to_string(),
                 learned: ordered.iter().any(|r| r.learned),
+                oracle: ordered.iter().all(|r| r.oracle),
                 score,
                 score_ci,
                 attempts: ordered.iter().map(|r| r.attempts).sum(),
@@ -143,8 +142,8 @@ fn board(
         })
         .collect();
     entries.sort_by(|a, b| {
-        b.score
-            .total_cmp(&a.score)
+        (a.oracle.cmp(&b.oracle))
+            .then(b.score.total_cmp(&a.score))
             .then_with(|| a.controller.cmp(&b.controller))
     });
     FamilyBoard {
