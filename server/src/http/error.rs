@@ -59,13 +59,14 @@ impl ApiError {
         Self::new(StatusCode::NOT_FOUND, code, message)
     }
 
-    /// A request the env refuses although it fits the schema (a start out of view, an action of
-    /// another length than the env's).
+    /// A request whose values fit the schema's types but are refused: out of a bound the schema
+    /// states, or by the env (a start out of view, an action of another length than the env's).
     pub fn unprocessable(code: &'static str, message: impl Into<String>) -> Self {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, code, message)
     }
 
-    /// A request that does not fit the schema: 400, so that a 422 always means the env's refusal.
+    /// A request that does not fit the schema's types: 400, so that a 422 always means a refused
+    /// value.
     pub fn bad_request(code: &'static str, message: impl Into<String>) -> Self {
         Self::new(StatusCode::BAD_REQUEST, code, message)
     }
