@@ -2,10 +2,12 @@
 the server serves, which fetches the leaderboard and a run through the JSON API and draws them;
 the DOM after its scripts ran is checked, and screenshots are saved in target/web-screenshots."""
 
+import json
 import os
 import re
 import shutil
 import subprocess
+import urllib.request
 
 import pytest
 
@@ -85,7 +87,12 @@ def test_the_family_table_scores_a_controller_with_a_run_on_every_tier(board, tm
     assert re.findall(r'<tr data-controller="([^"]+)">', family) == ["s_sp"], family[:2000]
     for tier in ("base", "Wide", "Roll", "Perturbed"):
         assert re.search(f"<th[^>]*>{tier}</th>", family), tier
-    assert re.search(r"<td>\d\.\d\d \[\d\.\d\d, \d\.\d\d\]</td>", family), "a score with its interval"
+    # The page shows the score and interval the API computes.
+    with urllib.request.urlopen(f"{board}/v1/families?family=ThreePoints-FreeCamera") as r:
+        public = next(b for b in json.load(r) if b["suite"] == "public")
+    e = public["entries"][0]
+    shown = f"<td>{e['score']:.2f} [{e['score_ci']['low']:.2f}, {e['score_ci']['high']:.2f}]</td>"
+    assert shown in family, (shown, family[:2000])
 
 
 def test_the_leaderboard_sorts_by_a_column(board, tmp_path):

@@ -40,7 +40,7 @@ pub use env::{Env, EnvError};
 pub use frame::{Ball, Frame, Image};
 pub use hash::Fnv1a;
 pub use observation::{Info, Observation, Reason, Step};
-pub use registry::{env_ids, family_ids, family_of, make_spec, make_spec_with};
+pub use registry::{env_ids, family_of, make_spec, make_spec_with};
 pub use reset::{PreparedReset, ResetOptions};
 pub use reward::reward;
 pub use run::{EpisodeEnd, EpisodeRun, EpisodeSummary, Event, TraceStep, drive, run_episode};

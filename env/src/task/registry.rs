@@ -61,25 +61,27 @@ pub fn env_ids() -> Vec<String> {
     base.chain(tiers).collect()
 }
 
-/// The family (`<Target>-<Plant>`) and tier (`base` for the base scenario, else the tier's
-/// name) of a registered id.
-pub fn family_of(id: &str) -> Option<(String, String)> {
-    if !env_ids().iter().any(|e| e == id) {
-        return None;
-    }
+/// The target, plant and tier (None for the base scenario) of a registered id.
+fn parse(id: &str) -> Option<(&str, &str, Option<&str>)> {
+    let registered = |target: &str, plant: &str| TARGETS.contains(&target) && PLANTS.contains(&plant);
     match id.split('-').collect::<Vec<_>>()[..] {
-        [target, plant, _version] => Some((format!("{target}-{plant}"), "base".to_string())),
-        [target, plant, tier, _version] => Some((format!("{target}-{plant}"), tier.to_string())),
+        [target, plant, "v1"] if registered(target, plant) => Some((target, plant, None)),
+        [target, plant, tier, "v1"]
+            if TIERS
+                .iter()
+                .any(|t| t.name == tier && t.targets.contains(&target) && t.plants.contains(&plant)) =>
+        {
+            Some((target, plant, Some(tier)))
+        }
         _ => None,
     }
 }
 
-/// The ids of a family, its base scenario first, then its tiers in registration order.
-pub fn family_ids(family: &str) -> Vec<String> {
-    env_ids()
-        .into_iter()
-        .filter(|id| family_of(id).is_some_and(|(f, _)| f == family))
-        .collect()
+/// The family (`<Target>-<Plant>`) and tier (`base` for the base scenario, else the tier's
+/// name) of a registered id.
+pub fn family_of(id: &str) -> Option<(String, String)> {
+    let (target, plant, tier) = parse(id)?;
+    Some((format!("{target}-{plant}"), tier.unwrap_or("base").to_string()))
 }
 
 /// The spec of a registered env id with the top-level fields of `config` replaced (the HTTP
@@ -98,18 +100,7 @@ pub fn make_spec_with(
 /// The spec of a registered env id.
 pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let unknown = || SpecError::UnknownId(id.to_string());
-    let parts: Vec<&str> = id.split('-').collect();
-    let (target, plant, tier) = match parts[..] {
-        [target, plant, "v1"] => (target, plant, None),
-        [target, plant, tier, "v1"]
-            if TIERS
-                .iter()
-                .any(|t| t.name == tier && t.targets.contains(&target) && t.plants.contains(&plant)) =>
-        {
-            (target, plant, Some(tier))
-        }
-        _ => return Err(unknown()),
-    };
+    let (target, plant, tier) = parse(id).ok_or_else(unknown)?;
     let (target_spec, feature, depth) = match target {
         // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
         "ThreePoints" => (
@@ -228,5 +219,34 @@ fn roll() -> InitialPoses {
         orientation: Rotations::OpticalAxis,
         certified: true,
         ..InitialPoses::boxed([0.0; 3], std::f64::consts::PI, 20.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{PLANTS, TARGETS, TIERS, env_ids, family_of};
+
+    #[test]
+    fn the_registered_ids_are_exactly_the_ids_with_a_family() {
+        let ids = env_ids();
+        // Every target, plant and tier combined, registered or not, and a few that are no id.
+        let mut candidates: Vec<String> = vec!["Nope-FreeCamera-v1".into(), "ThreePoints-FreeCamera-v2".into()];
+        for t in TARGETS {
+            for p in PLANTS {
+                candidates.push(format!("{t}-{p}-v1"));
+                candidates.extend(TIERS.iter().map(|tier| format!("{t}-{p}-{}-v1", tier.name)));
+            }
+        }
+        for id in &candidates {
+            assert_eq!(family_of(id).is_some(), ids.contains(id), "{id}");
+        }
+        assert_eq!(
+            family_of("Sphere-FreeCamera-Wide-v1"),
+            Some(("Sphere-FreeCamera".to_string(), "Wide".to_string()))
+        );
+        assert_eq!(
+            family_of("Sphere-Arm-v1"),
+            Some(("Sphere-Arm".to_string(), "base".to_string()))
+        );
     }
 }

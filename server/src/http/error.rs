@@ -156,7 +156,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
                     "the request body did not arrive within the server's request timeout",
                 ));
             }
-            Err(e) => return Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_body", e.to_string())),
+            Err(e) => return Err(ApiError::bad_request("bad_body", e.to_string())),
         };
         // serde reads a struct from a JSON array too (field by field): every body is an object.
         let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
@@ -264,11 +264,11 @@ fn rejection_error(r: JsonRejection) -> ApiError {
     let text = r.body_text();
     match r {
         JsonRejection::JsonDataError(_) => ApiError::bad_request("invalid_body", text),
-        JsonRejection::JsonSyntaxError(_) => ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", text),
+        JsonRejection::JsonSyntaxError(_) => ApiError::bad_request("malformed_json", text),
         JsonRejection::MissingJsonContentType(_) => unsupported_media_type(),
         JsonRejection::BytesRejection(b) if b.status() == StatusCode::PAYLOAD_TOO_LARGE => {
             ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "body_too_large", text)
         }
-        _ => ApiError::new(StatusCode::BAD_REQUEST, "bad_body", text),
+        _ => ApiError::bad_request("bad_body", text),
     }
 }

@@ -132,7 +132,7 @@ fn board(family: &str, ids: &[(String, String)], suite: SuiteKind, runs: &[(RunR
                     .iter()
                     .map(|r| TierRun {
                         env_id: r.env_id.clone(),
-                        tier: family_of(&r.env_id).map(|(_, t)| t).unwrap_or_default(),
+                        tier: r.tier.clone().unwrap_or_default(),
                         run_id: r.run_id,
                         episodes: r.episodes,
                         success_rate: r.aggregate.success_rate,

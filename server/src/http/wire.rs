@@ -305,14 +305,16 @@ where
     T::try_from(u).map_err(|_| D::Error::invalid_value(Unexpected::Unsigned(u), &"an integer in range"))
 }
 
+/// One value read by `integer`, for the optional and list forms below.
+#[derive(Deserialize)]
+struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
+
 /// `integer`, or null.
 pub fn optional_integer<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
 where
     D: serde::Deserializer<'de>,
     T: TryFrom<u64>,
 {
-    #[derive(Deserialize)]
-    struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
     Ok(Option::<Int<T>>::deserialize(d)?.map(|i| i.0))
 }
 
@@ -322,8 +324,6 @@ where
     D: serde::Deserializer<'de>,
     T: TryFrom<u64>,
 {
-    #[derive(Deserialize)]
-    struct Int<T: TryFrom<u64>>(#[serde(deserialize_with = "integer")] T);
     Ok(Option::<Vec<Int<T>>>::deserialize(d)?.map(|v| v.into_iter().map(|i| i.0).collect()))
 }
 
