@@ -47,7 +47,8 @@ def best_law(env_id, db):
     out = subprocess.run([BIN, "eval", "--env", env_id, "--all-baselines", "--json", "--db", db],
                          check=True, capture_output=True, text=True).stdout
     runs = [json.loads(line) for line in out.splitlines()]
-    runs = [r for r in runs if not r["controller"].startswith("pbvs")]
+    # Ground-truth PBVS is the oracle, not a law to beat; PBVS on estimated poses competes.
+    runs = [r for r in runs if r["controller"] != "pbvs"]
     key = lambda r: (-r["aggregate"]["successes"], r["aggregate"]["iqm_steps"] or float("inf"))
     return min(runs, key=key)
 

@@ -21,6 +21,8 @@ ABOUT = """
 Every built-in variant (`servoarena eval --all-baselines`) on the public suite of every tier id
 (docs/envs.md says how each tier draws, rejects and certifies its starts). `pbvs` is ground-truth
 PBVS, the reference that certifies every start: its row is the oracle, not a competitor.
+`pbvs_pnp` is PBVS as a camera runs it, on poses estimated from the images with the believed
+camera (its depth estimates, true or desired, start each estimate): it competes.
 Written by `scripts/tiers.py`; success with its 95% Wilson interval, IQM steps over the
 successful episodes with its bootstrap interval, and the count of each way the episodes ended.
 """

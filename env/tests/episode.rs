@@ -619,7 +619,7 @@ fn observations_stay_within_the_declared_bounds() {
     let features: Vec<FeatureSet> = serde_json::from_str(
         r#"[{"kind": "s_pp"}, {"kind": "s_t"}, {"kind": "xi"}, {"kind": "s_sp"}, {"kind": "s"},
             {"kind": "s_p"}, {"kind": "s_n", "marks": "surface"}, {"kind": "s_n", "marks": "tangent"},
-            {"kind": "s_n_st"}, {"kind": "s_cc"}, {"kind": "pbvs"}]"#,
+            {"kind": "s_n_st"}, {"kind": "s_cc"}, {"kind": "pbvs"}, {"kind": "pbvs_pnp"}]"#,
     )
     .unwrap();
     let mut specs: Vec<(String, EnvSpec)> = env_ids()

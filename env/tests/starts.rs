@@ -172,6 +172,9 @@ fn the_tiers_separate_the_laws_the_papers_separate() {
 /// The perturbed tier costs the laws what the ideal loop gave them, on the same starts: with
 /// depths known only at the desired pose s_sp loses most wide starts (T-RO 2011 eq. (25)'s
 /// approximation), and the ground-truth reference, which needs no depth, still solves nearly all.
+/// PBVS on poses estimated from the image matches the reference on the ideal loop and loses
+/// nearly every start on the perturbed one: a pose from three points is the quantity pixel
+/// noise and calibration errors move most.
 #[test]
 fn the_perturbed_loop_costs_the_laws_what_the_ideal_one_gave() {
     let n = 40;
@@ -183,4 +186,12 @@ fn the_perturbed_loop_costs_the_laws_what_the_ideal_one_gave() {
         "s_sp: ideal {ideal}, perturbed {perturbed} of {n}"
     );
     assert!(oracle >= 38, "pbvs on the perturbed loop: {oracle} of {n}");
+    let (pnp_ideal, pnp_perturbed) = (
+        successes("ThreePoints-FreeCamera-Wide-v1", "pbvs_pnp", n),
+        successes("ThreePoints-FreeCamera-Perturbed-v1", "pbvs_pnp", n),
+    );
+    assert!(
+        pnp_ideal == n as usize && pnp_perturbed <= 10,
+        "pbvs_pnp: ideal {pnp_ideal}, perturbed {pnp_perturbed} of {n}"
+    );
 }

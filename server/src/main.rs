@@ -190,6 +190,9 @@ enum Command {
         /// Only these env ids (every registered id when left out); the file's other ids are kept.
         #[arg(long)]
         env: Vec<String>,
+        /// Only the variants of these feature sets (e.g. `pbvs_pnp`); the ids' other variants are kept.
+        #[arg(long)]
+        feature: Vec<String>,
         #[arg(long, default_value = "env/tuned-gains.json")]
         out: PathBuf,
     },
@@ -330,7 +333,7 @@ fn main() -> ExitCode {
             summary_only,
         } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
         Command::Reproduce { out, case, fast } => reproduce::run(&out, case.as_deref(), fast),
-        Command::Tune { env, out } => cli::tune::run(&env, &out),
+        Command::Tune { env, feature, out } => cli::tune::run(&env, &feature, &out),
         Command::Bench { iterations } => cli::bench::run(iterations),
         Command::BenchHttp { steps } => cli::bench_http::run(steps),
         Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),

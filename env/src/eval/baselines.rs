@@ -1,7 +1,8 @@
 //! The built-in controllers by name, and the variants `eval --all-baselines` runs per target:
 //! every feature set the papers pair with the target, with L^ at the current pose, at the desired
 //! pose or their mean (CURRENT, DESIRED, MEAN), with true or desired depths where L^ needs
-//! depths, and PBVS where the target gives a pose; each law also with the gains tuned for the id.
+//! depths, and PBVS where the target gives a pose: ground truth (the oracle) and estimated from
+//! the image (its depths start the estimate); each law also with the gains tuned for the id.
 
 use super::tuned::{shipped, with_gain};
 use crate::features::{FeatureSet, Marks, Orientation};
@@ -160,11 +161,14 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
         TargetSpec::ThreePoints { .. } => vec![
             (FeatureSet::SSp { orientation: xi }, true),
             (FeatureSet::SPp { n: None }, true),
+            (FeatureSet::PbvsPnp, true),
             (FeatureSet::Pbvs, false),
         ],
-        TargetSpec::FourPoints { .. } | TargetSpec::Points { .. } => {
-            vec![(FeatureSet::SPp { n: None }, true), (FeatureSet::Pbvs, false)]
-        }
+        TargetSpec::FourPoints { .. } | TargetSpec::Points { .. } => vec![
+            (FeatureSet::SPp { n: None }, true),
+            (FeatureSet::PbvsPnp, true),
+            (FeatureSet::Pbvs, false),
+        ],
         // s_p = (rho, theta, s_z) is undefined on the optical axis (T-RO 2009 §IV-B), where
         // every registered desired image puts the ball: it does not apply to these envs.
         TargetSpec::Sphere { .. } => vec![(FeatureSet::S, false)],
@@ -193,7 +197,10 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
         for d in depths {
             for i in INTERACTIONS {
                 // L* is built at the desired pose, where the true depths are the desired ones.
-                if i == Interaction::Desired && *d == DepthSource::Desired {
+                // PBVS's L is that of the pose it estimates: no choice of L^ applies.
+                if (i == Interaction::Desired && *d == DepthSource::Desired)
+                    || (feature == FeatureSet::PbvsPnp && i != Interaction::Current)
+                {
                     continue;
                 }
                 let base = Builtin::law(feature.clone(), i, d.clone());

@@ -18,10 +18,12 @@ pub fn tro2011_desired() -> Pose {
     .to_pose()
 }
 
-/// True estimates at a pose: the depth of every point and the true radius.
+/// True estimates at a pose: the depth of every point and the true radius (the desired depths
+/// are the pose's own: a reference view taken there).
 pub fn true_estimates(target: &Target, c_t_o: &Pose) -> Estimates {
     Estimates {
         depths: target.depths(c_t_o),
+        desired_depths: target.depths(c_t_o),
         radius: target.ball.map_or(1.0, |b| b.radius),
     }
 }
@@ -88,7 +90,11 @@ pub fn check_against_finite_differences(feature: &dyn Feature, target: &Target, 
         let Ok(view) = View::capture(camera, camera, &pose, target) else {
             continue;
         };
-        let Ok(m) = feature.measure(&view, &reference, &true_estimates(target, &pose)) else {
+        let at = |p: &Pose| Estimates {
+            desired_depths: target.depths(desired),
+            ..true_estimates(target, p)
+        };
+        let Ok(m) = feature.measure(&view, &reference, &at(&pose)) else {
             continue;
         };
         let mut twists: Vec<Vector6<f64>> = (0..6).map(|k| Vector6::from_fn(|i, _| (i == k) as u8 as f64)).collect();
@@ -101,10 +107,7 @@ pub fn check_against_finite_differences(feature: &dyn Feature, target: &Target, 
             let s_at = |sign: f64| -> Option<DVector<f64>> {
                 let moved = exp_twist(v, sign * h).inverse() * pose;
                 let view = View::capture(camera, camera, &moved, target).ok()?;
-                feature
-                    .measure(&view, &reference, &true_estimates(target, &moved))
-                    .ok()
-                    .map(|m| m.s)
+                feature.measure(&view, &reference, &at(&moved)).ok().map(|m| m.s)
             };
             let (Some(sp), Some(sm)) = (s_at(1.0), s_at(-1.0)) else {
                 ok = false;

@@ -52,6 +52,7 @@ impl Feature for CowanChang {
             reference,
             &Estimates {
                 depths,
+                desired_depths: est.desired_depths.clone(),
                 radius: est.radius,
             },
         )?;

@@ -7,6 +7,7 @@
 //! one, so that their desired value is zero — as ViSP's vpFeatureThetaU is built from c*Rc.
 
 mod cowan_chang;
+mod estimated_pose;
 mod perspective_points;
 mod pose;
 mod registry;
@@ -21,6 +22,7 @@ mod two_point_orientation;
 pub(crate) mod check;
 
 pub use cowan_chang::CowanChang;
+pub use estimated_pose::EstimatedPose;
 pub use perspective_points::{MIN_Z, PerspectivePoints};
 pub use pose::PoseFeature;
 pub use registry::FeatureSet;
@@ -40,6 +42,9 @@ use nalgebra::{DMatrix, DVector};
 pub struct Estimates {
     /// Estimated depth P^_iz of each target point, in the target's point order (m).
     pub depths: Vec<f64>,
+    /// The same at the desired pose, as the law knows them (what a pose estimated from the
+    /// desired image starts from).
+    pub desired_depths: Vec<f64>,
     /// Estimated ball radius R^ (m).
     pub radius: f64,
 }

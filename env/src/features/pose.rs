@@ -1,9 +1,9 @@
-//! The PBVS reference: s = (c*t_c, theta-u(c*R_c)) from the object pose (ViSP's vpFeatureTranslation
+//! The PBVS reference: s = (c*t_c, theta-u(c*R_c)) from the true object pose (ViSP's vpFeatureTranslation
 //! cdMc and vpFeatureThetaU cdRc).
 
 use super::{Estimates, Feature, FeatureError, Measured, Ranges, angles, concat, l_omega, symmetric};
 use crate::camera::View;
-use crate::geometry::theta_u;
+use crate::geometry::{Pose, theta_u};
 use nalgebra::{DMatrix, DVector};
 
 /// Position-based servoing on the pose of the current camera in the desired camera frame.
@@ -24,18 +24,22 @@ impl Feature for PoseFeature {
         concat([symmetric(3, r.translation), angles()])
     }
 
-    /// L = [[c*R_c, 0], [0, L_w]] with L_w of T-RO 2009 eq. (28); s* = 0.
+    /// The true pose read from the view (the simulation's), and the desired one from the reference.
     fn measure(&self, view: &View, reference: &View, _est: &Estimates) -> Result<Measured, FeatureError> {
-        let cd_t_c = reference.pose * view.pose.inverse();
-        let tu = theta_u(&cd_t_c.rotation);
-        let mut s = DVector::zeros(6);
-        s.rows_mut(0, 3).copy_from(&cd_t_c.translation.vector);
-        s.rows_mut(3, 3).copy_from(&tu);
-        let mut l = DMatrix::zeros(6, 6);
-        l.view_mut((0, 0), (3, 3)).copy_from(cd_t_c.rotation.matrix());
-        l.view_mut((3, 3), (3, 3)).copy_from(&l_omega(&tu, 1.0));
-        Ok(Measured { s, l })
+        Ok(pose_error(&(reference.pose * view.pose.inverse())))
     }
+}
+
+/// s = (c*t_c, theta-u(c*R_c)) and L = [[c*R_c, 0], [0, L_w]] with L_w of T-RO 2009 eq. (28); s* = 0.
+pub(crate) fn pose_error(cd_t_c: &Pose) -> Measured {
+    let tu = theta_u(&cd_t_c.rotation);
+    let mut s = DVector::zeros(6);
+    s.rows_mut(0, 3).copy_from(&cd_t_c.translation.vector);
+    s.rows_mut(3, 3).copy_from(&tu);
+    let mut l = DMatrix::zeros(6, 6);
+    l.view_mut((0, 0), (3, 3)).copy_from(cd_t_c.rotation.matrix());
+    l.view_mut((3, 3), (3, 3)).copy_from(&l_omega(&tu, 1.0));
+    Measured { s, l }
 }
 
 #[cfg(test)]

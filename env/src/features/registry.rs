@@ -1,9 +1,10 @@
 //! The feature sets by name: one line per set, as configs and results spell them.
 
 use super::{
-    CowanChang, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre, SphereCylindrical,
-    SpherePose, SpherePoseTranslation, SphericalDistances, Stack, TwoPointOrientation,
+    CowanChang, EstimatedPose, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre,
+    SphereCylindrical, SpherePose, SpherePoseTranslation, SphericalDistances, Stack, TwoPointOrientation,
 };
+use crate::target::Target;
 use serde::{Deserialize, Serialize};
 
 /// A feature set as written in a config (`"feature": {"kind": "s_sp"}`).
@@ -50,14 +51,18 @@ pub enum FeatureSet {
     /// s_cc = (r, o_s, zeta) of the CC target (T-RO 2009 eqs. (25)-(26)).
     #[serde(rename = "s_cc")]
     SCc,
-    /// PBVS on (c*t_c, theta-u(c*R_c)).
+    /// PBVS on (c*t_c, theta-u(c*R_c)) from the true pose: the privileged reference.
     #[serde(rename = "pbvs")]
     Pbvs,
+    /// PBVS on the same s with both poses estimated from the images of the target's points.
+    #[serde(rename = "pbvs_pnp")]
+    PbvsPnp,
 }
 
 impl FeatureSet {
-    /// The feature, for a target with `points` marked points where the set needs the count.
-    pub fn build_for(&self, points: usize) -> Box<dyn Feature> {
+    /// The feature for `target` (the point count where the set needs it, the model for PnP).
+    pub fn build_for(&self, target: &Target) -> Box<dyn Feature> {
+        let points = target.points.len();
         match self {
             Self::SPp { n } => Box::new(PerspectivePoints { n: n.unwrap_or(points) }),
             Self::St => Box::new(SphericalDistances),
@@ -87,11 +92,9 @@ impl FeatureSet {
             }),
             Self::SCc => Box::new(CowanChang),
             Self::Pbvs => Box::new(PoseFeature),
+            Self::PbvsPnp => Box::new(EstimatedPose {
+                model: target.points.clone(),
+            }),
         }
-    }
-
-    /// The feature for a three-point target.
-    pub fn build(&self) -> Box<dyn Feature> {
-        self.build_for(3)
     }
 }

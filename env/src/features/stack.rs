@@ -67,7 +67,7 @@ mod tests {
         }
         .to_pose();
         for orientation in [Orientation::Xi, Orientation::XiPrime] {
-            let f = FeatureSet::SSp { orientation }.build();
+            let f = FeatureSet::SSp { orientation }.build_for(&three_points(0.5, 0.15));
             let pose = PoseVector {
                 t: [0.1, -0.2, 2.1],
                 tu: [0.2, -0.1, 0.3],

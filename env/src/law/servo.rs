@@ -113,6 +113,8 @@ pub struct ServoLaw {
     reference: View,
     desired: Measured,
     desired_depths: Vec<f64>,
+    /// The depths at the desired pose as the configured source gives them.
+    desired_estimate: Vec<f64>,
     from_distance: f64,
     radius: f64,
 }
@@ -132,8 +134,10 @@ impl ServoLaw {
         } else {
             f64::NAN
         };
+        let desired_estimate = config.depth.resolve(&desired_depths, &desired_depths, from_distance);
         let est = Estimates {
-            depths: config.depth.resolve(&desired_depths, &desired_depths, from_distance),
+            depths: desired_estimate.clone(),
+            desired_depths: desired_estimate.clone(),
             radius,
         };
         let desired = feature.measure(&reference, &reference, &est)?;
@@ -143,6 +147,7 @@ impl ServoLaw {
             reference,
             desired,
             desired_depths,
+            desired_estimate,
             from_distance,
             radius,
         })
@@ -160,6 +165,7 @@ impl ServoLaw {
                 .config
                 .depth
                 .resolve(true_depths, &self.desired_depths, self.from_distance),
+            desired_depths: self.desired_estimate.clone(),
             radius: self.radius,
         }
     }
@@ -274,7 +280,7 @@ mod tests {
                 FeatureSet::SSp {
                     orientation: Default::default(),
                 }
-                .build(),
+                .build_for(&target),
                 config,
                 reference,
                 z,

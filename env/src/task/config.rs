@@ -104,7 +104,7 @@ impl ServoConfig {
     }
 
     pub fn feature(&self, target: &Target) -> Box<dyn Feature> {
-        self.feature.build_for(target.points.len())
+        self.feature.build_for(target)
     }
 
     /// c*To.

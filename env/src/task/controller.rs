@@ -94,7 +94,7 @@ impl Controller for LawController {
         if task.action_bounds.len() != 6 {
             return Err("a servo law outputs camera twists; this env takes joint velocities".into());
         }
-        let feature = self.feature.build_for(task.target.points.len());
+        let feature = self.feature.build_for(task.target);
         let law = ServoLaw::new(
             feature,
             self.config.clone(),

@@ -74,7 +74,7 @@ impl Env {
     pub fn new(spec: EnvSpec) -> Result<Self, EnvError> {
         spec.validate()?;
         let target = spec.target.build();
-        let feature = spec.feature.build_for(target.points.len());
+        let feature = spec.feature.build_for(&target);
         let truth = spec.camera;
         let believed = spec.calibration_error.map_or(truth, |e| truth.with_relative_errors(&e));
         let (arm_model, w_t_desired) = match &spec.plant {
@@ -136,7 +136,7 @@ impl Env {
             spec: self.spec.clone(),
             spec_hash: self.spec_hash,
             target: self.target.clone(),
-            feature: self.spec.feature.build_for(self.target.points.len()),
+            feature: self.spec.feature.build_for(&self.target),
             truth: self.truth,
             believed: self.believed,
             arm_model: self.arm_model.clone(),
@@ -236,7 +236,7 @@ impl Env {
         let reference = View::capture(&self.truth, believed, c_t_o_desired, &self.target)
             .map_err(|e| format!("the target is not visible at the desired pose: {e}"))?;
         let desired_depths = self.target.depths(c_t_o_desired);
-        let est = estimates(known, &desired_depths);
+        let est = estimates(known, &desired_depths, &desired_depths);
         let s_star = self
             .feature
             .measure(&reference, &reference, &est)
@@ -270,7 +270,7 @@ impl Env {
             DepthInfo::True => self.target.depths(&c_t_o),
             DepthInfo::Desired => ep.desired_depths.clone(),
         };
-        let est = estimates(&ep.known, &depths);
+        let est = estimates(&ep.known, &depths, &ep.desired_depths);
         let m = self
             .feature
             .measure(&view, &ep.reference, &est)
@@ -339,7 +339,11 @@ impl Env {
         let ep = self.episode.as_ref()?;
         let m = self
             .feature
-            .measure(&ep.last.view, &ep.reference, &estimates(&ep.known, &ep.last.depths))
+            .measure(
+                &ep.last.view,
+                &ep.reference,
+                &estimates(&ep.known, &ep.last.depths, &ep.desired_depths),
+            )
             .ok()?;
         Some(crate::law::condition_number(&m.l))
     }
@@ -458,9 +462,10 @@ impl Env {
 
 /// What the feature is computed with besides the image: the depths and the radius the
 /// controller believes.
-fn estimates(known: &Target, depths: &[f64]) -> Estimates {
+fn estimates(known: &Target, depths: &[f64], desired_depths: &[f64]) -> Estimates {
     Estimates {
         depths: depths.to_vec(),
+        desired_depths: desired_depths.to_vec(),
         radius: known.ball.map_or(1.0, |b| b.radius),
     }
 }

@@ -9,9 +9,9 @@ use std::path::Path;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
-/// Tunes `only` (every registered id when empty) and writes `out`, keeping the other ids that
-/// the file already holds.
-pub fn run(only: &[String], out: &Path) -> Result<()> {
+/// Tunes `only` (every registered id when empty), of those only the variants of `features`
+/// (all when empty), and writes `out`, keeping every other entry the file already holds.
+pub fn run(only: &[String], features: &[String], out: &Path) -> Result<()> {
     let ids = if only.is_empty() { env_ids() } else { only.to_vec() };
     let mut file: TunedGains = match std::fs::read_to_string(out) {
         Ok(text) => serde_json::from_str(&text)?,
@@ -26,15 +26,21 @@ pub fn run(only: &[String], out: &Path) -> Result<()> {
     for id in &ids {
         let spec = make_spec(id)?;
         for b in all_baselines(&spec).into_iter().filter(tunable) {
-            plan.push((spec.clone(), b));
+            if features.is_empty() || features.iter().any(|f| b.id().split('/').next() == Some(f)) {
+                plan.push((spec.clone(), b));
+            }
         }
     }
     let bar = ProgressBar::new(plan.len() as u64);
     bar.set_style(ProgressStyle::with_template(
         "{elapsed_precise} [{bar:40}] {pos}/{len} variants ({eta} left) {msg}",
     )?);
-    for id in &ids {
-        file.gains.remove(id);
+    // A whole id is replaced, so that a variant it no longer has goes; a feature's entries are
+    // overwritten one by one.
+    if features.is_empty() {
+        for id in &ids {
+            file.gains.remove(id);
+        }
     }
     for (spec, base) in plan {
         bar.set_message(format!("{} {}", spec.id, base.id()));

@@ -9,7 +9,7 @@ from ._native import NativeBaseline
 class Baseline:
     """``policy(obs) -> action`` for ``env``: the law named ``name`` (``"default"``, the feature
     set's own law; a feature-set kind such as ``"s_sp"``, ``"s_pp"``, ``"s"``, ``"s_n"``,
-    ``"s_cc"``, ``"pbvs"``; or ``"zero"``). A law needs the image and the depths, which the
+    ``"s_cc"``, ``"pbvs"``, ``"pbvs_pnp"``; or ``"zero"``). A law needs the image and the depths, which the
     observation vector does not carry, so it reads them from the env: ``obs`` must be the env's
     latest observation (it is checked). The action is in the env's action space (normalised to
     [-1, 1] by default, clipped there).
