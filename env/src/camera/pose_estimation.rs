@@ -29,6 +29,8 @@ pub enum PoseEstimateError {
 const MAX_ITERATIONS: usize = 200;
 /// Stop when an accepted step moves the virtual camera by less than this (m and rad).
 const STEP_TOL: f64 = 1e-11;
+/// Or when an accepted damped step lowers the squared error by less than this fraction.
+const COST_TOL: f64 = 1e-12;
 
 /// The pose that places `model` (object frame) at `depths` (z in the camera frame) along the
 /// rays of `view`'s points: the absolute orientation of the two point sets (Kabsch), exact when
@@ -102,21 +104,30 @@ fn descend(
         match residual(&next, points, rays) {
             // Gauss-Newton (mu = 0) takes every step; damped, only those that lower |r|.
             Some((jn, rn)) if mu == 0.0 || rn.norm_squared() <= r.norm_squared() => {
+                let gain = r.norm_squared() - rn.norm_squared();
+                let plateau = mu > 0.0 && gain <= COST_TOL * r.norm_squared();
                 (c_t_o, j, r) = (next, jn, rn);
-                // A tiny step is convergence only when it is a Gauss-Newton step, not a damped one.
-                if step.amax() < STEP_TOL && mu < 1e-3 {
-                    if points.iter().any(|x| (c_t_o * nalgebra::Point3::from(*x)).z <= 0.0) {
-                        return Err(PoseEstimateError::Behind);
-                    }
-                    return Ok(c_t_o);
+                // A tiny step is convergence only when it is a Gauss-Newton step, not a damped one;
+                // a damped step that no longer lowers |r| is a minimum with noise left in it.
+                if (step.amax() < STEP_TOL && mu < 1e-3) || plateau {
+                    return in_front(c_t_o, points);
                 }
                 mu /= 3.0;
             }
-            _ if mu > 1e12 => return Err(PoseEstimateError::NoConvergence),
+            // No step, however short, lowers |r|: a minimum, to rounding.
+            _ if mu > 1e12 => return in_front(c_t_o, points),
             _ => mu *= 4.0,
         }
     }
     Err(PoseEstimateError::NoConvergence)
+}
+
+/// The estimate, unless it puts a point behind the camera.
+fn in_front(c_t_o: Pose, points: &[Vector3<f64>]) -> Result<Pose, PoseEstimateError> {
+    if points.iter().any(|x| (c_t_o * nalgebra::Point3::from(*x)).z <= 0.0) {
+        return Err(PoseEstimateError::Behind);
+    }
+    Ok(c_t_o)
 }
 
 /// J (3n x 6) and r (3n) at cTo, or None when a point sits on the camera centre.
