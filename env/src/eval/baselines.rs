@@ -220,3 +220,30 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::make_spec;
+
+    #[test]
+    fn pbvs_on_estimated_poses_competes_and_only_ground_truth_pbvs_is_the_oracle() {
+        for id in ["ThreePoints-FreeCamera-v1", "FourPoints-Arm-v1"] {
+            let spec = make_spec(id).unwrap();
+            let all = all_baselines(&spec);
+            let ids: Vec<String> = all.iter().map(Builtin::id).collect();
+            let pnp: Vec<&String> = ids.iter().filter(|i| i.starts_with("pbvs_pnp")).collect();
+            // True and desired depths, each with the papers' gain and the two tuned ones; no L^ choice.
+            assert_eq!(pnp.len(), 6, "{id}: {pnp:?}");
+            assert!(pnp.iter().any(|i| *i == "pbvs_pnp") && pnp.iter().any(|i| *i == "pbvs_pnp/z-desired"));
+            assert!(!pnp.iter().any(|i| i.contains("/desired") || i.contains("/mean")));
+            let oracles: Vec<String> = all.iter().filter(|b| b.is_oracle()).map(Builtin::id).collect();
+            assert_eq!(oracles, vec!["pbvs".to_string()], "{id}");
+            for name in pnp {
+                assert_eq!(Builtin::parse(name, &spec).unwrap().id(), *name);
+            }
+        }
+        let sphere = make_spec("Sphere-FreeCamera-v1").unwrap();
+        assert!(!all_baselines(&sphere).iter().any(|b| b.id().starts_with("pbvs")));
+    }
+}

@@ -35,6 +35,10 @@ fn cases() -> Vec<(&'static str, String)> {
         ("s_pp, 3 points", c(r#"{"kind": "s_pp"}"#, "pseudo_inverse", three)),
         ("s_pp, 4 points", c(r#"{"kind": "s_pp"}"#, "pseudo_inverse", four)),
         ("pbvs", c(r#"{"kind": "pbvs"}"#, "pseudo_inverse", four)),
+        (
+            "pbvs_pnp, 4 points",
+            c(r#"{"kind": "pbvs_pnp"}"#, "pseudo_inverse", four),
+        ),
         ("s (sphere)", c(r#"{"kind": "s"}"#, "pseudo_inverse", &ball("sphere"))),
         ("s_p (sphere)", c(r#"{"kind": "s_p"}"#, "pseudo_inverse", off_axis)),
         (
