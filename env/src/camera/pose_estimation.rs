@@ -2,7 +2,8 @@
 //! believes: what a real pose-based servo has in place of the simulation's true pose.
 //!
 //! Virtual visual servoing (ViSP's vpPose::poseVirtualVS): a virtual camera is servoed, by
-//! Gauss-Newton steps on its twist, until the model's points project onto the measured ones.
+//! Gauss-Newton (then Levenberg-Marquardt) steps on its twist, until the model's points project
+//! onto the measured ones.
 //! The error is taken on the unit sphere (the lifted image points), so one formula holds for the
 //! perspective and the unified camera alike. Three points have up to four exact poses (the P3P
 //! ambiguity); the start, a pose from depth estimates, picks the one the iterations reach.
@@ -70,8 +71,8 @@ fn absolute_orientation(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> Pose {
 /// image point. Under a camera twist (v, w), P_dot = -v + [P]x w, so
 /// u_dot = (I - u u^T) / |P| [-I, [P]x] (v, w). Gauss-Newton steps on J, and where they do not
 /// settle (noisy rays of three points may have no exact pose), Levenberg-Marquardt's from the
-/// same start. A step moves the virtual camera: c'To = exp(step)^-1 cTo. The rays are defined behind the camera
-/// too, so an iterate may pass there; the estimate may not.
+/// same start. A step moves the virtual camera: c'To = exp(step)^-1 cTo. The rays are defined
+/// behind the camera too, so an iterate may pass there; the estimate may not.
 pub fn refine_pose(view: &View, model: &[[f64; 3]], start: &Pose) -> Result<Pose, PoseEstimateError> {
     check_counts(view, model)?;
     let rays: Vec<Vector3<f64>> = (0..model.len()).map(|i| view.sphere_point(i)).collect();
@@ -108,7 +109,7 @@ fn descend(
                 let plateau = mu > 0.0 && gain <= COST_TOL * r.norm_squared();
                 (c_t_o, j, r) = (next, jn, rn);
                 // A tiny step is convergence only when it is a Gauss-Newton step, not a damped one;
-                // a damped step that no longer lowers |r| is a minimum with noise left in it.
+                // a damped step that barely lowers |r| is a minimum with noise left in it.
                 if (step.amax() < STEP_TOL && mu < 1e-3) || plateau {
                     return in_front(c_t_o, points);
                 }

@@ -35,7 +35,7 @@ pub fn run(only: &[String], features: &[String], out: &Path) -> Result<()> {
     bar.set_style(ProgressStyle::with_template(
         "{elapsed_precise} [{bar:40}] {pos}/{len} variants ({eta} left) {msg}",
     )?);
-    // A whole id is replaced, so that a variant it no longer has goes; a feature's entries are
+    // A whole id is replaced, so that a variant it lacks goes; a feature's entries are
     // overwritten one by one.
     if features.is_empty() {
         for id in &ids {
