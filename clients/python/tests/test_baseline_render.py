@@ -10,12 +10,15 @@ import servoarena
 from conftest import BINARY
 
 
-@pytest.mark.parametrize("env_id", ["ThreePoints-Arm-v1", "CCTarget-FreeCamera-v1"])
-def test_a_baseline_acts_exactly_as_the_binarys_built_in_law(env_id):
-    """`servoarena run --controller s_sp` and `servoarena.baseline("default", env)` give the same
+@pytest.mark.parametrize(
+    "env_id, name",
+    [("ThreePoints-Arm-v1", "default"), ("CCTarget-FreeCamera-v1", "default"), ("FourPoints-FreeCamera-v1", "pbvs_pnp")],
+)
+def test_a_baseline_acts_exactly_as_the_binarys_built_in_law(env_id, name):
+    """`servoarena run --controller NAME` and `servoarena.baseline(NAME, env)` give the same
     actions bit for bit (physical units), so the same episode."""
     out = subprocess.run(
-        [BINARY, "run", "--env", env_id, "--controller", "default", "--seed", "3"],
+        [BINARY, "run", "--env", env_id, "--controller", name, "--seed", "3"],
         check=True,
         capture_output=True,
         text=True,
@@ -23,7 +26,7 @@ def test_a_baseline_acts_exactly_as_the_binarys_built_in_law(env_id):
     lines = [json.loads(line) for line in out.stdout.splitlines()]
     trace, summary = lines[:-1], lines[-1]["summary"]
     env = servoarena.make(env_id, normalize_actions=False)
-    policy = servoarena.baseline("default", env)
+    policy = servoarena.baseline(name, env)
     obs, _ = env.reset(seed=3)
     for step in trace:
         action = policy(obs)
