@@ -27,6 +27,12 @@ Written by `scripts/tiers.py`; success with its 95% Wilson interval, IQM steps o
 successful episodes with its bootstrap interval, and the count of each way the episodes ended.
 """
 
+GOAL = """
+Each tier is meant to rank: its best built-in variant (tuned gains included, the oracle aside)
+succeeds on at most 90% of the public episodes, and on 30% or more. Per tier, that variant:
+
+"""
+
 
 def tier_ids():
     out = subprocess.run([BIN, "envs"], check=True, capture_output=True, text=True).stdout
@@ -41,6 +47,7 @@ def main():
     args = p.parse_args()
     load = bench_report.Load()
     rows = []
+    best = {}  # env id -> (successes, controller) of the best variant, the oracle aside
     with tempfile.TemporaryDirectory() as scratch:
         db = str(pathlib.Path(scratch) / "tiers.db")
         for env_id in tier_ids():
@@ -55,13 +62,20 @@ def main():
                 ends = collections.Counter(e["reason"] or "controller_error" for e in run["episodes"])
                 iqm = "—" if a["iqm_steps"] is None else \
                     f"{a['iqm_steps']:.1f} [{steps['low']:.1f}, {steps['high']:.1f}]"
+                if run["controller"] != "pbvs" and a["successes"] > best.get(env_id, (-1, ""))[0]:
+                    best[env_id] = (a["successes"], run["controller"], a["episodes"])
                 rows.append([env_id, run["controller"], a["episodes"],
                              f"{a['success_rate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}]", iqm,
                              ", ".join(f"{k} {v}" for k, v in sorted(ends.items()))])
                 print(" | ".join(str(c) for c in rows[-1]))
     header = ["env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "ended"]
+    goal = [[env_id, controller, f"{k / n:.2f}",
+             "met" if 0.30 <= k / n <= 0.90 else ("too easy" if k / n > 0.90 else "too hard")]
+            for env_id, (k, controller, n) in best.items()]
     bench_report.write(args.out, TITLE, ABOUT, f"scripts/tiers.py --episodes {args.episodes}", load,
-                       [("Public suites", bench_report.table(header, rows))])
+                       [("The design goal", GOAL + bench_report.table(
+                           ["env", "best variant (oracle aside)", "success", "goal"], goal)),
+                        ("Public suites", bench_report.table(header, rows))])
 
 if __name__ == "__main__":
     main()
