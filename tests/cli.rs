@@ -1,5 +1,5 @@
 //! End-to-end tests of the real `servoarena` binary: `features` and `simulate` on every shipped
-//! config, JSON in and out, and structured errors for bad input.
+//! config, JSON in and out, structured errors for bad input, and `tune` of one feature.
 
 use servoarena_env::task::{Description, Env, env_ids, make_spec};
 use servoarena_tests::{root, servoarena as bin};
@@ -262,4 +262,41 @@ fn a_printing_command_ends_quietly_when_its_reader_goes_away() {
             out.status
         );
     }
+}
+
+/// `tune --feature` redoes one feature's variants of one id and keeps every other entry: the
+/// shipped file's other ids and the id's other laws, as values.
+#[test]
+fn tune_of_one_feature_keeps_the_rest_of_the_file() {
+    let shipped: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("env/tuned-gains.json")).unwrap()).unwrap();
+    let out = std::env::temp_dir().join(format!("servoarena-tune-{}.json", std::process::id()));
+    let id = "FourPoints-FreeCamera-v1";
+    // Without the feature's entries, so that only the run can put them back.
+    let mut start = shipped.clone();
+    let laws = start["gains"][id].as_object_mut().unwrap();
+    laws.retain(|law, _| !law.starts_with("pbvs_pnp"));
+    assert!(!laws.is_empty());
+    std::fs::write(&out, serde_json::to_string(&start).unwrap()).unwrap();
+    let status = bin()
+        .args(["tune", "--env", id, "--feature", "pbvs_pnp", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    let tuned: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    std::fs::remove_file(&out).ok();
+    let (before, after) = (&shipped["gains"], &tuned["gains"]);
+    for (other, gains) in before.as_object().unwrap() {
+        if other != id {
+            assert_eq!(&after[other], gains, "{other}");
+        }
+    }
+    let (before, after) = (before[id].as_object().unwrap(), after[id].as_object().unwrap());
+    assert_eq!(before.len(), after.len());
+    for (law, gains) in before {
+        // The search is deterministic: the redone entries equal the shipped ones too.
+        assert_eq!(&after[law], gains, "{law}");
+    }
+    assert!(after.contains_key("pbvs_pnp") && after.contains_key("pbvs_pnp/z-desired"));
 }
