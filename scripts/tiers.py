@@ -24,7 +24,8 @@ PBVS, the reference that certifies every start: its row is the oracle, not a com
 `pbvs_pnp` is PBVS as a camera runs it, on poses estimated from the images with the believed
 camera (its depth estimates, true or desired, start each estimate): it competes.
 Written by `scripts/tiers.py`; success with its 95% Wilson interval, IQM steps over the
-successful episodes with its bootstrap interval, and the count of each way the episodes ended.
+successful episodes with its bootstrap interval, the count of each way the episodes ended and,
+on the arm, of the episodes in which a joint was stopped at its limit.
 """
 
 GOAL = """
@@ -64,11 +65,14 @@ def main():
                     f"{a['iqm_steps']:.1f} [{steps['low']:.1f}, {steps['high']:.1f}]"
                 if run["controller"] != "pbvs" and a["successes"] > best.get(env_id, (-1, ""))[0]:
                     best[env_id] = (a["successes"], run["controller"], a["episodes"])
+                at_limit = "—" if "-FreeCamera-" in env_id else \
+                    sum(e["joint_limit_steps"] > 0 for e in run["episodes"])
                 rows.append([env_id, run["controller"], a["episodes"],
                              f"{a['success_rate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}]", iqm,
-                             ", ".join(f"{k} {v}" for k, v in sorted(ends.items()))])
+                             ", ".join(f"{k} {v}" for k, v in sorted(ends.items())), at_limit])
                 print(" | ".join(str(c) for c in rows[-1]))
-    header = ["env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "ended"]
+    header = ["env", "controller", "n", "success [95% CI]", "IQM steps [95% CI]", "ended",
+              "at a joint limit"]
     goal = [[env_id, controller, f"{k / n:.2f}",
              "met" if 0.30 <= k / n <= 0.90 else ("too easy" if k / n > 0.90 else "too hard")]
             for env_id, (k, controller, n) in best.items()]

@@ -54,9 +54,10 @@ fn every_env_over_http_equals_the_in_process_run() {
                 let reason = s.info.reason.as_ref().map(|r| r.code());
                 assert_eq!(r["info"]["reason"].as_str(), reason, "{id}: how it ended");
                 assert_eq!(r["info"]["is_success"], s.info.is_success);
-                // The perturbed tier is where the built-in laws may fail; elsewhere they succeed.
+                // The perturbed tiers are where the default laws fail most; elsewhere they
+                // succeed from this seed.
                 assert!(
-                    s.info.is_success || id.contains("-Perturbed-"),
+                    s.info.is_success || id.contains("Perturbed-"),
                     "{id}: ended by {reason:?}"
                 );
                 break;
@@ -65,7 +66,7 @@ fn every_env_over_http_equals_the_in_process_run() {
         frame(&sid, &env);
         assert_eq!(c.delete(&format!("/v1/sessions/{sid}")).0, 204);
         // Long enough to compare late images and commands too (up to 2 periods late).
-        let at_least = if id.contains("-Perturbed-") { 3 } else { 11 };
+        let at_least = if id.contains("Perturbed-") { 3 } else { 11 };
         assert!(steps >= at_least, "{id}: {steps} steps");
     }
 }

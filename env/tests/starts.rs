@@ -1,13 +1,15 @@
 //! How starts are drawn beyond v1's box: rotations uniform over SO(3), a share of starts near
-//! the visibility boundary, and certification by the privileged reference (ground-truth PBVS):
-//! the draw, the rejection, the certification and their determinism, on the tiers and beside
-//! them; and the laws the tiers separate.
+//! the visibility boundary, the arm's joints drawn about home with a share near their limits,
+//! and certification by the privileged reference (ground-truth PBVS): the draw, the rejection,
+//! the certification and their determinism, on the tiers and beside them; and the laws the
+//! tiers separate.
 
 use servoarena_env::eval::Builtin;
 use servoarena_env::features::FeatureSet;
 use servoarena_env::geometry::PoseVector;
+use servoarena_env::plant::arm::UR5E_HOME;
 use servoarena_env::task::{
-    Env, EnvSpec, LawController, NearBoundary, ResetOptions, Rotations, drive, make_spec, run_episode,
+    Env, EnvError, EnvSpec, LawController, NearBoundary, ResetOptions, Rotations, drive, make_spec, run_episode,
 };
 
 /// ThreePoints on the free camera with starts drawn over any orientation in a 0.3 m box.
@@ -21,15 +23,28 @@ fn wide(near: Option<NearBoundary>, certified: bool) -> EnvSpec {
     spec
 }
 
-/// Whether ground-truth PBVS reaches the desired pose from the start the env is in.
+/// Whether ground-truth PBVS reaches the desired pose from the start the env is in (on the
+/// ideal loop, and from the same joint angles on an arm).
 fn pbvs_reaches(env: &Env) -> bool {
+    pbvs_reaches_from(env, None)
+}
+
+fn pbvs_reaches_from(env: &Env, q: Option<Vec<f64>>) -> bool {
     let mut spec = env.spec().clone();
     spec.feature = FeatureSet::Pbvs;
+    spec.perturbations = None;
+    spec.pixel_noise = 0.0;
     let mut reference = Env::new(spec).unwrap();
     let start = env.desired_camera_pose().inverse() * env.camera_pose().unwrap();
-    let options = ResetOptions {
-        initial: Some(PoseVector::from_pose(&start)),
-        ..Default::default()
+    let options = match q {
+        Some(q) => ResetOptions {
+            q: Some(q),
+            ..Default::default()
+        },
+        None => ResetOptions {
+            initial: Some(PoseVector::from_pose(&start)),
+            ..Default::default()
+        },
     };
     let mut law = LawController::default_for(FeatureSet::Pbvs);
     drive(&mut reference, &mut law, 0, &options, |_, _| {})
@@ -192,5 +207,112 @@ fn the_perturbed_loop_costs_the_laws_what_the_ideal_one_gave() {
     assert!(
         pnp_ideal == n as usize && pnp_perturbed <= 20,
         "pbvs_pnp: ideal {pnp_ideal}, perturbed {pnp_perturbed} of {n}"
+    );
+}
+
+/// The joint angles an arm env starts at, after a reset with `seed`.
+fn start_q(env: &mut Env, seed: u64) -> Vec<f64> {
+    let (_, info) = env.reset(Some(seed), &ResetOptions::default()).unwrap();
+    info.arm.expect("an arm env reports its joints").q
+}
+
+/// Whether some joint is within `within` rad of the built-in arm's limits (+-pi on every joint).
+fn near_a_limit(q: &[f64], within: f64) -> bool {
+    q.iter().any(|x| std::f64::consts::PI - x.abs() <= within)
+}
+
+#[test]
+fn joint_starts_keep_their_spread_and_limits_reach_the_limits_and_repeat_with_their_seed() {
+    let id = "ThreePoints-Arm-Joints-v1";
+    let (mut a, mut b) = (
+        Env::new(make_spec(id).unwrap()).unwrap(),
+        Env::new(make_spec(id).unwrap()).unwrap(),
+    );
+    let joints = a.spec().initial.joints.clone().expect("the joints tier draws joints");
+    let (mut near, mut far_roll) = (0, 0);
+    for seed in 0..40 {
+        let q = start_q(&mut a, seed);
+        assert_eq!(q, start_q(&mut b, seed), "seed {seed}");
+        assert_eq!(a.state_hash(), b.state_hash(), "seed {seed}");
+        for (i, ((q, h), s)) in q.iter().zip(UR5E_HOME).zip(&joints.spread).enumerate() {
+            assert!((q - h).abs() <= s + 1e-12, "seed {seed}: joint {i} at {q}");
+            assert!(q.abs() <= std::f64::consts::PI, "seed {seed}: joint {i} past its limit");
+        }
+        // The wrist singularity (q5 = 0 or -pi) turns the optical axis horizontal: a start that
+        // sees the target lying under the camera stays far from it.
+        let to_singular = q[4].abs().min((q[4] + std::f64::consts::PI).abs());
+        assert!(to_singular > 45f64.to_radians(), "seed {seed}: q5 = {}", q[4]);
+        near += near_a_limit(&q, joints.near_limit) as usize;
+        far_roll += (q[5].abs() > 150f64.to_radians()) as usize;
+        assert!(
+            pbvs_reaches_from(&a, Some(q)),
+            "seed {seed}: a certified start the reference does not solve"
+        );
+    }
+    // Three starts in ten are drawn near a limit, and a uniform last joint adds about one in ten.
+    assert!((8..=28).contains(&near), "{near} of 40 starts near a limit");
+    assert!(
+        far_roll >= 6,
+        "{far_roll} of 40 starts with the last joint past 150 degrees"
+    );
+}
+
+#[test]
+fn joint_starts_are_rejected_off_the_limits_and_certified() {
+    let mut spec = make_spec("ThreePoints-Arm-Joints-v1").unwrap();
+    let within = 10f64.to_radians();
+    if let Some(j) = spec.initial.joints.as_mut() {
+        (j.near_limit_share, j.near_limit) = (1.0, within);
+    }
+    let mut env = Env::new(spec.clone()).unwrap();
+    for seed in 0..20 {
+        let q = start_q(&mut env, seed);
+        assert!(near_a_limit(&q, within), "seed {seed}: {q:?} is not near a limit");
+    }
+    // Uncertified, the same draw keeps starts the reference cannot solve.
+    spec.initial.certified = false;
+    let mut raw = Env::new(spec).unwrap();
+    let unsolved = (0..40)
+        .filter(|s| {
+            let q = start_q(&mut raw, *s);
+            !pbvs_reaches_from(&raw, Some(q))
+        })
+        .count();
+    assert!(unsolved > 0, "the joint draw needs certification at all");
+}
+
+#[test]
+fn joint_starts_need_an_arm_and_one_spread_per_joint() {
+    let joints = make_spec("ThreePoints-Arm-Joints-v1").unwrap().initial.joints;
+    let mut free = make_spec("ThreePoints-FreeCamera-v1").unwrap();
+    free.initial.joints = joints.clone();
+    assert!(free.validate().is_err(), "a free camera has no joints");
+    let mut short = make_spec("ThreePoints-Arm-Joints-v1").unwrap();
+    short.initial.joints.as_mut().unwrap().spread.pop();
+    assert!(matches!(Env::new(short), Err(EnvError::Spec(_))));
+    for (share, near) in [(1.5, 0.1), (0.5, 0.0), (0.5, f64::NAN)] {
+        let mut bad = make_spec("ThreePoints-Arm-Joints-v1").unwrap();
+        let j = bad.initial.joints.as_mut().unwrap();
+        (j.near_limit_share, j.near_limit) = (share, near);
+        assert!(bad.validate().is_err(), "share {share}, near_limit {near}");
+    }
+}
+
+/// On the arm's joint starts the ideal loop separates the laws as the papers do (s_sp above
+/// s_pp: the last joint turns the camera about its optical axis), and the perturbed loop costs
+/// them most starts while the ground-truth reference still solves them.
+#[test]
+fn the_joints_tiers_separate_the_laws_and_the_perturbed_loop_costs_them() {
+    let n = 40;
+    let (sp, pp) = (
+        successes("ThreePoints-Arm-Joints-v1", "s_sp", n),
+        successes("ThreePoints-Arm-Joints-v1", "s_pp", n),
+    );
+    assert!(sp >= 38 && pp + 4 <= sp, "joints: s_sp {sp}, s_pp {pp} of {n}");
+    let perturbed = successes("ThreePoints-Arm-JointsPerturbed-v1", "s_sp", n);
+    let oracle = successes("ThreePoints-Arm-JointsPerturbed-v1", "pbvs", n);
+    assert!(
+        perturbed <= 20 && oracle >= 38,
+        "perturbed: s_sp {perturbed}, pbvs {oracle} of {n}"
     );
 }

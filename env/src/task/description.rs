@@ -142,6 +142,12 @@ pub struct StartDistribution {
     pub near_boundary_within: Option<f64>,
     /// Whether a start is kept only if ground-truth PBVS reaches the desired pose from it.
     pub certified: bool,
+    /// Arm: each joint drawn uniform within this of its home angle (rad), in place of c*Tc.
+    pub joint_spread: Option<Vec<f64>>,
+    /// The share of joint-space starts with a joint within `near_limit` of a limit.
+    pub near_limit_share: Option<f64>,
+    /// rad.
+    pub near_limit: Option<f64>,
     pub rejection: String,
 }
 
@@ -196,6 +202,13 @@ fn rejection(i: &super::spec::InitialPoses) -> String {
         why.push_str(&format!(
             "; a share {} of the starts must also see the target outside a border {} px wider",
             b.share, b.within
+        ));
+    }
+    if let Some(j) = &i.joints {
+        why.push_str(&format!(
+            "; a share {} of the starts must also have a joint within {} rad of one of its limits",
+            j.near_limit_share,
+            number(j.near_limit)
         ));
     }
     if i.certified {
@@ -406,6 +419,9 @@ impl Description {
                 near_boundary_share: i.near_boundary.map(|b| b.share),
                 near_boundary_within: i.near_boundary.map(|b| b.within),
                 certified: i.certified,
+                joint_spread: i.joints.as_ref().map(|j| j.spread.clone()),
+                near_limit_share: i.joints.as_ref().map(|j| j.near_limit_share),
+                near_limit: i.joints.as_ref().map(|j| j.near_limit),
                 rejection: rejection(i),
             },
             sensing: sensing(spec),
@@ -492,14 +508,21 @@ impl Description {
                 "a rotation by an angle uniform in [0, {angle}] rad ({degrees} deg) about a uniformly random axis"
             ),
         };
+        let drawn = match &s.joint_spread {
+            Some(spread) => format!(
+                "The initial joint angles are drawn each uniform within ±[{}] rad of home, clipped to the limits",
+                fmt(spread)
+            ),
+            None => format!(
+                "The initial camera pose c*Tc is drawn with t uniform in ±[{}] m per axis and {rotation}",
+                fmt(&s.translation)
+            ),
+        };
         writeln!(
             t,
-            "## Starting State\n\nThe desired pose c*To is t = [{}] m, theta-u = [{}] rad. The initial \
-             camera pose c*Tc is drawn with t uniform in ±[{}] m per axis and {}; {} (margin = {} px).\n",
+            "## Starting State\n\nThe desired pose c*To is t = [{}] m, theta-u = [{}] rad. {drawn}; {} (margin = {} px).\n",
             fmt(&s.desired_t),
             fmt(&s.desired_tu),
-            fmt(&s.translation),
-            rotation,
             s.rejection,
             number(s.margin)
         )?;

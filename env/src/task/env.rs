@@ -84,6 +84,14 @@ impl Env {
                     ArmModel::load(&config.urdf, &config.end_effector).map_err(|e| EnvError::Spec(e.to_string()))?,
                 );
                 let home = home_of(config.home.as_deref(), &config.urdf, model.dof())?;
+                if let Some(j) = &spec.initial.joints
+                    && j.spread.len() != model.dof()
+                {
+                    return Err(EnvError::Spec(format!(
+                        "initial.joints.spread needs {} angles",
+                        model.dof()
+                    )));
+                }
                 let arm = Arm::new(model.clone(), (**config).clone(), &[], &home)
                     .map_err(|e| EnvError::Spec(e.to_string()))?;
                 let pose = arm.camera_pose();

@@ -46,7 +46,7 @@ pub use reward::reward;
 pub use run::{EpisodeEnd, EpisodeRun, EpisodeSummary, Event, TraceStep, drive, run_episode};
 pub use simulate::{Commands, DIVERGED, FirstCommands, Iteration, Run, Summary, first_commands, simulate};
 pub use spec::{
-    ActionSpec, DepthInfo, EnvSpec, InitialPoses, MAX_LATENCY, NearBoundary, OutOfBounds, Perturbations, PlantSpec,
-    RewardSpec, Rotations, SpecError,
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, JointStarts, MAX_LATENCY, NearBoundary, OutOfBounds, Perturbations,
+    PlantSpec, RewardSpec, Rotations, SpecError,
 };
 pub use vector::{Autoreset, MAX_MEMBERS, MemberReset, MemberStep, VectorEnv, VectorError, max_seed};

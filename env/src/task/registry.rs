@@ -9,8 +9,8 @@
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
 use super::spec::{
-    ActionSpec, DepthInfo, EnvSpec, InitialPoses, NearBoundary, OutOfBounds, Perturbations, PlantSpec, RewardSpec,
-    Rotations, SpecError,
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, JointStarts, NearBoundary, OutOfBounds, Perturbations, PlantSpec,
+    RewardSpec, Rotations, SpecError,
 };
 use crate::camera::{Camera, Intrinsics};
 use crate::features::{FeatureSet, Marks, Orientation};
@@ -29,8 +29,11 @@ struct Tier {
 }
 
 /// The roll family is for point targets: a sphere's image does not change under a roll, and the
-/// marks of CCTarget and SpecialSphere turn with the ball's centre kept in place.
-const TIERS: [Tier; 3] = [
+/// marks of CCTarget and SpecialSphere turn with the ball's centre kept in place. The joints
+/// tiers (ideal and real loop, as Wide and Perturbed) are for the kinematic arm and the point
+/// targets: their starts turn the camera's last joint over its whole range, which a ball's
+/// image does not see, and the limits they test are kinematic.
+const TIERS: [Tier; 5] = [
     Tier {
         name: "Wide",
         targets: &TARGETS,
@@ -45,6 +48,16 @@ const TIERS: [Tier; 3] = [
         name: "Perturbed",
         targets: &TARGETS,
         plants: &["FreeCamera"],
+    },
+    Tier {
+        name: "Joints",
+        targets: &["ThreePoints", "FourPoints"],
+        plants: &["Arm"],
+    },
+    Tier {
+        name: "JointsPerturbed",
+        targets: &["ThreePoints", "FourPoints"],
+        plants: &["Arm"],
     },
 ];
 
@@ -147,9 +160,10 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let initial = match tier {
         None => InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
         Some("Wide" | "Perturbed") => wide(),
+        Some("Joints" | "JointsPerturbed") => joints(),
         Some(_) => roll(),
     };
-    let real_loop = tier == Some("Perturbed");
+    let real_loop = matches!(tier, Some("Perturbed" | "JointsPerturbed"));
     Ok(EnvSpec {
         id: id.to_string(),
         target: target_spec,
@@ -193,10 +207,10 @@ fn wide() -> InitialPoses {
     }
 }
 
-/// The perturbed tier's loop (with the wide tier's starts): 0.5 px of pixel noise, depths known
-/// only at the desired pose (T-RO 2011 eq. (25)'s P^_z = P*_z), each intrinsic off by up to
-/// 25% (T-RO 2009 §VI-A3 tries 20% to 57%), R^ within a factor 2 of R (§VI-A2 tries 0.1 to
-/// 10), the image one or two periods late and the command one period late.
+/// The perturbed tiers' loop (with the wide or the joints tier's starts): 0.5 px of pixel
+/// noise, depths known only at the desired pose (T-RO 2011 eq. (25)'s P^_z = P*_z), each
+/// intrinsic off by up to 25% (T-RO 2009 §VI-A3 tries 20% to 57%), R^ within a factor 2 of R
+/// (§VI-A2 tries 0.1 to 10), the image one or two periods late and the command one period late.
 fn perturbed() -> Perturbations {
     Perturbations {
         calibration: Intrinsics {
@@ -219,6 +233,24 @@ fn roll() -> InitialPoses {
         orientation: Rotations::OpticalAxis,
         certified: true,
         ..InitialPoses::boxed([0.0; 3], std::f64::consts::PI, 20.0)
+    }
+}
+
+/// The joints tier's starts (the built-in UR5e): each joint uniform about home, within 30 degrees
+/// for the shoulder and elbow, 45 and 80 for the first two wrist joints and over the whole
+/// range for the last, so that the roll back to the desired view may run into its limit; three
+/// starts in ten with a joint within 20 degrees of a limit; the target in view 20 px inside the
+/// border; every start certified by ground-truth PBVS on the same arm and limits.
+fn joints() -> InitialPoses {
+    let deg = |d: f64| d.to_radians();
+    InitialPoses {
+        certified: true,
+        joints: Some(JointStarts {
+            spread: [30.0, 30.0, 30.0, 45.0, 80.0, 180.0].map(deg).to_vec(),
+            near_limit_share: 0.3,
+            near_limit: deg(20.0),
+        }),
+        ..InitialPoses::boxed([0.0; 3], 0.0, 20.0)
     }
 }
 

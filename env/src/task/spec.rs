@@ -49,7 +49,8 @@ pub enum ActionSpec {
 /// where the target is not fully visible at least `margin` pixels inside the image border, or
 /// (arm) the pose is out of reach, outside the joint limits or in contact, are rejected and
 /// redrawn; so are, where asked, draws off the visibility boundary (`near_boundary`) and draws
-/// from which the privileged reference does not reach the desired pose (`certified`).
+/// from which the privileged reference does not reach the desired pose (`certified`). An arm
+/// may draw its joints instead of the camera pose (`joints`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialPoses {
@@ -69,6 +70,23 @@ pub struct InitialPoses {
     /// certified start is the controller's, never the task's.
     #[serde(default, skip_serializing_if = "is_false")]
     pub certified: bool,
+    /// Arm only: draw the joint angles, not c*Tc (`translation` and `rotation` then go unused).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<JointStarts>,
+}
+
+/// Starts drawn in joint space: each joint uniform within `spread` of its home angle, clipped to
+/// its limits; a share of them with a joint near one of its limits. A camera-pose draw solved
+/// by IK from home lands on the branch nearest home, never near a limit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointStarts {
+    /// rad, one per joint.
+    pub spread: Vec<f64>,
+    /// The share of starts with a joint within `near_limit` of one of its limits, in [0, 1].
+    pub near_limit_share: f64,
+    /// rad.
+    pub near_limit: f64,
 }
 
 impl InitialPoses {
@@ -82,6 +100,7 @@ impl InitialPoses {
             orientation: Rotations::AxisAngle,
             near_boundary: None,
             certified: false,
+            joints: None,
         }
     }
 }
@@ -344,6 +363,19 @@ impl EnvSpec {
             && !((0.0..=1.0).contains(&n.share) && n.within > 0.0 && i.margin + n.within < half)
         {
             return bad("initial.near_boundary needs a share in [0, 1] and 0 < within < half the image - margin px");
+        }
+        if let Some(j) = &i.joints {
+            let two_pi = std::f64::consts::TAU;
+            if !matches!(self.plant, PlantSpec::Arm(_)) {
+                return bad("initial.joints applies to an arm");
+            }
+            if !(j.spread.iter().all(|s| (0.0..=two_pi).contains(s))
+                && (0.0..=1.0).contains(&j.near_limit_share)
+                && j.near_limit > 0.0
+                && j.near_limit <= two_pi)
+            {
+                return bad("initial.joints needs spreads in [0, 2 pi], a share in [0, 1] and 0 < near_limit <= 2 pi");
+            }
         }
         if let PlantSpec::FreeCamera { dt } = self.plant {
             if !(dt > 0.0 && dt <= 1.0) {

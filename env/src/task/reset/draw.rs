@@ -2,7 +2,8 @@
 //! start distribution is drawn from.
 
 use crate::geometry::{Pose, rotation_from_theta_u};
-use crate::task::{InitialPoses, Rotations};
+use crate::plant::arm::JointLimits;
+use crate::task::{InitialPoses, JointStarts, Rotations};
 use nalgebra::{Quaternion, Rotation3, UnitQuaternion, Vector3, Vector4};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -28,6 +29,30 @@ pub(super) fn draw(initial: &InitialPoses, rng: &mut ChaCha8Rng) -> Pose {
         }
     };
     Pose::from_parts(t.into(), rotation)
+}
+
+/// Joint angles drawn uniform within `spread` of `home`, clipped to the limits.
+pub(super) fn draw_joints(
+    joints: &JointStarts,
+    home: &[f64],
+    limits: &[JointLimits],
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    home.iter()
+        .zip(&joints.spread)
+        .zip(limits)
+        .map(|((h, s), l)| {
+            let q = if *s > 0.0 { h + rng.random_range(-s..=*s) } else { *h };
+            q.clamp(l.lower, l.upper)
+        })
+        .collect()
+}
+
+/// Whether some joint of `q` is within `within` rad of one of its limits.
+pub(super) fn near_a_limit(q: &[f64], limits: &[JointLimits], within: f64) -> bool {
+    q.iter()
+        .zip(limits)
+        .any(|(q, l)| q - l.lower <= within || l.upper - q <= within)
 }
 
 /// A uniformly random axis, an angle uniform in [0, max].

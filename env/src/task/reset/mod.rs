@@ -119,15 +119,14 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
     };
     let command_latency = spec.perturbations.map_or(0, |p| p.command_latency);
     let w_t_o = env.w_t_desired * c_t_o_desired;
-    let mut plant = match (&spec.plant, &env.arm_model) {
-        (PlantSpec::FreeCamera { dt }, _) => Plant::Free(FreeCamera::new(env.w_t_desired, *dt)),
+    let (mut plant, home) = match (&spec.plant, &env.arm_model) {
+        (PlantSpec::FreeCamera { dt }, _) => (Plant::Free(FreeCamera::new(env.w_t_desired, *dt)), vec![]),
         (PlantSpec::Arm(config), Some(model)) => {
             let home = home_of(config.home.as_deref(), &config.urdf, model.dof())?;
             let obstacles = [place::target_obstacle(&env.target, &w_t_o)];
-            Plant::Arm(Box::new(
-                Arm::new(model.clone(), (**config).clone(), &obstacles, &home)
-                    .map_err(|e| EnvError::Spec(e.to_string()))?,
-            ))
+            let arm = Arm::new(model.clone(), (**config).clone(), &obstacles, &home)
+                .map_err(|e| EnvError::Spec(e.to_string()))?;
+            (Plant::Arm(Box::new(arm)), home)
         }
         (PlantSpec::Arm(_), None) => unreachable!("an arm spec has a model"),
     };
@@ -141,10 +140,15 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
         Some(n) if !explicit => rng.random_bool(n.share).then_some(n.within),
         _ => None,
     };
+    // Likewise whether a joint-space start must have a joint near a limit.
+    let joints = spec.initial.joints.as_ref().filter(|_| !explicit);
+    let near_limit = joints.and_then(|j| rng.random_bool(j.near_limit_share).then_some(j.near_limit));
     let mut why = String::new();
     let mut in_view = 0;
     let draws = match (&plant, explicit) {
         (_, true) => 1,
+        // A joint draw needs no IK: it costs what a free camera's does.
+        (Plant::Arm(_), false) if joints.is_some() => MAX_DRAWS,
         (Plant::Arm(_), false) => MAX_ARM_DRAWS,
         (Plant::Free(_), false) => MAX_DRAWS,
     };
@@ -152,9 +156,19 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
         if in_view == MAX_IN_VIEW {
             break;
         }
-        let placed = match (&mut plant, &options.q) {
-            (Plant::Arm(arm), Some(q)) => place::place_joints(arm, q),
-            (plant, _) => {
+        let placed = match (&mut plant, &options.q, joints) {
+            (Plant::Arm(arm), Some(q), _) => place::place_joints(arm, q),
+            (Plant::Arm(arm), None, Some(j)) => {
+                let limits = &arm.model().limits;
+                let q = draw::draw_joints(j, &home, limits, rng);
+                match near_limit {
+                    Some(within) if !draw::near_a_limit(&q, limits, within) => {
+                        Err(format!("no joint is within {within} rad of a limit"))
+                    }
+                    _ => place::place_joints(arm, &q),
+                }
+            }
+            (plant, _, _) => {
                 let c_star_t_c = match options.initial {
                     Some(p) => p.to_pose(),
                     None => draw::draw(&spec.initial, rng),
