@@ -54,10 +54,10 @@ fn every_env_over_http_equals_the_in_process_run() {
                 let reason = s.info.reason.as_ref().map(|r| r.code());
                 assert_eq!(r["info"]["reason"].as_str(), reason, "{id}: how it ended");
                 assert_eq!(r["info"]["is_success"], s.info.is_success);
-                // The perturbed tiers are where the default laws fail most; elsewhere they
-                // succeed from this seed.
+                // The default laws succeed on the base scenarios; the tiers are where they
+                // may fail.
                 assert!(
-                    s.info.is_success || id.contains("Perturbed-"),
+                    s.info.is_success || id.split('-').count() == 4,
                     "{id}: ended by {reason:?}"
                 );
                 break;

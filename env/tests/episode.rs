@@ -23,13 +23,14 @@ fn none() -> ResetOptions {
 fn every_env_id_resets_and_steps() {
     let ids = env_ids();
     // 5 targets x 3 plants, then the wide tier on the free camera, the roll family, the
-    // perturbed tier and the arm's two joints tiers.
-    assert_eq!(ids.len(), 31);
+    // perturbed tier, the arm's two joints tiers and its wrist tier.
+    assert_eq!(ids.len(), 33);
     assert!(ids[15..20].iter().all(|id| id.ends_with("-FreeCamera-Wide-v1")));
     assert!(ids[20..22].iter().all(|id| id.ends_with("-FreeCamera-Roll-v1")));
     assert!(ids[22..27].iter().all(|id| id.ends_with("-FreeCamera-Perturbed-v1")));
     assert!(ids[27..29].iter().all(|id| id.ends_with("-Arm-Joints-v1")));
-    assert!(ids[29..].iter().all(|id| id.ends_with("-Arm-JointsPerturbed-v1")));
+    assert!(ids[29..31].iter().all(|id| id.ends_with("-Arm-JointsPerturbed-v1")));
+    assert!(ids[31..].iter().all(|id| id.ends_with("-Arm-Wrist-v1")));
     for id in &ids {
         let mut e = env(id);
         let (obs, info) = e.reset(Some(7), &none()).unwrap();

@@ -1,8 +1,8 @@
 //! How starts are drawn beyond v1's box: rotations uniform over SO(3), a share of starts near
-//! the visibility boundary, the arm's joints drawn about home with a share near their limits,
-//! and certification by the privileged reference (ground-truth PBVS): the draw, the rejection,
-//! the certification and their determinism, on the tiers and beside them; and the laws the
-//! tiers separate.
+//! the visibility boundary, the arm's joints drawn about home with a share near their limits or
+//! about a home near the wrist singularity, and certification by the privileged reference
+//! (ground-truth PBVS): the draw, the rejection, the certification and their determinism, on the
+//! tiers and beside them; and the laws the tiers separate.
 
 use servoarena_env::eval::Builtin;
 use servoarena_env::features::FeatureSet;
@@ -315,4 +315,53 @@ fn the_joints_tiers_separate_the_laws_and_the_perturbed_loop_costs_them() {
         perturbed <= 20 && oracle >= 38,
         "perturbed: s_sp {perturbed}, pbvs {oracle} of {n}"
     );
+}
+
+#[test]
+fn wrist_starts_lie_on_both_sides_of_the_wrist_singularity_and_repeat_with_their_seed() {
+    let id = "ThreePoints-Arm-Wrist-v1";
+    let (mut a, mut b) = (
+        Env::new(make_spec(id).unwrap()).unwrap(),
+        Env::new(make_spec(id).unwrap()).unwrap(),
+    );
+    // The home's second wrist joint is 10 degrees from the singularity: the camera looks 10
+    // degrees below the horizon.
+    let axis = a.desired_camera_pose().rotation * nalgebra::Vector3::z();
+    assert!(
+        (axis.z + 10f64.to_radians().sin()).abs() < 1e-6,
+        "optical axis {axis:?}"
+    );
+    let (mut positive, mut negative, mut within_10) = (0, 0, 0);
+    for seed in 0..40 {
+        let q = start_q(&mut a, seed);
+        assert_eq!(q, start_q(&mut b, seed), "seed {seed}");
+        assert_eq!(a.state_hash(), b.state_hash(), "seed {seed}");
+        positive += (q[4] > 0.0) as usize;
+        negative += (q[4] < 0.0) as usize;
+        within_10 += (q[4].abs() < 10f64.to_radians()) as usize;
+        assert!(
+            pbvs_reaches_from(&a, Some(q)),
+            "seed {seed}: a certified start the reference does not solve"
+        );
+    }
+    assert!(
+        positive >= 4 && negative >= 4 && within_10 >= 4,
+        "q5 > 0: {positive}, < 0: {negative}, within 10 degrees of singular: {within_10} of 40"
+    );
+}
+
+/// Near the wrist singularity the image-based laws drive the arm into it (cond(J) past
+/// max_cond_j ends the episode) from starts the reference solves.
+#[test]
+fn the_wrist_tier_ends_image_based_laws_at_the_singularity() {
+    let mut env = Env::new(make_spec("ThreePoints-Arm-Wrist-v1").unwrap()).unwrap();
+    let mut law = Builtin::parse("s_pp", env.spec()).unwrap().controller();
+    let singular = (0..40)
+        .filter(|s| {
+            let end = run_episode(&mut env, law.as_mut(), *s).unwrap().summary;
+            end.reason.is_some_and(|r| r.code() == "singular")
+        })
+        .count();
+    assert!(singular >= 2, "{singular} of 40 s_pp episodes ended singular");
+    assert_eq!(successes("ThreePoints-Arm-Wrist-v1", "pbvs", 40), 40);
 }

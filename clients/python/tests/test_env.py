@@ -18,12 +18,13 @@ from conftest import BINARY
 
 def test_every_env_id_is_registered():
     # 5 targets x 3 plants, then the wide tier on the free camera, the roll family, the
-    # perturbed tier and the arm's two joints tiers.
-    assert len(IDS) == 31 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
+    # perturbed tier, the arm's two joints tiers and its wrist tier.
+    assert len(IDS) == 33 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
     assert all(i.endswith("-FreeCamera-Roll-v1") for i in IDS[20:22])
     assert all(i.endswith("-FreeCamera-Perturbed-v1") for i in IDS[22:27])
     assert all(i.endswith("-Arm-Joints-v1") for i in IDS[27:29])
-    assert all(i.endswith("-Arm-JointsPerturbed-v1") for i in IDS[29:])
+    assert all(i.endswith("-Arm-JointsPerturbed-v1") for i in IDS[29:31])
+    assert all(i.endswith("-Arm-Wrist-v1") for i in IDS[31:])
     for env_id in IDS:
         assert f"servoarena/{env_id}" in gymnasium.registry
 

@@ -15,6 +15,7 @@ use super::spec::{
 use crate::camera::{Camera, Intrinsics};
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::geometry::PoseVector;
+use crate::plant::arm::UR5E_HOME;
 use crate::plant::{ArmConfig, Dynamics};
 use crate::target::TargetSpec;
 
@@ -30,10 +31,10 @@ struct Tier {
 
 /// The roll family is for point targets: a sphere's image does not change under a roll, and the
 /// marks of CCTarget and SpecialSphere turn with the ball's centre kept in place. The joints
-/// tiers (ideal and real loop, as Wide and Perturbed) are for the kinematic arm and the point
-/// targets: their starts turn the camera's last joint over its whole range, which a ball's
-/// image does not see, and the limits they test are kinematic.
-const TIERS: [Tier; 5] = [
+/// tiers (ideal and real loop, as Wide and Perturbed) and the wrist tier are for the kinematic
+/// arm and the point targets: their starts turn the camera's last joint far, which a ball's
+/// image does not see, and the limits and singularities they test are kinematic.
+const TIERS: [Tier; 6] = [
     Tier {
         name: "Wide",
         targets: &TARGETS,
@@ -56,6 +57,11 @@ const TIERS: [Tier; 5] = [
     },
     Tier {
         name: "JointsPerturbed",
+        targets: &["ThreePoints", "FourPoints"],
+        plants: &["Arm"],
+    },
+    Tier {
+        name: "Wrist",
         targets: &["ThreePoints", "FourPoints"],
         plants: &["Arm"],
     },
@@ -145,6 +151,10 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     };
     let plant = match plant {
         "FreeCamera" => PlantSpec::FreeCamera { dt: 0.04 },
+        "Arm" if tier == Some("Wrist") => PlantSpec::Arm(Box::new(ArmConfig {
+            home: Some(wrist_home()),
+            ..ArmConfig::default()
+        })),
         "Arm" => PlantSpec::Arm(Box::default()),
         "ArmDynamic" => PlantSpec::Arm(Box::new(ArmConfig {
             dynamics: Dynamics::Dynamic,
@@ -161,6 +171,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         None => InitialPoses::boxed([0.05, 0.05, 0.1], 20f64.to_radians(), 20.0),
         Some("Wide" | "Perturbed") => wide(),
         Some("Joints" | "JointsPerturbed") => joints(),
+        Some("Wrist") => wrist(),
         Some(_) => roll(),
     };
     let real_loop = matches!(tier, Some("Perturbed" | "JointsPerturbed"));
@@ -248,6 +259,33 @@ fn joints() -> InitialPoses {
         joints: Some(JointStarts {
             spread: [30.0, 30.0, 30.0, 45.0, 80.0, 180.0].map(deg).to_vec(),
             near_limit_share: 0.3,
+            near_limit: deg(20.0),
+        }),
+        ..InitialPoses::boxed([0.0; 3], 0.0, 20.0)
+    }
+}
+
+/// The wrist tier's home: UR5e's with the second wrist joint at -10 degrees, 10 degrees from the
+/// wrist singularity (q5 = 0), so that the camera looks 10 degrees below the horizon at a target
+/// 0.5 m away. Looking down, as from the usual home, a camera that sees the target is never
+/// near that singularity: there the optical axis is horizontal.
+fn wrist_home() -> Vec<f64> {
+    let mut q = UR5E_HOME.to_vec();
+    q[4] = (-10f64).to_radians();
+    q
+}
+
+/// The wrist tier's starts: each joint uniform about that home, within 20 degrees for the base,
+/// shoulder and elbow, 45 for the wrist's first two joints and 90 for the last, so that the
+/// second wrist joint starts on either side of the singularity; in view 20 px inside the
+/// border, certified by ground-truth PBVS on the same arm.
+fn wrist() -> InitialPoses {
+    let deg = |d: f64| d.to_radians();
+    InitialPoses {
+        certified: true,
+        joints: Some(JointStarts {
+            spread: [20.0, 20.0, 20.0, 45.0, 45.0, 90.0].map(deg).to_vec(),
+            near_limit_share: 0.0,
             near_limit: deg(20.0),
         }),
         ..InitialPoses::boxed([0.0; 3], 0.0, 20.0)
