@@ -223,7 +223,13 @@ fn near_a_limit(q: &[f64], within: f64) -> bool {
 
 #[test]
 fn joint_starts_keep_their_spread_and_limits_reach_the_limits_and_repeat_with_their_seed() {
-    let id = "ThreePoints-Arm-Joints-v1";
+    // The real loop's tier draws its calibration first, then the same distribution of joints.
+    for id in ["ThreePoints-Arm-Joints-v1", "FourPoints-Arm-JointsPerturbed-v1"] {
+        joint_starts_of(id);
+    }
+}
+
+fn joint_starts_of(id: &str) {
     let (mut a, mut b) = (
         Env::new(make_spec(id).unwrap()).unwrap(),
         Env::new(make_spec(id).unwrap()).unwrap(),
@@ -235,13 +241,16 @@ fn joint_starts_keep_their_spread_and_limits_reach_the_limits_and_repeat_with_th
         assert_eq!(q, start_q(&mut b, seed), "seed {seed}");
         assert_eq!(a.state_hash(), b.state_hash(), "seed {seed}");
         for (i, ((q, h), s)) in q.iter().zip(UR5E_HOME).zip(&joints.spread).enumerate() {
-            assert!((q - h).abs() <= s + 1e-12, "seed {seed}: joint {i} at {q}");
-            assert!(q.abs() <= std::f64::consts::PI, "seed {seed}: joint {i} past its limit");
+            assert!((q - h).abs() <= s + 1e-12, "{id} seed {seed}: joint {i} at {q}");
+            assert!(
+                q.abs() <= std::f64::consts::PI,
+                "{id} seed {seed}: joint {i} past its limit"
+            );
         }
         // The wrist singularity (q5 = 0 or -pi) turns the optical axis horizontal: a start that
         // sees the target lying under the camera stays far from it.
         let to_singular = q[4].abs().min((q[4] + std::f64::consts::PI).abs());
-        assert!(to_singular > 45f64.to_radians(), "seed {seed}: q5 = {}", q[4]);
+        assert!(to_singular > 45f64.to_radians(), "{id} seed {seed}: q5 = {}", q[4]);
         near += near_a_limit(&q, joints.near_limit) as usize;
         far_roll += (q[5].abs() > 150f64.to_radians()) as usize;
         assert!(
