@@ -248,21 +248,11 @@ fn roll() -> InitialPoses {
 }
 
 /// The joints tier's starts (the built-in UR5e): each joint uniform about home, within 30 degrees
-/// for the shoulder and elbow, 45 and 80 for the first two wrist joints and over the whole
+/// for the base, shoulder and elbow, 45 and 80 for the first two wrist joints and over the whole
 /// range for the last, so that the roll back to the desired view may run into its limit; three
-/// starts in ten with a joint within 20 degrees of a limit; the target in view 20 px inside the
-/// border; every start certified by ground-truth PBVS on the same arm and limits.
+/// starts in ten with a joint within 20 degrees of a limit.
 fn joints() -> InitialPoses {
-    let deg = |d: f64| d.to_radians();
-    InitialPoses {
-        certified: true,
-        joints: Some(JointStarts {
-            spread: [30.0, 30.0, 30.0, 45.0, 80.0, 180.0].map(deg).to_vec(),
-            near_limit_share: 0.3,
-            near_limit: deg(20.0),
-        }),
-        ..InitialPoses::boxed([0.0; 3], 0.0, 20.0)
-    }
+    drawn_joints([30.0, 30.0, 30.0, 45.0, 80.0, 180.0], 0.3)
 }
 
 /// The wrist tier's home: UR5e's with the second wrist joint at -10 degrees, 10 degrees from the
@@ -277,16 +267,21 @@ fn wrist_home() -> Vec<f64> {
 
 /// The wrist tier's starts: each joint uniform about that home, within 20 degrees for the base,
 /// shoulder and elbow, 45 for the wrist's first two joints and 90 for the last, so that the
-/// second wrist joint starts on either side of the singularity; in view 20 px inside the
-/// border, certified by ground-truth PBVS on the same arm.
+/// second wrist joint starts on either side of the singularity.
 fn wrist() -> InitialPoses {
-    let deg = |d: f64| d.to_radians();
+    drawn_joints([20.0, 20.0, 20.0, 45.0, 45.0, 90.0], 0.0)
+}
+
+/// Joints drawn within `spread` degrees of home, a share `near` of the starts with a joint within
+/// 20 degrees of a limit, the target in view 20 px inside the border, every start certified by
+/// ground-truth PBVS on the same arm, limits and obstacles.
+fn drawn_joints(spread: [f64; 6], near: f64) -> InitialPoses {
     InitialPoses {
         certified: true,
         joints: Some(JointStarts {
-            spread: [20.0, 20.0, 20.0, 45.0, 45.0, 90.0].map(deg).to_vec(),
-            near_limit_share: 0.0,
-            near_limit: deg(20.0),
+            spread: spread.map(f64::to_radians).to_vec(),
+            near_limit_share: near,
+            near_limit: 20f64.to_radians(),
         }),
         ..InitialPoses::boxed([0.0; 3], 0.0, 20.0)
     }
