@@ -204,7 +204,7 @@ fn rejection(i: &super::spec::InitialPoses) -> String {
             b.share, b.within
         ));
     }
-    if let Some(j) = &i.joints {
+    if let Some(j) = i.joints.as_ref().filter(|j| j.near_limit_share > 0.0) {
         why.push_str(&format!(
             "; a share {} of the starts must also have a joint within {} rad of one of its limits",
             j.near_limit_share,
