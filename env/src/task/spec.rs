@@ -76,8 +76,8 @@ pub struct InitialPoses {
 }
 
 /// Starts drawn in joint space: each joint uniform within `spread` of its home angle, clipped to
-/// its limits; a share of them with a joint near one of its limits. A camera-pose draw solved
-/// by IK from home lands on the branch nearest home, never near a limit.
+/// its limits; a share of them with a joint near one of its limits. It reaches configurations
+/// that a camera pose solved by IK from home does not (IK keeps to the branch nearest home).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointStarts {
