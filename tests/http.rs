@@ -4,7 +4,9 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
-use servoarena_env::task::{Controller, Description, Env, LawController, ResetOptions, Task, env_ids, make_spec};
+use servoarena_env::task::{
+    Controller, Description, Env, LawController, ResetOptions, Task, env_ids, family_of, make_spec,
+};
 use servoarena_tests::{Client, Server, obs, servoarena};
 
 fn hex(h: u64) -> String {
@@ -57,7 +59,7 @@ fn every_env_over_http_equals_the_in_process_run() {
                 // The default laws succeed on the base scenarios; the tiers are where they
                 // may fail.
                 assert!(
-                    s.info.is_success || id.split('-').count() == 4,
+                    s.info.is_success || family_of(&id).is_some_and(|(_, tier)| tier != "base"),
                     "{id}: ended by {reason:?}"
                 );
                 break;

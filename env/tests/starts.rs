@@ -23,6 +23,12 @@ fn wide(near: Option<NearBoundary>, certified: bool) -> EnvSpec {
     spec
 }
 
+/// Two envs of a registered id, to check that a seed repeats its start.
+fn twins(id: &str) -> (Env, Env) {
+    let env = || Env::new(make_spec(id).unwrap()).unwrap();
+    (env(), env())
+}
+
 /// Whether ground-truth PBVS reaches the desired pose from the start the env is in (on the
 /// ideal loop, and from the same joint angles on an arm).
 fn pbvs_reaches(env: &Env) -> bool {
@@ -134,10 +140,7 @@ fn certified_starts_are_those_the_reference_solves() {
 
 #[test]
 fn roll_starts_turn_about_the_optical_axis_only_up_to_pi() {
-    let (mut a, mut b) = (
-        Env::new(make_spec("FourPoints-FreeCamera-Roll-v1").unwrap()).unwrap(),
-        Env::new(make_spec("FourPoints-FreeCamera-Roll-v1").unwrap()).unwrap(),
-    );
+    let (mut a, mut b) = twins("FourPoints-FreeCamera-Roll-v1");
     let mut past_150 = 0;
     for seed in 0..60 {
         a.reset(Some(seed), &ResetOptions::default()).unwrap();
@@ -230,10 +233,7 @@ fn joint_starts_keep_their_spread_and_limits_reach_the_limits_and_repeat_with_th
 }
 
 fn joint_starts_of(id: &str) {
-    let (mut a, mut b) = (
-        Env::new(make_spec(id).unwrap()).unwrap(),
-        Env::new(make_spec(id).unwrap()).unwrap(),
-    );
+    let (mut a, mut b) = twins(id);
     let joints = a.spec().initial.joints.clone().expect("the joints tier draws joints");
     let (mut near, mut far_roll) = (0, 0);
     for seed in 0..40 {
@@ -329,10 +329,7 @@ fn the_joints_tiers_separate_the_laws_and_the_perturbed_loop_costs_them() {
 #[test]
 fn wrist_starts_lie_on_both_sides_of_the_wrist_singularity_and_repeat_with_their_seed() {
     let id = "ThreePoints-Arm-Wrist-v1";
-    let (mut a, mut b) = (
-        Env::new(make_spec(id).unwrap()).unwrap(),
-        Env::new(make_spec(id).unwrap()).unwrap(),
-    );
+    let (mut a, mut b) = twins(id);
     // The home's second wrist joint is 10 degrees from the singularity: the camera looks 10
     // degrees below the horizon.
     let axis = a.desired_camera_pose().rotation * nalgebra::Vector3::z();
