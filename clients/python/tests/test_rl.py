@@ -97,6 +97,32 @@ def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agen
     assert not any(r["learned"] for r in board["runs"] if r["controller_kind"] == "builtin")
 
 
+def test_training_from_an_agent_continues_its_model_on_a_tier(agent_dir, tmp_path):
+    first = servoarena.rl.load(agent_dir)
+    out = servoarena.rl.train(
+        "ThreePoints-FreeCamera-Wide-v1", "ppo", out=tmp_path / "wide", steps=512, seed=4, init=agent_dir,
+        eval_every=512, eval_episodes=1, progress_bar=False, overrides=TINY,
+    )
+    card = json.loads((out / "card.json").read_text())
+    assert card["init"] == {"path": str(agent_dir), "env_id": ENV, "steps": 1024}
+    assert (card["steps"], card["total_steps"]) == (512, 1536)
+    assert card["total_wall_s"] > card["wall_s"] > 0
+    assert f"--init {agent_dir}" in card["command"]
+    # Trained further, the policy differs from the first one (same observation, another action).
+    second = servoarena.rl.load(out)
+    obs, info = servoarena.make("ThreePoints-FreeCamera-Wide-v1").reset(seed=7)
+    assert second(obs, info).shape == (6,) and not np.array_equal(first(obs, info), second(obs, info))
+    # A tier whose image bounds differ (a miscalibrated camera) keeps the layout and is accepted.
+    servoarena.rl.train("ThreePoints-FreeCamera-Perturbed-v1", "ppo", out=tmp_path / "perturbed", steps=512,
+                        init=agent_dir, eval_every=512, eval_episodes=1, progress_bar=False, overrides=TINY)
+    with pytest.raises(ValueError, match="different spaces"):
+        servoarena.rl.train("FourPoints-FreeCamera-v1", "ppo", out=tmp_path / "x", steps=512, init=agent_dir,
+                            progress_bar=False, overrides=TINY)
+    with pytest.raises(ValueError, match="algo is 'sac' here but 'ppo'"):
+        servoarena.rl.train("ThreePoints-FreeCamera-Wide-v1", "sac", out=tmp_path / "x", steps=512, init=agent_dir,
+                            progress_bar=False)
+
+
 def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
     out = tmp_path / "sac"
     done = subprocess.run(

@@ -114,6 +114,7 @@ def train(
     out,
     steps=None,
     seed=0,
+    init=None,
     eval_every=None,
     eval_episodes=10,
     progress_bar=True,
@@ -122,7 +123,10 @@ def train(
     """Trains ``algo`` (``"ppo"`` or ``"sac"``) on ``env_id`` for ``steps`` env steps (the
     family's default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
     ``card.json`` (command, seed, hyperparameters, wall time, machine, versions, the curve) and
-    ``curves.png``. ``overrides`` replaces hyperparameters. Returns ``out`` as a Path."""
+    ``curves.png``. ``overrides`` replaces hyperparameters. ``init``, an agent's directory,
+    starts from that agent's model and normalisation instead of a fresh policy (a curriculum:
+    a tier's agent from its v1 agent); the card counts this run's steps and time, and the
+    chain's in ``total_steps`` and ``total_wall_s``. Returns ``out`` as a Path."""
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
@@ -142,11 +146,33 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
 
     vec_env = DummyVecEnv([functools.partial(_make, env_id, scale) for _ in range(n_envs)])
-    if hp["normalize"]:
-        vec_env = VecNormalize(vec_env, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
     kwargs = {k: v for k, v in hp.items() if k not in _OWN}
     cls = {"ppo": PPO, "sac": SAC}[algo]
-    model = cls(hp["policy"], vec_env, seed=seed, device="cpu", verbose=0, **kwargs)
+    start = None
+    if init is None:
+        if hp["normalize"]:
+            vec_env = VecNormalize(vec_env, norm_obs=True, norm_reward=True, gamma=hp.get("gamma", 0.99))
+        model = cls(hp["policy"], vec_env, seed=seed, device="cpu", verbose=0, **kwargs)
+    else:
+        init = Path(init)
+        start = json.loads((init / "card.json").read_text())
+        for key in ("algo", "action_scale", "normalize"):
+            mine, theirs = (algo, start["algo"]) if key == "algo" else (hp[key], start["hyperparams"][key])
+            if mine != theirs:
+                raise ValueError(f"{key} is {mine!r} here but {theirs!r} for the agent in {init}")
+        first = servoarena.make(start["env_id"])
+        # The bounds may differ (a miscalibrated camera's wider image); the layout may not.
+        shapes = [(x.shape, x.dtype) for x in (first.observation_space, first.action_space)]
+        first.close()
+        if shapes != [(x.shape, x.dtype) for x in (vec_env.observation_space, vec_env.action_space)]:
+            raise ValueError(f"{env_id} and {start['env_id']} (the agent in {init}) have different spaces")
+        if hp["normalize"]:
+            # The statistics go on updating on this env, as they did on the first one.
+            vec_env = VecNormalize.load(str(init / "vecnormalize.pkl"), vec_env)
+            vec_env.training, vec_env.norm_reward = True, True
+        spaces = {"observation_space": vec_env.observation_space, "action_space": vec_env.action_space}
+        model = cls.load(init / "model.zip", env=vec_env, device="cpu", custom_objects=spaces, **kwargs)
+        model.set_random_seed(seed)
 
     curve = []
 
@@ -181,8 +207,15 @@ def train(
         "steps": model.num_timesteps,
         "hyperparams": hp,
         "command": "python -m servoarena.rl.train "
-        + shlex.join(["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed), "--out", str(out)]),
+        + shlex.join(
+            ["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed)]
+            + (["--init", str(init)] if init is not None else [])
+            + ["--out", str(out)]
+        ),
         "wall_s": round(wall, 1),
+        "init": None if start is None else {"path": str(init), "env_id": start["env_id"], "steps": start["steps"]},
+        "total_steps": model.num_timesteps + (start or {}).get("total_steps", (start or {}).get("steps", 0)),
+        "total_wall_s": round(wall + (start or {}).get("total_wall_s", (start or {}).get("wall_s", 0)), 1),
         "machine": {"node": platform.node(), "cpus": os.cpu_count(), "platform": platform.platform()},
         "versions": {
             "servoarena": getattr(servoarena, "__version__", "0.1.0"),
@@ -213,6 +246,7 @@ def main(argv=None):
     p.add_argument("--steps", type=int, help="env steps (the family's default in hyperparams.json)")
     p.add_argument("--out", required=True, help="the agent's directory (created)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--init", metavar="DIR", help="start from the agent in DIR (its model and normalisation)")
     p.add_argument("--eval-every", type=int, help="env steps between curve points (steps / 20)")
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
@@ -230,6 +264,7 @@ def main(argv=None):
         out=args.out,
         steps=args.steps,
         seed=args.seed,
+        init=args.init,
         eval_every=args.eval_every,
         eval_episodes=args.eval_episodes,
         progress_bar=not args.no_progress,
