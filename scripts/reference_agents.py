@@ -27,15 +27,20 @@ ABOUT = """
 Every shipped agent (agents/<env id>/, trained by `python -m servoarena.rl.train` with the card's
 command) scored through evaluation sessions of a real server, on the public suite and on a hidden
 one, beside the best built-in law variant (tuned gains included, ground-truth PBVS aside) on the
-same public suite. Success with its 95% Wilson interval, IQM steps over the successes, and how
-the episodes ended. Written by `scripts/reference_agents.py`.
+same public suite. Success with its 95% Wilson interval, IQM steps over the successes, the mean
+path length of the camera and its mean final position error over every episode, and how the
+episodes ended. An agent trained on from another agent (`--init`, a tier's from its v1 agent) is
+named with its total steps and the id it started from, and that first agent, untrained on the
+tier, is scored on the tier's public suite too: what the training on the tier changed. Written by
+`scripts/reference_agents.py`.
 """
 
 
-def cell(a):
+def cells(a):
     ci = a["success_rate_ci"]
     iqm = "—" if a["iqm_steps"] is None else f"{a['iqm_steps']:.1f}"
-    return f"{a['success_rate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}]", iqm
+    return [f"{a['success_rate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}]", iqm,
+            f"{a['mean_path_length']:.3f}", f"{1000 * a['mean_final_translation_error']:.2f}"]
 
 
 def ends(episodes):
@@ -78,24 +83,34 @@ def main():
             for d in dirs:
                 agent = servoarena.rl.load(d)
                 card = agent.card
-                name = f"{card['algo']} (servoarena.rl, {card['steps']:,} steps)"
+                start = card.get("init")
+                name = f"{card['algo']} (servoarena.rl, {card.get('total_steps', card['steps']):,} steps" + (
+                    f", from {start['env_id']}'s agent)" if start else ")")
                 for suite in ["public", "hidden"]:
                     r = servoarena.evaluate(agent, agent.env_id, url=url, token=token,
                                             controller_name=name, suite=suite, normalize_actions=True,
                                             controller_card=card)
-                    rate, iqm = cell(r["run"]["aggregate"])
-                    rows.append([agent.env_id, name, suite, rate, iqm, ends(r["episodes"])])
+                    rows.append([agent.env_id, name, suite, *cells(r["run"]["aggregate"]), ends(r["episodes"])])
+                    print(" | ".join(rows[-1]))
+                if start:
+                    first = servoarena.rl.load(start["path"])
+                    first_name = f"{first.card['algo']} ({start['env_id']}'s agent, not trained on this id)"
+                    r = servoarena.evaluate(first, agent.env_id, url=url, token=token,
+                                            controller_name=first_name, suite="public",
+                                            normalize_actions=True, controller_card=first.card)
+                    rows.append([agent.env_id, first_name, "public", *cells(r["run"]["aggregate"]),
+                                 ends(r["episodes"])])
                     print(" | ".join(rows[-1]))
                 law = best_law(agent.env_id, str(pathlib.Path(scratch) / "laws.db"))
-                rate, iqm = cell(law["aggregate"])
-                rows.append([agent.env_id, f"best law: {law['controller']}", "public", rate, iqm,
-                             ends(law["episodes"])])
+                rows.append([agent.env_id, f"best law: {law['controller']}", "public",
+                             *cells(law["aggregate"]), ends(law["episodes"])])
                 print(" | ".join(rows[-1]))
         finally:
             if server is not None:
                 server.terminate()
                 server.wait(timeout=10)
-    header = ["env", "controller", "suite", "success [95% CI]", "IQM steps", "ended"]
+    header = ["env", "controller", "suite", "success [95% CI]", "IQM steps", "path (m)",
+              "final position error (mm)", "ended"]
     bench_report.write(args.out, TITLE, ABOUT, "scripts/reference_agents.py", load,
                        [("Agents and the best law", bench_report.table(header, rows))])
 

@@ -171,6 +171,8 @@ def train(
             vec_env = VecNormalize.load(str(init / "vecnormalize.pkl"), vec_env)
             vec_env.training, vec_env.norm_reward = True, True
         spaces = {"observation_space": vec_env.observation_space, "action_space": vec_env.action_space}
+        # The network (policy_kwargs) is the agent's; the other keys apply to this run.
+        kwargs.pop("policy_kwargs", None)
         model = cls.load(init / "model.zip", env=vec_env, device="cpu", custom_objects=spaces, **kwargs)
         model.set_random_seed(seed)
 
