@@ -112,6 +112,9 @@ def test_training_from_an_agent_continues_its_model_on_a_tier(agent_dir, tmp_pat
     second = servoarena.rl.load(out)
     obs, info = servoarena.make("ThreePoints-FreeCamera-Wide-v1").reset(seed=7)
     assert second(obs, info).shape == (6,) and not np.array_equal(first(obs, info), second(obs, info))
+    # The normalisation stays the first agent's: the trained network's inputs keep their meaning.
+    np.testing.assert_array_equal(second.norm.obs_rms.mean, first.norm.obs_rms.mean)
+    np.testing.assert_array_equal(second.norm.obs_rms.var, first.norm.obs_rms.var)
     # A tier whose image bounds differ (a miscalibrated camera) keeps the layout and is accepted.
     servoarena.rl.train("ThreePoints-FreeCamera-Perturbed-v1", "ppo", out=tmp_path / "perturbed", steps=512,
                         init=agent_dir, eval_every=512, eval_episodes=1, progress_bar=False, overrides=TINY)

@@ -167,9 +167,10 @@ def train(
         if shapes != [(x.shape, x.dtype) for x in (vec_env.observation_space, vec_env.action_space)]:
             raise ValueError(f"{env_id} and {start['env_id']} (the agent in {init}) have different spaces")
         if hp["normalize"]:
-            # The statistics go on updating on this env, as they did on the first one.
+            # Frozen: updated on the wider starts, the statistics would shift every input of the
+            # trained network (a Roll agent fell from 8/10 to 0/10 in 75k steps; frozen, it rose).
             vec_env = VecNormalize.load(str(init / "vecnormalize.pkl"), vec_env)
-            vec_env.training, vec_env.norm_reward = True, True
+            vec_env.training, vec_env.norm_reward = False, True
         spaces = {"observation_space": vec_env.observation_space, "action_space": vec_env.action_space}
         # The network (policy_kwargs) is the agent's; the other keys apply to this run.
         kwargs.pop("policy_kwargs", None)
