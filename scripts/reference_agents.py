@@ -73,7 +73,10 @@ def main():
         server = None
         url, token = args.url, args.token
         if url is None:
-            server = subprocess.Popen([BIN, "serve", "--bind", "127.0.0.1:0", "--db", db],
+            # Its own server: two or three scored evaluations per agent, above the default hourly
+            # cap of a token.
+            server = subprocess.Popen([BIN, "serve", "--bind", "127.0.0.1:0", "--db", db,
+                                       "--evaluations-per-hour", "1000"],
                                       stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
             url = server.stdout.readline().strip().rsplit(" ", 1)[-1]
             token = json.loads(subprocess.run([BIN, "token", "create", "--name", "reference-agents",
