@@ -6,7 +6,8 @@ evaluation sessions on the public and the hidden suite exactly as an outside age
 suite (`servoarena eval --all-baselines`, tuned gains included). Writes
 docs/benchmarks/reference-agents.md. Run from the repository root after `cargo build --release`
 and `pip install './clients/python[rl]'`; pass --url and --token to score on a running server
-(its leaderboard keeps the runs) instead."""
+(its leaderboard keeps the runs) instead, with a token whose hourly cap allows two or three
+evaluations per agent (`serve --evaluations-per-hour`)."""
 import argparse
 import collections
 import json

@@ -124,9 +124,9 @@ def train(
     family's default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
     ``card.json`` (command, seed, hyperparameters, wall time, machine, versions, the curve) and
     ``curves.png``. ``overrides`` replaces hyperparameters. ``init``, an agent's directory,
-    starts from that agent's model and normalisation instead of a fresh policy (a curriculum:
-    a tier's agent from its v1 agent); the card counts this run's steps and time, and the
-    chain's in ``total_steps`` and ``total_wall_s``. Returns ``out`` as a Path."""
+    starts from that agent's model and its normalisation, frozen, instead of a fresh policy (a
+    curriculum: a tier's agent from its v1 agent); the card counts this run's steps and time,
+    and the chain's in ``total_steps`` and ``total_wall_s``. Returns ``out`` as a Path."""
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
@@ -156,8 +156,9 @@ def train(
     else:
         init = Path(init)
         start = json.loads((init / "card.json").read_text())
-        for key in ("algo", "action_scale", "normalize"):
-            mine, theirs = (algo, start["algo"]) if key == "algo" else (hp[key], start["hyperparams"][key])
+        pairs = {"algo": (algo, start["algo"])}
+        pairs.update({k: (hp[k], start["hyperparams"][k]) for k in ("action_scale", "normalize")})
+        for key, (mine, theirs) in pairs.items():
             if mine != theirs:
                 raise ValueError(f"{key} is {mine!r} here but {theirs!r} for the agent in {init}")
         first = servoarena.make(start["env_id"])
