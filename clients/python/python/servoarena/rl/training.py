@@ -203,6 +203,7 @@ def train(
     if hp["normalize"]:
         vec_env.save(str(out / "vecnormalize.pkl"))
     vec_env.close()
+    before = start or {}  # the chain this run continues (empty from a fresh policy)
     card = {
         "kind": "learned",
         "env_id": env_id,
@@ -218,8 +219,8 @@ def train(
         ),
         "wall_s": round(wall, 1),
         "init": None if start is None else {"path": str(init), "env_id": start["env_id"], "steps": start["steps"]},
-        "total_steps": model.num_timesteps + (start or {}).get("total_steps", (start or {}).get("steps", 0)),
-        "total_wall_s": round(wall + (start or {}).get("total_wall_s", (start or {}).get("wall_s", 0)), 1),
+        "total_steps": model.num_timesteps + before.get("total_steps", before.get("steps", 0)),
+        "total_wall_s": round(wall + before.get("total_wall_s", before.get("wall_s", 0)), 1),
         "machine": {"node": platform.node(), "cpus": os.cpu_count(), "platform": platform.platform()},
         "versions": {
             "servoarena": getattr(servoarena, "__version__", "0.1.0"),
