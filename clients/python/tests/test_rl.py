@@ -126,6 +126,55 @@ def test_training_from_an_agent_continues_its_model_on_a_tier(agent_dir, tmp_pat
                             progress_bar=False)
 
 
+def test_an_agent_with_history_acts_on_its_last_actions_as_in_training(agent_dir, tmp_path, server_url, token):
+    from servoarena.rl.training import _make
+
+    out = servoarena.rl.train(ENV, "ppo", out=tmp_path / "history", steps=512, seed=5, eval_every=512,
+                              eval_episodes=1, progress_bar=False, overrides={**TINY, "history": 2})
+    card = json.loads((out / "card.json").read_text())
+    assert card["hyperparams"]["history"] == 2 and "--hyper history=2" in card["command"]
+    agent = servoarena.rl.load(out)
+    # The training side: the policy's clipped actions appended to the observation, newest first.
+    env = _make(ENV, 0.1, 2)
+    obs, info = env.reset(seed=11)
+    assert obs.shape == (12 + 12,) and not obs[12:].any()
+    plain = servoarena.make(ENV)
+    raw, raw_info = plain.reset(seed=11)
+    actions = []
+    for _ in range(4):
+        # The loaded agent keeps the same history itself: its action is the model's on the
+        # training-side observation.
+        expected, _ = agent.model.predict(agent.norm.normalize_obs(obs), deterministic=True)
+        action = agent(raw, raw_info)
+        np.testing.assert_allclose(action, np.clip(expected, -1, 1) * 0.1, rtol=0, atol=1e-7)
+        actions.append(np.clip(expected, -1, 1).astype(np.float32))
+        obs, _, _, _, info = env.step(expected)
+        raw, _, _, _, raw_info = plain.step(action)
+        np.testing.assert_array_equal(obs[12:18], actions[-1])
+    np.testing.assert_array_equal(obs[18:], actions[-2])
+    # A reset (info["step"] == 0) clears what the agent kept: its first action is a fresh agent's.
+    raw, raw_info = plain.reset(seed=11)
+    np.testing.assert_array_equal(agent(raw, raw_info), servoarena.rl.load(out)(raw, raw_info))
+    with pytest.raises(ValueError, match="info"):
+        agent(raw)
+    # Scored through a session, it ends every episode as it does in-process.
+    run = servoarena.evaluate(agent, ENV, url=server_url, token=token, controller_name="tiny ppo history",
+                              episodes=2, normalize_actions=True, controller_card=agent.card)
+    for episode in run["episodes"]:
+        raw, raw_info = plain.reset(seed=episode["seed"])
+        steps = 0
+        while True:
+            raw, _, terminated, truncated, raw_info = plain.step(agent(raw, raw_info))
+            steps += 1
+            if terminated or truncated:
+                break
+        assert (steps, raw_info["is_success"]) == (episode["steps"], episode["success"])
+    # Another history changes the observation: training on from an agent without one is refused.
+    with pytest.raises(ValueError, match="history is 2 here but 0"):
+        servoarena.rl.train(ENV, "ppo", out=tmp_path / "x", steps=512, init=agent_dir, progress_bar=False,
+                            overrides={**TINY, "history": 2})
+
+
 def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
     out = tmp_path / "sac"
     done = subprocess.run(

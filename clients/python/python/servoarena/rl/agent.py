@@ -10,7 +10,9 @@ import numpy as np
 class Agent:
     """``agent(obs, info=None) -> action``: the deterministic policy, on observations normalised
     with the statistics saved at the end of training, its [-1, 1] output shrunk by the card's
-    ``action_scale``, so the action is in the env's normalised action space."""
+    ``action_scale``, so the action is in the env's normalised action space. An agent trained
+    with ``history`` (its last actions in its observation) keeps them itself and needs ``info``:
+    ``info["step"] == 0`` (a reset) clears them."""
 
     def __init__(self, path):
         from stable_baselines3 import PPO, SAC
@@ -22,16 +24,27 @@ class Agent:
         algo = {"ppo": PPO, "sac": SAC}[self.card["algo"]]
         self.model = algo.load(path / "model.zip", device="cpu")
         self.scale = float(self.card["hyperparams"]["action_scale"])
+        self.history = int(self.card["hyperparams"].get("history", 0))
+        self.past = np.zeros(self.history * self.model.action_space.shape[0], np.float32)
         norm = path / "vecnormalize.pkl"
         # VecNormalize pickles without its env; its normalize_obs needs none.
         self.norm = pickle.loads(norm.read_bytes()) if norm.exists() else None
 
     def __call__(self, obs, info=None):
         obs = np.asarray(obs, dtype=np.float32)
+        if self.history:
+            if info is None:
+                raise ValueError("this agent keeps its last actions: call it with the env's info")
+            if info["step"] == 0:
+                self.past[:] = 0.0
+            obs = np.concatenate([obs, self.past])
         if self.norm is not None:
             obs = self.norm.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)
-        return np.clip(action, -1.0, 1.0) * self.scale
+        action = np.clip(action, -1.0, 1.0)
+        if self.history:
+            self.past = np.concatenate([action.astype(np.float32), self.past[: -action.size]])
+        return action * self.scale
 
 
 def load(path):

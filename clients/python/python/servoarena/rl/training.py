@@ -22,7 +22,7 @@ CURVE_SEED_BASE = 500_000
 #: The public suites' first seed (the env crate's PUBLIC_SEED_BASE).
 PUBLIC_SEED_BASE = 1_000_000
 
-_OWN = ("n_envs", "steps", "action_scale", "normalize", "policy")
+_OWN = ("n_envs", "steps", "action_scale", "normalize", "policy", "history")
 
 
 def family(env_id):
@@ -49,14 +49,49 @@ class ScaleAction(gymnasium.ActionWrapper):
         return np.clip(action, -1.0, 1.0) * self.scale
 
 
-def _make(env_id, scale):
-    return ScaleAction(servoarena.make(env_id), scale)
+class ActionHistory(gymnasium.Wrapper):
+    """The observation with the policy's last ``k`` actions appended, newest first (zeros at
+    the start of an episode): the commands still in flight when the loop has latency, which
+    the image alone does not show."""
+
+    def __init__(self, env, k):
+        super().__init__(env)
+        self.k = k
+        n = env.action_space.shape[0]
+        inner = env.observation_space
+        self.observation_space = gymnasium.spaces.Box(
+            np.concatenate([inner.low, -np.ones(n * k, np.float32)]),
+            np.concatenate([inner.high, np.ones(n * k, np.float32)]),
+            dtype=np.float32,
+        )
+        self.past = np.zeros(n * k, np.float32)
+
+    def _obs(self, obs):
+        return np.concatenate([np.asarray(obs, np.float32), self.past])
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.past[:] = 0.0
+        return self._obs(obs), info
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, np.float32), -1.0, 1.0)
+        self.past = np.concatenate([a, self.past[: -a.size]])
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._obs(obs), reward, terminated, truncated, info
 
 
-def _curve_point(model, vec_env, env_id, scale, episodes):
+def _make(env_id, scale, history=0):
+    """The env as the policy sees it: its actions scaled, with the last ``history`` of them in
+    the observation."""
+    env = ScaleAction(servoarena.make(env_id), scale)
+    return ActionHistory(env, history) if history else env
+
+
+def _curve_point(model, vec_env, env_id, scale, history, episodes):
     """The deterministic policy on the held-out seeds: success rate, median final ||e|| and
     mean episode length."""
-    env = servoarena.make(env_id)
+    env = _make(env_id, scale, history)
     successes, errors, lengths = 0, [], []
     try:
         for j in range(episodes):
@@ -65,7 +100,7 @@ def _curve_point(model, vec_env, env_id, scale, episodes):
             while True:
                 o = vec_env.normalize_obs(obs) if hasattr(vec_env, "normalize_obs") else obs
                 a, _ = model.predict(o, deterministic=True)
-                obs, _, terminated, truncated, info = env.step(np.clip(a, -1.0, 1.0) * scale)
+                obs, _, terminated, truncated, info = env.step(a)
                 steps += 1
                 if terminated or truncated:
                     break
@@ -138,14 +173,14 @@ def train(
     hp = {**hyperparams(algo, env_id), **(overrides or {})}
     steps = int(steps or hp["steps"])
     hp["steps"] = steps
-    n_envs, scale = int(hp["n_envs"]), float(hp["action_scale"])
+    n_envs, scale, history = int(hp["n_envs"]), float(hp["action_scale"]), int(hp.get("history", 0))
     if not 0 <= seed <= CURVE_SEED_BASE - n_envs:
         raise ValueError(f"the training seeds must stay below {CURVE_SEED_BASE}, the curves' seeds")
     eval_every = int(eval_every or max(steps // 20, 1))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    vec_env = DummyVecEnv([functools.partial(_make, env_id, scale) for _ in range(n_envs)])
+    vec_env = DummyVecEnv([functools.partial(_make, env_id, scale, history) for _ in range(n_envs)])
     kwargs = {k: v for k, v in hp.items() if k not in _OWN}
     cls = {"ppo": PPO, "sac": SAC}[algo]
     start = None
@@ -157,11 +192,11 @@ def train(
         init = Path(init)
         start = json.loads((init / "card.json").read_text())
         pairs = {"algo": (algo, start["algo"])}
-        pairs.update({k: (hp[k], start["hyperparams"][k]) for k in ("action_scale", "normalize")})
+        pairs.update({k: (hp.get(k, 0), start["hyperparams"].get(k, 0)) for k in ("action_scale", "normalize", "history")})
         for key, (mine, theirs) in pairs.items():
             if mine != theirs:
                 raise ValueError(f"{key} is {mine!r} here but {theirs!r} for the agent in {init}")
-        first = servoarena.make(start["env_id"])
+        first = _make(start["env_id"], scale, history)
         # The bounds may differ (a miscalibrated camera's wider image); the layout may not.
         shapes = [(x.shape, x.dtype) for x in (first.observation_space, first.action_space)]
         first.close()
@@ -190,14 +225,14 @@ def train(
         def _on_step(self):
             if self.num_timesteps >= self.next:
                 self.next += eval_every
-                curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, scale, eval_episodes)})
+                curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, scale, history, eval_episodes)})
             return True
 
     started = time.time()
     model.learn(total_timesteps=steps, callback=Curve(), progress_bar=progress_bar)
     wall = time.time() - started
     if not curve or curve[-1]["steps"] != model.num_timesteps:
-        curve.append({"steps": model.num_timesteps, **_curve_point(model, vec_env, env_id, scale, eval_episodes)})
+        curve.append({"steps": model.num_timesteps, **_curve_point(model, vec_env, env_id, scale, history, eval_episodes)})
 
     model.save(out / "model.zip")
     if hp["normalize"]:
@@ -215,6 +250,7 @@ def train(
         + shlex.join(
             ["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed)]
             + (["--init", str(init)] if init is not None else [])
+            + [x for k, v in (overrides or {}).items() for x in ("--hyper", f"{k}={json.dumps(v)}")]
             + ["--out", str(out)]
         ),
         "wall_s": round(wall, 1),
