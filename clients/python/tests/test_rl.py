@@ -185,6 +185,8 @@ def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(out)
+    # Without the bar, each curve point is a log line.
+    assert "200 steps: success 0.00" in done.stderr or "200 steps: success 1.00" in done.stderr, done.stderr
     agent = servoarena.rl.load(out)
     obs, info = servoarena.make("Sphere-FreeCamera-v1").reset(seed=1)
     assert agent(obs, info).shape == (6,)

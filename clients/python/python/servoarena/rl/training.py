@@ -226,6 +226,10 @@ def train(
             if self.num_timesteps >= self.next:
                 self.next += eval_every
                 curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, scale, history, eval_episodes)})
+                if not progress_bar:  # a log line per point instead of the bar
+                    p = curve[-1]
+                    print(f"{p['steps']} steps: success {p['success_rate']:.2f}, median final ||e|| "
+                          f"{p['median_final_error']:.3g}, mean length {p['mean_length']:.1f}", file=sys.stderr, flush=True)
             return True
 
     started = time.time()
@@ -291,7 +295,7 @@ def main(argv=None):
     p.add_argument("--eval-every", type=int, help="env steps between curve points (steps / 20)")
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="a line on stderr per curve point instead of the bar")
     args = p.parse_args(argv)
     overrides = {}
     for item in args.hyper:
