@@ -104,7 +104,9 @@ def test_training_from_an_agent_continues_its_model_on_a_tier(agent_dir, tmp_pat
         eval_every=512, eval_episodes=1, progress_bar=False, overrides=TINY,
     )
     card = json.loads((out / "card.json").read_text())
-    assert card["init"] == {"path": str(agent_dir), "env_id": ENV, "steps": 1024}
+    first_card = json.loads((agent_dir / "card.json").read_text())
+    assert card["init"] == {"path": str(agent_dir), "env_id": ENV, "steps": 1024,
+                            "command": first_card["command"], "init": None}
     assert (card["steps"], card["total_steps"]) == (512, 1536)
     assert card["total_wall_s"] > card["wall_s"] > 0
     assert f"--init {agent_dir}" in card["command"]

@@ -258,7 +258,11 @@ def train(
             + ["--out", str(out)]
         ),
         "wall_s": round(wall, 1),
-        "init": None if start is None else {"path": str(init), "env_id": start["env_id"], "steps": start["steps"]},
+        # The start's command and its own start: the whole chain reruns from this card, even
+        # where a run wrote over the agent it started from.
+        "init": None
+        if start is None
+        else {k: start.get(k) for k in ("env_id", "steps", "command", "init")} | {"path": str(init)},
         "total_steps": model.num_timesteps + before.get("total_steps", before.get("steps", 0)),
         "total_wall_s": round(wall + before.get("total_wall_s", before.get("wall_s", 0)), 1),
         "machine": {"node": platform.node(), "cpus": os.cpu_count(), "platform": platform.platform()},
