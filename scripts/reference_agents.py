@@ -87,7 +87,11 @@ def main():
             for d in dirs:
                 agent = servoarena.rl.load(d)
                 card = agent.card
+                # The agent of another id this chain began from (a tier's from its v1 agent); a
+                # stage on the same id wrote over its start, which is not there to score.
                 start = card.get("init")
+                while start and start["env_id"] == card["env_id"]:
+                    start = start.get("init")
                 name = f"{card['algo']} (servoarena.rl, {card.get('total_steps', card['steps']):,} steps" + (
                     f", from {start['env_id']}'s agent)" if start else ")")
                 for suite in ["public", "hidden"]:
