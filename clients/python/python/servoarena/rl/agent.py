@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .history import History
+
 
 class Agent:
     """``agent(obs, info=None) -> action``: the deterministic policy, on observations normalised
@@ -25,7 +27,7 @@ class Agent:
         self.model = algo.load(path / "model.zip", device="cpu")
         self.scale = float(self.card["hyperparams"]["action_scale"])
         self.history = int(self.card["hyperparams"].get("history", 0))
-        self.past = np.zeros(self.history * self.model.action_space.shape[0], np.float32)
+        self.past = History(self.history, self.model.action_space.shape[0])
         norm = path / "vecnormalize.pkl"
         # VecNormalize pickles without its env; its normalize_obs needs none.
         self.norm = pickle.loads(norm.read_bytes()) if norm.exists() else None
@@ -36,14 +38,14 @@ class Agent:
             if info is None:
                 raise ValueError("this agent keeps its last actions: call it with the env's info")
             if info["step"] == 0:
-                self.past[:] = 0.0
-            obs = np.concatenate([obs, self.past])
+                self.past.clear()
+            obs = self.past.observe(obs)
         if self.norm is not None:
             obs = self.norm.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)
         action = np.clip(action, -1.0, 1.0)
         if self.history:
-            self.past = np.concatenate([action.astype(np.float32), self.past[: -action.size]])
+            self.past.push(action)
         return action * self.scale
 
 

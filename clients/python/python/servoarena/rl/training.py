@@ -17,6 +17,8 @@ import numpy as np
 
 import servoarena
 
+from .history import History
+
 #: The curves' held-out seeds start here: above every training seed, below the public suites'.
 CURVE_SEED_BASE = 500_000
 #: The public suites' first seed (the env crate's PUBLIC_SEED_BASE).
@@ -50,35 +52,27 @@ class ScaleAction(gymnasium.ActionWrapper):
 
 
 class ActionHistory(gymnasium.Wrapper):
-    """The observation with the policy's last ``k`` actions appended, newest first (zeros at
-    the start of an episode): the commands still in flight when the loop has latency, which
-    the image alone does not show."""
+    """The observation with the policy's last ``k`` actions appended (a ``History``)."""
 
     def __init__(self, env, k):
         super().__init__(env)
-        self.k = k
         n = env.action_space.shape[0]
         inner = env.observation_space
+        ones = np.ones(n * k, np.float32)
         self.observation_space = gymnasium.spaces.Box(
-            np.concatenate([inner.low, -np.ones(n * k, np.float32)]),
-            np.concatenate([inner.high, np.ones(n * k, np.float32)]),
-            dtype=np.float32,
+            np.concatenate([inner.low, -ones]), np.concatenate([inner.high, ones]), dtype=np.float32
         )
-        self.past = np.zeros(n * k, np.float32)
-
-    def _obs(self, obs):
-        return np.concatenate([np.asarray(obs, np.float32), self.past])
+        self.history = History(k, n)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self.past[:] = 0.0
-        return self._obs(obs), info
+        self.history.clear()
+        return self.history.observe(obs), info
 
     def step(self, action):
-        a = np.clip(np.asarray(action, np.float32), -1.0, 1.0)
-        self.past = np.concatenate([a, self.past[: -a.size]])
+        self.history.push(action)
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._obs(obs), reward, terminated, truncated, info
+        return self.history.observe(obs), reward, terminated, truncated, info
 
 
 def _make(env_id, scale, history=0):
