@@ -21,11 +21,13 @@ from ray.cluster_utils import Cluster
 
 import servoarena
 import servoarena.ray as sr
+import servoarena.rl
 from servoarena.ray import RolloutError, rollouts, same_episodes, sweep
 
 from conftest import BINARY, ROOT
 
 AGENT = os.path.join(ROOT, "agents", "ThreePoints-FreeCamera-v1")
+HISTORY_AGENT = os.path.join(ROOT, "agents", "Sphere-FreeCamera-Perturbed-v1")
 # The workers cannot import this file: its classes travel by value, as a user's script's do.
 ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
@@ -76,6 +78,18 @@ def test_rollouts_of_a_callable_and_of_a_reference_agent_equal_the_local_run(clu
     remote = rollouts(AGENT, episodes, episodes_per_task=4)
     assert same_episodes(local, remote)
     assert sum(r["success"] for r in remote) >= 7
+    # An agent that keeps its last actions reads each step's info: its rollouts are its
+    # in-process episodes.
+    keeper = servoarena.rl.load(HISTORY_AGENT)
+    assert keeper.history
+    env = servoarena.make(keeper.env_id)
+    for r in rollouts(HISTORY_AGENT, [(keeper.env_id, s) for s in range(2)], episodes_per_task=2):
+        obs, info = env.reset(seed=r["seed"])
+        while True:
+            obs, _, terminated, truncated, info = env.step(keeper(obs, info))
+            if terminated or truncated:
+                break
+        assert (info["step"], info["state_hash"]) == (r["steps"], r["state_hash"])
 
 
 class SlowZero:

@@ -21,16 +21,18 @@ class RolloutError(RuntimeError):
 
 
 def policy_for(policy, env):
-    """``policy`` as ``obs -> action`` on ``env``: a callable as it is, a directory that
-    ``servoarena.rl.train`` wrote (its reference agent), or a built-in law's name."""
+    """``policy`` as ``(obs, info) -> action`` on ``env``: a callable ``obs -> action``, a
+    directory that ``servoarena.rl.train`` wrote (its reference agent, which may keep its last
+    actions and so reads ``info``), or a built-in law's name."""
     if callable(policy):
-        return policy
+        return lambda obs, info: policy(obs)
     if isinstance(policy, (str, Path)) and (Path(policy) / "card.json").is_file():
         return _agent(str(Path(policy).resolve()))
     if isinstance(policy, str):
         from ..baseline import baseline
 
-        return baseline(policy, env)
+        law = baseline(policy, env)
+        return lambda obs, info: law(obs)
     raise TypeError(f"a policy is a callable, a reference agent's directory or a built-in name, not {policy!r}")
 
 
@@ -65,7 +67,7 @@ def _episode(env, act, env_id, index, seed):
         trajectory = hashlib.sha256(info["state_hash"].encode())
         steps, ret = 0, 0.0
         while True:
-            obs, reward, terminated, truncated, info = env.step(act(obs))
+            obs, reward, terminated, truncated, info = env.step(act(obs, info))
             steps += 1
             ret += float(reward)
             trajectory.update(info["state_hash"].encode())
