@@ -19,6 +19,20 @@ ENV = "ThreePoints-FreeCamera-v1"
 TINY = {"n_envs": 2, "n_steps": 256, "batch_size": 64}
 
 
+def assert_replays_in_process(agent, run):
+    """The same agent on the scored run's public seeds, in-process, ends every episode the same way."""
+    env = servoarena.make(agent.env_id)
+    for episode in run["episodes"]:
+        obs, info = env.reset(seed=episode["seed"])
+        steps = 0
+        while True:
+            obs, _, terminated, truncated, info = env.step(agent(obs, info))
+            steps += 1
+            if terminated or truncated:
+                break
+        assert (steps, info["is_success"]) == (episode["steps"], episode["success"])
+
+
 @pytest.fixture(scope="module")
 def token(server_db, server_url):
     out = subprocess.run(
@@ -81,17 +95,7 @@ def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agen
     assert run["run"]["learned"] and run["controller_config"]["card"] == json.loads(json.dumps(agent.card))
     assert run["controller_config"]["card"]["command"].startswith("python -m servoarena.rl.train")
     assert len(run["episodes"]) == 2
-    # The same agent on the same public seeds in-process ends every episode the same way.
-    env = servoarena.make(ENV)
-    for episode in run["episodes"]:
-        obs, info = env.reset(seed=episode["seed"])
-        steps = 0
-        while True:
-            obs, _, terminated, truncated, info = env.step(agent(obs, info))
-            steps += 1
-            if terminated or truncated:
-                break
-        assert (steps, info["is_success"]) == (episode["steps"], episode["success"])
+    assert_replays_in_process(agent, run)
     board = Client(server_url).request("GET", f"/v1/leaderboard?env_id={ENV}&limit=500")
     assert any(r["controller"] == "tiny ppo" and r["learned"] for r in board["runs"])
     assert not any(r["learned"] for r in board["runs"] if r["controller_kind"] == "builtin")
@@ -159,18 +163,9 @@ def test_an_agent_with_history_acts_on_its_last_actions_as_in_training(agent_dir
     np.testing.assert_array_equal(agent(raw, raw_info), servoarena.rl.load(out)(raw, raw_info))
     with pytest.raises(ValueError, match="info"):
         agent(raw)
-    # Scored through a session, it ends every episode as it does in-process.
     run = servoarena.evaluate(agent, ENV, url=server_url, token=token, controller_name="tiny ppo history",
                               episodes=2, normalize_actions=True, controller_card=agent.card)
-    for episode in run["episodes"]:
-        raw, raw_info = plain.reset(seed=episode["seed"])
-        steps = 0
-        while True:
-            raw, _, terminated, truncated, raw_info = plain.step(agent(raw, raw_info))
-            steps += 1
-            if terminated or truncated:
-                break
-        assert (steps, raw_info["is_success"]) == (episode["steps"], episode["success"])
+    assert_replays_in_process(agent, run)
     # Another history changes the observation: training on from an agent without one is refused.
     with pytest.raises(ValueError, match="history is 2 here but 0"):
         servoarena.rl.train(ENV, "ppo", out=tmp_path / "x", steps=512, init=agent_dir, progress_bar=False,
