@@ -89,6 +89,9 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
         print(line(req.json, run_id, &id, &name, req.suite, &metrics));
     }
     bar.finish_and_clear();
+    if !req.json {
+        eprintln!("stored in the leaderboard database {}", crate::db::shown(req.db));
+    }
     Ok(())
 }
 
@@ -129,6 +132,9 @@ pub fn store(path: &Path, db: &Path, json: bool) -> Result<(), Box<dyn std::erro
     for (r, run_id) in runs.iter().zip(ids) {
         let printed = line(json, run_id, &r.env_id, &r.controller, SuiteKind::Public, &r.episodes);
         println!("{printed}");
+    }
+    if !json {
+        eprintln!("stored in the leaderboard database {}", crate::db::shown(db));
     }
     Ok(())
 }

@@ -13,8 +13,31 @@ pub use runs::{EpisodeRow, NewRun, RunController, RunRow};
 pub use tokens::TokenCheck;
 
 use rusqlite::{Connection, params};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// The leaderboard database when neither `--db` nor `SERVOARENA_DB` names one: one file per
+/// user, `$XDG_DATA_HOME/servoarena/servoarena.db` (else `~/.local/share/...`), so that
+/// `serve` and `eval` share one board whatever directory each starts in.
+pub fn default_path() -> PathBuf {
+    let var = |name| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
+    match var("XDG_DATA_HOME").or_else(|| var("HOME").map(|home| home.join(".local/share"))) {
+        Some(data) => data.join("servoarena").join("servoarena.db"),
+        None => PathBuf::from("servoarena.db"),
+    }
+}
+
+/// How a database path reads in what the binary prints: absolute, so that a reader knows which
+/// board it is.
+pub fn shown(path: &Path) -> String {
+    match path.as_os_str() == ":memory:" {
+        true => ":memory: (gone when the process ends)".into(),
+        false => std::path::absolute(path)
+            .unwrap_or_else(|_| path.to_path_buf())
+            .display()
+            .to_string(),
+    }
+}
 
 pub type Result<T> = std::result::Result<T, rusqlite::Error>;
 
@@ -34,6 +57,15 @@ impl Db {
     /// Opens (creating) the database, in WAL mode, and brings its schema up to date. The file
     /// and its -wal and -shm files are made owner-only (0600): they hold the hidden secret.
     pub fn open(path: &Path) -> Result<Self> {
+        // The default lives in a data directory that a fresh account does not have yet.
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
+            std::fs::create_dir_all(parent).map_err(|e| {
+                rusqlite::Error::SqliteFailure(
+                    rusqlite::ffi::Error::new(rusqlite::ffi::SQLITE_CANTOPEN),
+                    Some(format!("{}: {e}", parent.display())),
+                )
+            })?;
+        }
         owner_only(path);
         let mut conn = Connection::open(path)?;
         conn.busy_timeout(Duration::from_secs(10))?;

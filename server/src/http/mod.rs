@@ -70,7 +70,7 @@ pub struct ServeConfig {
 }
 
 /// Serves on a background thread (its own runtime) and returns the bound address: for
-/// `bench-http`, which is client and server in one process.
+/// `servoarena-bench bench-http`, which is client and server in one process.
 pub fn serve_on(config: ServeConfig) -> Result<SocketAddr, Box<dyn std::error::Error>> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let (router, _) = runtime.block_on(async { app(&config) })?;
@@ -88,8 +88,10 @@ pub async fn serve(config: ServeConfig) -> Result<(), Box<dyn std::error::Error>
     let (router, _) = app(&config)?;
     let listener = tokio::net::TcpListener::bind(config.bind).await?;
     let addr = listener.local_addr()?;
-    println!("servoarena listening on http://{addr}");
-    tracing::info!(%addr, "listening");
+    // One line, the address last: what clients that start a server read off it.
+    let db = crate::db::shown(&config.db);
+    println!("servoarena (leaderboard database {db}) listening on http://{addr}");
+    tracing::info!(%addr, %db, "listening");
     connections::serve(listener, router, config.connections, shutdown()).await;
     tracing::info!("stopped");
     Ok(())
