@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`servoarena bench-envs` beside gymnasium's MuJoCo Reacher-v5, measured in the same run.
+"""`servoarena-bench bench-envs` beside gymnasium's MuJoCo Reacher-v5, measured in the same run.
 
 Run by scripts/bench-arm.sh in its virtualenv. The peer (scripts/bench_peer.py) runs before and
 after ours, and each single-env rate is read against the mean of the two, since the machine's rate
@@ -18,11 +18,11 @@ import bench_report
 HERE = pathlib.Path(__file__).resolve().parent
 
 ABOUT = """
-`servoarena bench-envs` beside gymnasium's MuJoCo Reacher-v5 (the peer), measured in the same run:
+`servoarena-bench bench-envs` beside gymnasium's MuJoCo Reacher-v5 (the peer), measured in the same run:
 env steps per second in-process for ThreePoints on each plant, and the memory one env holds after
-a reset (estimated from the resident memory; exact heap needs `--features bench-alloc`). Rows by their actions: `random`, one thread stepping pre-generated actions uniform within
+a reset (estimated from the resident memory; exact heap needs `--features alloc-count`). Rows by their actions: `random`, one thread stepping pre-generated actions uniform within
 ±10% of the bounds, resets timed; `law`, one thread with the env's own feature set and law in the
-loop, episode after episode; `vector4`, four envs of the id stepped together on the machine's cores (`VectorEnv`,
+one episode loop, episode after episode (at least the given steps, whole episodes); `vector4`, four envs of the id stepped together on the machine's cores (`VectorEnv`,
 next_step autoreset, a worker kept warm, as in-process Python runs it); `pair`, two threads started
 together, each stepping an env of its own with the random actions, counted over the slower thread:
 what the cores give two independent envs, the ceiling to read `vector4` against. `random` and
@@ -46,7 +46,7 @@ def main():
     p.add_argument("--steps", type=int, default=20000, help="steps of the peer")
     p.add_argument("--seed", type=int, default=0, help="the peer's seed")
     p.add_argument("--envs-steps", type=int, default=100000, help="steps of each bench-envs figure")
-    p.add_argument("--bin", required=True, help="the servoarena binary")
+    p.add_argument("--bin", required=True, help="the servoarena-bench binary")
     p.add_argument("--out", default="", help="the file to write (nothing when empty)")
     p.add_argument("--command", default="", help="the command to name in the file")
     args = p.parse_args()
@@ -88,8 +88,8 @@ def main():
                   bench_report.fmt(second["raw_mujoco_env_steps_per_s"])],
                  ["mean (the ratios' base)", bench_report.fmt(reacher), ""]]
     bench_report.write(
-        args.out, "`servoarena bench-envs` beside MuJoCo Reacher-v5", ABOUT,
-        args.command or " ".join(["servoarena", "bench-envs", "--steps", str(args.envs_steps)]),
+        args.out, "`servoarena-bench bench-envs` beside MuJoCo Reacher-v5", ABOUT,
+        args.command or " ".join(["servoarena-bench", "bench-envs", "--steps", str(args.envs_steps)]),
         load,
         [
             ("Figures", bench_report.table(

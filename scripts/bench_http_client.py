@@ -1,6 +1,6 @@
 """Sequential round trips over one http.client connection: echo (the floor) and session steps.
 
-Run by `servoarena bench-http` against the server it starts: python3 - URL STEPS. Prints one
+Run by `servoarena-bench bench-http` against the server it starts: python3 - URL STEPS. Prints one
 JSON line per figure. Standard library only.
 """
 import http.client

@@ -162,11 +162,12 @@ def fmt(x, digits=0):
 
 
 BENCH_ABOUT = """
-`servoarena bench`: for every feature set, on its natural target, the mean time of one feature +
+`servoarena-bench bench`: for every feature set, on its natural target, the mean time of one feature +
 interaction-matrix evaluation (s and L from an image) and of one full free-camera step under the
-law (image formation, features, L, law, saturation, exp-map integration; restarted from the
-initial pose every 200 steps, so that it never sits at convergence), each the best of three
-rounds of the given number of calls on one thread. Written by `scripts/bench.sh` on each run.
+law (image formation, features, L, law, saturation, exp-map integration), run through the one
+episode loop episode after episode from the case's start, the resets timed and spread over the
+steps; each the best of three rounds of at least the given number of calls on one thread, on the
+`published` build (fat LTO). Written by `scripts/bench.sh` on each run.
 """
 
 
@@ -180,7 +181,7 @@ def bench_sections(lines):
 
 
 HTTP_ABOUT = """
-`servoarena bench-http`: the server started in-process on a loopback port, and clients on one
+`servoarena-bench bench-http`: the server started in-process on a loopback port, and clients on one
 keep-alive connection each: round trips per second of the echo endpoint (HTTP and JSON only, the
 floor) and of ThreePoints-FreeCamera-v1 steps, from a Rust client (ureq) and from Python's
 http.client, echo and step alternating so that the machine's drift hits both alike; a scored
@@ -212,15 +213,15 @@ def http_sections(lines):
 
 
 KINDS = {
-    "bench": ("`servoarena bench`", BENCH_ABOUT, bench_sections),
-    "bench-http": ("`servoarena bench-http`", HTTP_ABOUT, http_sections),
+    "bench": ("`servoarena-bench bench`", BENCH_ABOUT, bench_sections),
+    "bench-http": ("`servoarena-bench bench-http`", HTTP_ABOUT, http_sections),
 }
 
 
 def main():
     p = argparse.ArgumentParser(description="Runs a servoarena benchmark and writes its file.")
     p.add_argument("kind", choices=sorted(KINDS))
-    p.add_argument("--bin", required=True, help="the servoarena binary")
+    p.add_argument("--bin", required=True, help="the servoarena-bench binary")
     p.add_argument("--out", default="", help="the file to write (nothing when empty)")
     p.add_argument("--command", default="", help="the command to name in the file")
     argv = sys.argv[1:]
@@ -229,7 +230,7 @@ def main():
     title, about, sections = KINDS[a.kind]
     load = Load()
     lines = run([a.bin, a.kind, *args])
-    shown = a.command or " ".join(["servoarena", a.kind, *args])
+    shown = a.command or " ".join(["servoarena-bench", a.kind, *args])
     write(a.out, title, about, shown, load, sections(lines))
 
 

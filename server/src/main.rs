@@ -1,22 +1,8 @@
-//! `servoarena`: the command-line entry point: the HTTP server, episodes, the papers'
-//! reproduction, inspection tools and benchmarks.
-
-#[cfg(feature = "bench-alloc")]
-mod alloc_count;
-mod cli;
-mod db;
-mod http;
-mod memory;
-mod plot;
-mod reproduce;
-
-// Counts live heap bytes for `bench-envs`; only in a build that asks for it, so that the
-// production binary runs on the system allocator untouched.
-#[cfg(feature = "bench-alloc")]
-#[global_allocator]
-static ALLOC: alloc_count::Counting = alloc_count::Counting;
+//! `servoarena`: the command-line entry point: the HTTP server, evaluations, episodes, the
+//! papers' reproduction and inspection tools. The speed benchmarks are `servoarena-bench`.
 
 use clap::{Parser, Subcommand};
+use servoarena_server::{cli, http, reproduce};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -73,8 +59,8 @@ enum Command {
         /// Largest request body on /v1/batches (bytes).
         #[arg(long, default_value_t = 4 * 1024 * 1024)]
         batch_body_limit: usize,
-        /// The leaderboard database (SQLite; created if missing).
-        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
+        /// The leaderboard database (SQLite; created if missing), shared with `eval` and `token`.
+        #[arg(long, env = "SERVOARENA_DB", default_value_os_t = servoarena_server::db::default_path())]
         db: PathBuf,
         /// Seconds a connection may sit idle before a request, or take to send its head, before
         /// it is closed (clients reconnect on their next call).
@@ -109,7 +95,7 @@ enum Command {
         /// The first N episodes of the suite (at most 100).
         #[arg(long, default_value_t = 100)]
         episodes: usize,
-        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db")]
+        #[arg(long, env = "SERVOARENA_DB", default_value_os_t = servoarena_server::db::default_path())]
         db: PathBuf,
         /// One JSON line per run (aggregates and episodes) instead of the table.
         #[arg(long)]
@@ -125,7 +111,7 @@ enum Command {
     Token {
         #[command(subcommand)]
         action: TokenAction,
-        #[arg(long, env = "SERVOARENA_DB", default_value = "servoarena.db", global = true)]
+        #[arg(long, env = "SERVOARENA_DB", default_value_os_t = servoarena_server::db::default_path(), global = true)]
         db: PathBuf,
     },
     /// Lists the registered env ids and their spec hashes.
@@ -154,23 +140,6 @@ enum Command {
         #[arg(long)]
         summary_only: bool,
     },
-    /// Env steps per second in-process (FreeCamera, Arm, ArmDynamic) and heap per env instance.
-    BenchEnvs {
-        #[arg(long, default_value_t = 100_000)]
-        steps: usize,
-        /// One JSON line per figure.
-        #[arg(long)]
-        json: bool,
-        /// Only this env id.
-        #[arg(long)]
-        env: Option<String>,
-    },
-    /// Round trips per second over HTTP (Rust and Python clients, echo floor), a 64-env batch, and
-    /// the memory of 1,000 idle sessions.
-    BenchHttp {
-        #[arg(long, default_value_t = 20_000)]
-        steps: usize,
-    },
     /// Runs the papers' simulations: JSON results and PNG figures per case and a report
     /// (report.md) beside what the papers report. Exits 2 when a claim does not hold.
     Reproduce {
@@ -195,12 +164,6 @@ enum Command {
         feature: Vec<String>,
         #[arg(long, default_value = "env/tuned-gains.json")]
         out: PathBuf,
-    },
-    /// Prints ns per feature + L evaluation and per FreeCamera law step for every feature set.
-    Bench {
-        /// Timed repetitions per measurement.
-        #[arg(long, default_value_t = 200_000)]
-        iterations: usize,
     },
 }
 
@@ -249,7 +212,7 @@ fn serve(config: http::ServeConfig) -> Result<(), Box<dyn std::error::Error>> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if !matches!(cli.command, Command::Serve { .. } | Command::BenchHttp { .. }) {
+    if !matches!(cli.command, Command::Serve { .. }) {
         cli::broken_pipe::end_on_broken_pipe();
     }
     let result = match cli.command {
@@ -334,9 +297,6 @@ fn main() -> ExitCode {
         } => cli::episode::run(&env, &controller, seed, episodes, summary_only),
         Command::Reproduce { out, case, fast } => reproduce::run(&out, case.as_deref(), fast),
         Command::Tune { env, feature, out } => cli::tune::run(&env, &feature, &out),
-        Command::Bench { iterations } => cli::bench::run(iterations),
-        Command::BenchHttp { steps } => cli::bench_http::run(steps),
-        Command::BenchEnvs { steps, json, env } => cli::bench_envs::run(steps, json, env.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 //! A command piped into `head` ends quietly when its reader goes away, as Unix tools do, instead
-//! of panicking in `println!` (Rust starts with SIGPIPE ignored). The server and bench-http,
-//! which write to sockets, keep it ignored: a client that disconnects must not end them.
+//! of panicking in `println!` (Rust starts with SIGPIPE ignored). The server and
+//! `servoarena-bench bench-http`, which write to sockets, keep it ignored: a client that
+//! disconnects must not end them.
 
 /// Restores SIGPIPE's default action, ending the process, for a command that only prints.
 pub fn end_on_broken_pipe() {

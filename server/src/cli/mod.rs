@@ -1,8 +1,5 @@
 //! The subcommands.
 
-pub mod bench;
-pub mod bench_envs;
-pub mod bench_http;
 pub mod broken_pipe;
 pub mod episode;
 pub mod eval;

@@ -41,7 +41,7 @@ pub async fn info(State(s): State<Arc<AppState>>) -> Result<Json<ServerInfo>, Ap
     }))
 }
 
-/// Sends its body back: the floor of a round trip, for `servoarena bench-http`.
+/// Sends its body back: the floor of a round trip, for `servoarena-bench bench-http`.
 #[utoipa::path(post, path = "/v1/echo", request_body = StepRequest,
     responses((status = 200, body = StepRequest), (status = 422, body = ApiError)))]
 pub async fn echo(JsonBody(req): JsonBody<StepRequest>) -> Result<Json<StepRequest>, ApiError> {

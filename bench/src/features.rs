@@ -1,10 +1,10 @@
-//! `servoarena bench`: ns per feature + L evaluation and per FreeCamera env step under the law,
+//! `servoarena-bench bench`: ns per feature + L evaluation and per FreeCamera env step under the law,
 //! for every feature set. Figures are printed, never asserted: speed is measured here, not by
 //! timed tests. `scripts/bench.sh` writes them, with the machine and the commit, to
 //! docs/benchmarks/bench.md.
 
 use servoarena_env::camera::View;
-use servoarena_env::task::{Controller, Env, LawController, ResetOptions, ServoConfig, Task};
+use servoarena_env::task::{Env, Event, LawController, ResetOptions, ServoConfig, drive};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -53,6 +53,24 @@ fn cases() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// Mean ns per step of `episode` (which runs one and counts its steps), over episodes until at
+/// least `n` steps, best of three rounds.
+fn time_steps(
+    n: usize,
+    mut episode: impl FnMut() -> Result<usize, Box<dyn std::error::Error>>,
+) -> Result<f64, Box<dyn std::error::Error>> {
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let mut steps = 0;
+        while steps < n {
+            steps += black_box(episode()?);
+        }
+        best = best.min(t.elapsed().as_nanos() as f64 / steps as f64);
+    }
+    Ok(best)
+}
+
 /// Mean ns of `f` over `n` calls, best of three rounds.
 fn time(n: usize, mut f: impl FnMut()) -> f64 {
     (0..3)
@@ -81,31 +99,30 @@ pub fn run(iterations: usize) -> Result<(), Box<dyn std::error::Error>> {
         let measure = time(iterations, || {
             black_box(feature.measure(black_box(&view), &reference, &est).ok());
         });
-        // A full step of the case's env under its law: image formation, features, L, law,
-        // saturation, exp-map integration. It restarts from the initial pose every 200 steps so
-        // that it never sits at convergence.
+        // A full step of the case's env under its law (image formation, features, L, law,
+        // saturation, exp-map integration) through the one episode loop, episode after episode
+        // from the case's start; the resets are timed too, spread over the episodes' steps.
         let mut env = Env::new(config.spec())?;
         let mut controller = LawController::new(config.feature.clone(), config.law.clone());
         let start = ResetOptions {
             initial: Some(config.initial),
             ..Default::default()
         };
-        let mut obs = env.reset(Some(0), &start)?.0;
-        let bounds = env.action_bounds();
-        controller.reset(&Task::of(&env, &bounds).expect("reset"))?;
-        let (mut k, mut failed) = (0, 0);
-        let step = time(iterations, || {
-            k += 1;
-            if k % 200 == 0 {
-                obs = env.reset(Some(0), &start).expect("the start was taken before").0;
+        let step = time_steps(iterations, || {
+            let mut steps = 0;
+            let end = drive(&mut env, &mut controller, 0, &start, |_, event| {
+                if let Event::Step(..) = event {
+                    steps += 1;
+                }
+            })?;
+            match end.controller_error {
+                Some(e) => Err(format!("{label}: the law failed: {e}; a failing step is not a timing").into()),
+                None if steps == 0 => Err(format!("{label}: an episode of no steps").into()),
+                None => Ok(steps),
             }
-            match controller.act(&obs).map(|a| env.step(&a)) {
-                Ok(Ok(s)) => obs = black_box(s).obs,
-                _ => failed += 1,
-            }
-        });
-        if failed > 0 || feature.measure(&view, &reference, &est).is_err() {
-            return Err(format!("{label}: {failed} failed steps; a failing step is not a timing").into());
+        })?;
+        if feature.measure(&view, &reference, &est).is_err() {
+            return Err(format!("{label}: the feature cannot be measured; a failure is not a timing").into());
         }
         println!("{label:<28} {measure:>16.0} {step:>16.0}");
     }

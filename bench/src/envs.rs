@@ -1,4 +1,4 @@
-//! `servoarena bench-envs`: single-threaded env steps per second in-process, per plant, the heap
+//! `servoarena-bench bench-envs`: single-threaded env steps per second in-process, per plant, the heap
 //! an env instance holds, and a 4-env vector env on the arm (members in parallel). Printed, never
 //! asserted. `scripts/bench-arm.sh` runs it beside gymnasium's MuJoCo Reacher-v5, prints the
 //! ratios and writes them, with the machine and the commit, to docs/benchmarks/bench-envs.md.
@@ -7,7 +7,7 @@ use crate::memory::held_by;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use servoarena_env::task::{Autoreset, Controller, Env, LawController, ResetOptions, Task, VectorEnv, make_spec};
+use servoarena_env::task::{Autoreset, Env, Event, LawController, ResetOptions, VectorEnv, drive, make_spec};
 use std::time::Instant;
 
 #[derive(Serialize)]
@@ -104,29 +104,31 @@ fn random_actions(env: &mut Env, steps: usize) -> Result<(f64, usize), Box<dyn s
     Ok((t.elapsed().as_secs_f64(), episodes))
 }
 
-/// The env's own feature set and law, episode after episode (law time included).
-fn law(env: &mut Env, steps: usize) -> Result<(f64, usize), Box<dyn std::error::Error>> {
+/// The env's own feature set and law through the one episode loop, episode after episode on
+/// seeds 0, 1, ... until at least `steps` steps (law time included): the steps counted and the
+/// episodes.
+fn law(env: &mut Env, steps: usize) -> Result<(f64, usize, usize), Box<dyn std::error::Error>> {
     let mut controller = LawController::default_for(env.spec().feature.clone());
-    let bounds = env.action_bounds();
-    let mut episodes = 0;
-    let mut done = 0;
+    let (mut done, mut episodes) = (0, 0);
     let t = Instant::now();
-    let mut seed = 0;
     while done < steps {
-        let (mut obs, _) = env.reset(Some(seed), &ResetOptions::default())?;
-        seed += 1;
-        episodes += 1;
-        controller.reset(&Task::of(env, &bounds).expect("reset"))?;
-        loop {
-            let s = env.step(&controller.act(&obs)?)?;
-            done += 1;
-            obs = s.obs;
-            if s.terminated || s.truncated || done >= steps {
-                break;
-            }
+        let end = drive(
+            env,
+            &mut controller,
+            episodes as u64,
+            &ResetOptions::default(),
+            |_, event| {
+                if let Event::Step(..) = event {
+                    done += 1;
+                }
+            },
+        )?;
+        if let Some(e) = end.controller_error {
+            return Err(format!("the law failed: {e}").into());
         }
+        episodes += 1;
     }
-    Ok((t.elapsed().as_secs_f64(), episodes))
+    Ok((t.elapsed().as_secs_f64(), done, episodes))
 }
 
 pub fn run(steps: usize, json: bool, only: Option<&str>) -> Result<(), Box<dyn std::error::Error>> {
@@ -141,15 +143,16 @@ pub fn run(steps: usize, json: bool, only: Option<&str>) -> Result<(), Box<dyn s
             env.reset(Some(0), &ResetOptions::default())?;
             Ok(env)
         })?;
+        let with_steps = |(secs, episodes)| (secs, steps, episodes);
         let mut figures = vec![
-            ("random", random_actions(&mut env, steps)?),
+            ("random", with_steps(random_actions(&mut env, steps)?)),
             ("law", law(&mut env, steps)?),
         ];
         if !id.contains("FreeCamera") {
-            figures.push(("vector4", vector(&env, 4, steps)?));
-            figures.push(("pair", pair(&env, steps)?));
+            figures.push(("vector4", with_steps(vector(&env, 4, steps)?)));
+            figures.push(("pair", with_steps(pair(&env, steps)?)));
         }
-        for (kind, (secs, episodes)) in figures {
+        for (kind, (secs, steps, episodes)) in figures {
             let f = Figure {
                 env: id.to_string(),
                 actions: kind,

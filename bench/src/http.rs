@@ -1,12 +1,12 @@
-//! `servoarena bench-http`: round trips per second over one connection against a server this
+//! `servoarena-bench bench-http`: round trips per second over one connection against a server this
 //! command starts on a loopback port — the echo endpoint (the floor: HTTP and JSON only) and
 //! FreeCamera steps, from a Rust client and from Python's http.client; steps of a scored
 //! evaluation beside plain session steps; a batch of 64 FreeCamera envs; and the resident memory
 //! with 1,000 idle sessions. Printed, never asserted; `scripts/bench-http.sh` writes the figures,
 //! with the machine and the commit, to docs/benchmarks/bench-http.md.
 
-use crate::http::{ConnectionLimits, MAX_ENVS, ServeConfig, SessionLimits, serve_on};
 use serde_json::{Value, json};
+use servoarena_server::http::{ConnectionLimits, MAX_ENVS, ServeConfig, SessionLimits, serve_on};
 use std::time::{Duration, Instant};
 
 fn rss_kib() -> Option<u64> {
@@ -44,7 +44,7 @@ fn rate(n: usize, t: Instant) -> f64 {
 pub fn run(steps: usize) -> Result<(), Box<dyn std::error::Error>> {
     // A database of its own, with a token for the scored evaluation.
     let db_path = std::env::temp_dir().join(format!("servoarena-bench-http-{}.db", std::process::id()));
-    let token = crate::db::Db::open(&db_path)?.create_token("bench-http")?.1;
+    let token = servoarena_server::db::Db::open(&db_path)?.create_token("bench-http")?.1;
     let result = measure(steps, &db_path, &token);
     for suffix in ["", "-wal", "-shm"] {
         std::fs::remove_file(format!("{}{suffix}", db_path.display())).ok();
@@ -156,7 +156,7 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
                 .stdin
                 .take()
                 .ok_or("stdin")?
-                .write_all(include_bytes!("../../../scripts/bench_http_client.py"))?;
+                .write_all(include_bytes!("../../scripts/bench_http_client.py"))?;
             let out = child.wait_with_output()?;
             let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
                 .lines()
