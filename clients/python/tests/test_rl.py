@@ -189,6 +189,38 @@ def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
     assert agent(obs, info).shape == (6,)
 
 
+def test_training_refuses_to_write_over_an_agent_unless_forced(agent_dir, tmp_path):
+    before = (agent_dir / "model.zip").read_bytes()
+    with pytest.raises(FileExistsError, match="holds an agent"):
+        servoarena.rl.train(ENV, "ppo", out=agent_dir, steps=512, progress_bar=False, overrides=TINY)
+    done = subprocess.run(
+        [sys.executable, "-m", "servoarena.rl.train", "--env", ENV, "--steps", "512", "--out", str(agent_dir)],
+        capture_output=True, text=True,
+    )
+    assert done.returncode == 2 and "holds an agent" in done.stderr and "--force" in done.stderr, done.stderr
+    assert (agent_dir / "model.zip").read_bytes() == before
+    # Forced, a copy of it is written over, and the card's command says so.
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "card.json").write_text((agent_dir / "card.json").read_text())
+    servoarena.rl.train(ENV, "ppo", out=copy, steps=512, eval_every=512, eval_episodes=1, progress_bar=False,
+                        overrides=TINY, force=True)
+    card = json.loads((copy / "card.json").read_text())
+    assert card["steps"] == 512 and card["command"].endswith("--force")
+
+
+def test_ppo_steps_round_up_to_whole_rollouts_and_say_so(tmp_path, capfd):
+    out = servoarena.rl.train(ENV, "ppo", out=tmp_path / "rounded", steps=600, eval_every=1024, eval_episodes=1,
+                              progress_bar=False, overrides=TINY)
+    assert "600 steps round up to 1,024" in capfd.readouterr().err
+    assert json.loads((out / "card.json").read_text())["steps"] == 1024
+    # Steps that are whole rollouts, and SAC's, are taken as asked, with nothing printed.
+    from servoarena.rl.training import _steps_taken
+
+    assert _steps_taken("ppo", 1024, 2, TINY) == 1024 and _steps_taken("ppo", 20_000, 8, {}) == 32_768
+    assert _steps_taken("sac", 201, 1, {}) == 201
+
+
 def test_training_refuses_an_unknown_algorithm_and_seeds_among_the_curves():
     with pytest.raises(ValueError, match="algo"):
         servoarena.rl.train(ENV, "dqn", out="unused")

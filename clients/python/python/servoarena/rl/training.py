@@ -148,6 +148,7 @@ def train(
     eval_episodes=10,
     progress_bar=True,
     overrides=None,
+    force=False,
 ):
     """Trains ``algo`` (``"ppo"`` or ``"sac"``) on ``env_id`` for ``steps`` env steps (the
     family's default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
@@ -155,7 +156,11 @@ def train(
     ``curves.png``. ``overrides`` replaces hyperparameters. ``init``, an agent's directory,
     starts from that agent's model and its normalisation, frozen, instead of a fresh policy (a
     curriculum: a tier's agent from its v1 agent); the card counts this run's steps and time,
-    and the chain's in ``total_steps`` and ``total_wall_s``. Returns ``out`` as a Path."""
+    and the chain's in ``total_steps`` and ``total_wall_s``. A directory that already holds an
+agent (a ``model.zip`` or ``card.json``) is written over only with ``force``: the shipped
+agents live in such directories. PPO collects whole rollouts (``n_envs * n_steps`` steps), so
+``steps`` rounds up to a multiple of one; the rounding is printed, and the card counts the
+steps taken. Returns ``out`` as a Path."""
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
@@ -172,6 +177,14 @@ def train(
         raise ValueError(f"the training seeds must stay below {CURVE_SEED_BASE}, the curves' seeds")
     eval_every = int(eval_every or max(steps // 20, 1))
     out = Path(out)
+    held = [name for name in ("model.zip", "card.json") if (out / name).exists()]
+    if held and not force:
+        raise FileExistsError(f"{out} holds an agent ({', '.join(held)}); pass force=True (--force) to write over it")
+    taken = _steps_taken(algo, steps, n_envs, hp)
+    if taken != steps:
+        rollout = n_envs * int(hp.get("n_steps", 2048))
+        print(f"ppo collects whole rollouts of {rollout:,} steps ({n_envs} envs x n_steps {rollout // n_envs}): "
+              f"{steps:,} steps round up to {taken:,}", file=sys.stderr, flush=True)
     out.mkdir(parents=True, exist_ok=True)
 
     vec_env = DummyVecEnv([functools.partial(_make, env_id, scale, history) for _ in range(n_envs)])
@@ -250,6 +263,7 @@ def train(
             + (["--init", str(init)] if init is not None else [])
             + [x for k, v in (overrides or {}).items() for x in ("--hyper", f"{k}={json.dumps(v)}")]
             + ["--out", str(out)]
+            + (["--force"] if force else [])
         ),
         "wall_s": round(wall, 1),
         # The start's command and its own start: the whole chain reruns from this card, even
@@ -274,6 +288,14 @@ def train(
     return out
 
 
+def _steps_taken(algo, steps, n_envs, hp):
+    """The env steps ``learn(total_timesteps=steps)`` takes: PPO stops only after a whole
+    rollout of ``n_envs * n_steps`` (Stable-Baselines3's default n_steps is 2048); SAC steps
+    all of its envs at once, ``n_envs`` at a time."""
+    chunk = n_envs * int(hp.get("n_steps", 2048)) if algo == "ppo" else n_envs
+    return -(-steps // chunk) * chunk
+
+
 def _value(text):
     """A ``--hyper`` value: JSON where it parses (numbers, true, lists), else the string."""
     try:
@@ -287,7 +309,8 @@ def main(argv=None):
     p.add_argument("--env", required=True, choices=servoarena.env_ids(), metavar="ID")
     p.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
     p.add_argument("--steps", type=int, help="env steps (the family's default in hyperparams.json)")
-    p.add_argument("--out", required=True, help="the agent's directory (created)")
+    p.add_argument("--out", required=True, help="the agent's directory (created; one holding an agent needs --force)")
+    p.add_argument("--force", action="store_true", help="write over the agent already in --out")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--init", metavar="DIR", help="start from the agent in DIR (its model and normalisation)")
     p.add_argument("--eval-every", type=int, help="env steps between curve points (steps / 20)")
@@ -301,16 +324,20 @@ def main(argv=None):
         if not sep:
             p.error(f"--hyper takes KEY=VALUE, got {item!r}")
         overrides[key] = _value(value)
-    out = train(
-        args.env,
-        args.algo,
-        out=args.out,
-        steps=args.steps,
-        seed=args.seed,
-        init=args.init,
-        eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        progress_bar=not args.no_progress,
-        overrides=overrides,
-    )
+    try:
+        out = train(
+            args.env,
+            args.algo,
+            out=args.out,
+            steps=args.steps,
+            seed=args.seed,
+            init=args.init,
+            eval_every=args.eval_every,
+            eval_episodes=args.eval_episodes,
+            progress_bar=not args.no_progress,
+            overrides=overrides,
+            force=args.force,
+        )
+    except FileExistsError as e:
+        p.error(str(e))
     print(out)
