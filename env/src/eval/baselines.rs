@@ -21,6 +21,12 @@ pub enum Builtin {
     Law { feature: FeatureSet, law: LawConfig },
 }
 
+/// Which tuned gain a law runs with.
+enum TunedGain {
+    Constant,
+    Adaptive,
+}
+
 const INTERACTIONS: [Interaction; 3] = [Interaction::Current, Interaction::Desired, Interaction::Mean];
 
 impl Builtin {
@@ -110,6 +116,67 @@ impl Builtin {
                 id
             }
         }
+    }
+
+    /// Which of the gains tuned for `env_id` (env/tuned-gains.json) it runs with, if one.
+    fn tuned_for(&self, env_id: &str) -> Option<TunedGain> {
+        let Builtin::Law { law, .. } = self else { return None };
+        let t = shipped()
+            .gains
+            .get(env_id)?
+            .get(&with_gain(self, Gain::default()).id())?;
+        let [l0, linf, slope0] = t.adaptive.gain;
+        match law.gain {
+            g if g == Gain::default() => None,
+            Gain::Constant { lambda } if lambda == t.lambda.gain => Some(TunedGain::Constant),
+            g if g == (Gain::Adaptive { l0, linf, slope0 }) => Some(TunedGain::Adaptive),
+            _ => None,
+        }
+    }
+
+    /// Its name across a family's tiers: `id` with a gain tuned for `env_id` written `tuned`
+    /// instead of its values (`s_sp/mean/adaptive=tuned`), since each tier has gains of its own
+    /// and the family board counts one tuned variant once.
+    pub fn family_id(&self, env_id: &str) -> String {
+        match self.tuned_for(env_id) {
+            Some(TunedGain::Constant) => format!("{}/lambda=tuned", with_gain(self, Gain::default()).id()),
+            Some(TunedGain::Adaptive) => format!("{}/adaptive=tuned", with_gain(self, Gain::default()).id()),
+            None => self.id(),
+        }
+    }
+
+    /// How the board shows it on `env_id`, in words: the feature set, where L^ is taken, the
+    /// depths when they are not the true ones, the gain (`s_pp · mean L · tuned λ = 32`).
+    /// `values: false` leaves a tuned gain's numbers out, as a family entry spans tiers.
+    pub fn label(&self, env_id: &str, values: bool) -> String {
+        let Builtin::Law { feature, law } = self else {
+            return "zero".into();
+        };
+        let kind = kind_of(feature);
+        let mut parts = vec![kind.clone()];
+        if !kind.starts_with("pbvs") {
+            parts.push(
+                match law.interaction {
+                    Interaction::Current => "current L",
+                    Interaction::Desired => "desired L",
+                    Interaction::Mean => "mean L",
+                }
+                .into(),
+            );
+        }
+        if law.depth == DepthSource::Desired {
+            parts.push("desired depths".into());
+        }
+        let tuned = if self.tuned_for(env_id).is_some() { "tuned " } else { "" };
+        parts.push(match (law.gain, values || tuned.is_empty()) {
+            (Gain::Constant { .. }, false) => "tuned λ".into(),
+            (Gain::Adaptive { .. }, false) => "tuned adaptive λ".into(),
+            (Gain::Constant { lambda }, true) => format!("{tuned}λ = {lambda}"),
+            (Gain::Adaptive { l0, linf, slope0 }, true) => {
+                format!("{tuned}adaptive λ {l0} → {linf}, slope {slope0}")
+            }
+        });
+        parts.join(" · ")
     }
 
     pub fn controller(&self) -> Box<dyn Controller> {
@@ -245,5 +312,49 @@ mod tests {
         }
         let sphere = make_spec("Sphere-FreeCamera-v1").unwrap();
         assert!(!all_baselines(&sphere).iter().any(|b| b.id().starts_with("pbvs")));
+    }
+
+    #[test]
+    fn variants_read_in_words_and_a_tuned_gain_is_one_family_entry_across_tiers() {
+        let base = make_spec("ThreePoints-FreeCamera-v1").unwrap();
+        let law = Builtin::parse("s_pp/mean/z-desired", &base).unwrap();
+        assert_eq!(law.label(&base.id, true), "s_pp · mean L · desired depths · λ = 0.5");
+        assert_eq!(Builtin::Zero.label(&base.id, true), "zero");
+        assert_eq!(
+            Builtin::parse("pbvs_pnp", &base).unwrap().label(&base.id, true),
+            "pbvs_pnp · λ = 0.5"
+        );
+        // A gain that is not the id's tuned one keeps its values in both names.
+        let own = Builtin::parse("s_sp/lambda=7.5", &base).unwrap();
+        assert_eq!(
+            (own.family_id(&base.id), own.label(&base.id, false)),
+            ("s_sp/lambda=7.5".into(), "s_sp · current L · λ = 7.5".into())
+        );
+        // Each tier's tuned gains differ; their family names agree.
+        let mut names = std::collections::BTreeSet::new();
+        for id in [
+            "ThreePoints-FreeCamera-v1",
+            "ThreePoints-FreeCamera-Wide-v1",
+            "ThreePoints-FreeCamera-Roll-v1",
+        ] {
+            let spec = make_spec(id).unwrap();
+            let tuned: Vec<Builtin> = all_baselines(&spec)
+                .into_iter()
+                .filter(|b| b.id().starts_with("s_sp/mean/adaptive="))
+                .collect();
+            assert_eq!(tuned.len(), 1, "{id}");
+            assert!(
+                tuned[0]
+                    .label(id, true)
+                    .starts_with("s_sp · mean L · tuned adaptive λ "),
+                "{id}"
+            );
+            assert_eq!(tuned[0].label(id, false), "s_sp · mean L · tuned adaptive λ");
+            names.insert(tuned[0].family_id(id));
+        }
+        assert_eq!(
+            names.into_iter().collect::<Vec<_>>(),
+            vec!["s_sp/mean/adaptive=tuned".to_string()]
+        );
     }
 }

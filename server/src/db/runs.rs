@@ -83,6 +83,14 @@ pub struct RunRow {
     pub spec_hash: String,
     pub server_version: String,
     pub controller: String,
+    /// The controller in words, as the board shows it: a built-in's feature set, L^, depths and
+    /// gain (`s_pp · mean L · tuned λ = 32`); an external controller's own name.
+    pub label: String,
+    /// The controller's name across a family's tiers: a built-in with the gains tuned for each
+    /// tier counts as one (`s_sp/mean/adaptive=tuned`); else `controller`.
+    pub family_controller: String,
+    /// That name in words (`s_sp · mean L · tuned adaptive λ`).
+    pub family_label: String,
     /// `builtin` or `external`.
     pub controller_kind: String,
     /// A built-in that reads the true pose from the simulation (`pbvs`): a reference for what
@@ -159,8 +167,16 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
     let env_id: String = r.get(1)?;
     let (family, tier) = servoarena_env::task::family_of(&env_id).unzip();
     let kind: String = r.get(5)?;
-    let oracle = kind == "builtin"
-        && serde_json::from_str::<Builtin>(&r.get::<_, String>(CONFIG_COLUMN)?).is_ok_and(|b| b.is_oracle());
+    let controller: String = r.get(4)?;
+    let builtin = match kind == "builtin" {
+        true => serde_json::from_str::<Builtin>(&r.get::<_, String>(CONFIG_COLUMN)?).ok(),
+        false => None,
+    };
+    let oracle = builtin.as_ref().is_some_and(Builtin::is_oracle);
+    let (label, family_controller, family_label) = match &builtin {
+        Some(b) => (b.label(&env_id, true), b.family_id(&env_id), b.label(&env_id, false)),
+        None => (controller.clone(), controller.clone(), controller.clone()),
+    };
     Ok(RunRow {
         run_id: r.get(0)?,
         env_id,
@@ -168,7 +184,10 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
         tier,
         spec_hash: r.get(2)?,
         server_version: r.get(3)?,
-        controller: r.get(4)?,
+        controller,
+        label,
+        family_controller,
+        family_label,
         controller_kind: kind,
         oracle,
         suite: suite_kind(&suite),

@@ -34,7 +34,11 @@ pub struct FamilyBoard {
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct FamilyEntry {
+    /// The controller's name across the tiers: a built-in run with each tier's tuned gains is
+    /// one entry (`s_sp/mean/adaptive=tuned`).
     pub controller: String,
+    /// It in words (`s_sp · mean L · tuned adaptive λ`).
+    pub label: String,
     pub controller_kind: String,
     pub learned: bool,
     /// A built-in that reads the true pose (`pbvs`): listed after every ranked entry.
@@ -104,7 +108,7 @@ fn board(family: &str, ids: &[(String, String)], suite: SuiteKind, runs: &[(RunR
     let mut by_controller: BTreeMap<(&str, &str, Option<i64>), Vec<&RunRow>> = BTreeMap::new();
     for (run, token) in runs {
         if run.suite == suite && env_ids.contains(&run.env_id) {
-            let key = (run.controller.as_str(), run.controller_kind.as_str(), *token);
+            let key = (run.family_controller.as_str(), run.controller_kind.as_str(), *token);
             by_controller.entry(key).or_default().push(run);
         }
     }
@@ -122,6 +126,7 @@ fn board(family: &str, ids: &[(String, String)], suite: SuiteKind, runs: &[(RunR
             let (score, score_ci) = family_score(&counts)?;
             Some(FamilyEntry {
                 controller: controller.to_string(),
+                label: ordered[0].family_label.clone(),
                 controller_kind: kind.to_string(),
                 learned: ordered.iter().any(|r| r.learned),
                 oracle: ordered.iter().all(|r| r.oracle),
