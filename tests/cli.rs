@@ -1,7 +1,10 @@
 //! End-to-end tests of the real `servoarena` binary: `features` and `simulate` on every shipped
 //! config, JSON in and out, structured errors for bad input, and `tune` of one feature.
 
-use servoarena_env::task::{Description, Env, env_ids, make_spec};
+use servoarena_env::{
+    episode::{Description, Env},
+    scenario::{env_ids, make_spec},
+};
 use servoarena_tests::{root, servoarena as bin};
 use std::path::PathBuf;
 
@@ -117,7 +120,7 @@ fn envs_lists_every_id_with_its_hash_and_run_prints_the_trace_and_summary() {
     let out = bin().arg("envs").output().unwrap();
     let text = String::from_utf8(out.stdout).unwrap();
     let ids: Vec<&str> = text.lines().map(|l| l.split('\t').next().unwrap()).collect();
-    assert_eq!(ids, servoarena_env::task::env_ids());
+    assert_eq!(ids, servoarena_env::scenario::env_ids());
     assert!(ids.contains(&"ThreePoints-Arm-v1") && ids.contains(&"SpecialSphere-ArmDynamic-v1"));
     let run = |seed: &str| {
         json_lines(

@@ -4,8 +4,10 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
-use servoarena_env::task::{
-    Controller, Description, Env, LawController, ResetOptions, Task, env_ids, family_of, make_spec,
+use servoarena_env::{
+    control::{Controller, LawController, Task},
+    episode::{Description, Env, ResetOptions},
+    scenario::{env_ids, family_of, make_spec},
 };
 use servoarena_tests::{Client, Server, obs, servoarena};
 
@@ -312,7 +314,7 @@ fn bad_requests_get_their_status_and_a_json_body_and_change_nothing() {
     assert_eq!(c.delete(&format!("/v1/batches/{bid}")).0, 204);
     // Configs that would panic in the physics or give NaN observations: 422, and no session.
     let mut cylinder = make_spec("ThreePoints-Arm-v1").unwrap();
-    let servoarena_env::task::PlantSpec::Arm(arm) = &mut cylinder.plant else {
+    let servoarena_env::scenario::PlantSpec::Arm(arm) = &mut cylinder.plant else {
         unreachable!("an arm env")
     };
     let urdf = servoarena_env::plant::arm::UR5E_URDF.replacen("length=\"", "length=\"-", 1);

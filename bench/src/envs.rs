@@ -7,7 +7,12 @@ use crate::memory::held_by;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use servoarena_env::task::{Autoreset, Env, Event, LawController, ResetOptions, VectorEnv, drive, make_spec};
+use servoarena_env::{
+    control::{Event, LawController, drive},
+    episode::{Env, ResetOptions},
+    scenario::make_spec,
+    vector::{Autoreset, VectorEnv},
+};
 use std::time::Instant;
 
 #[derive(Serialize)]

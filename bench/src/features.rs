@@ -4,7 +4,11 @@
 //! docs/benchmarks/bench.md.
 
 use servoarena_env::camera::View;
-use servoarena_env::task::{Env, Event, LawController, ResetOptions, ServoConfig, drive};
+use servoarena_env::{
+    control::{Event, LawController, drive},
+    episode::{Env, ResetOptions},
+    scenario::ServoConfig,
+};
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -5,10 +5,13 @@
 //! (Tatsambon Fomena, Chaumette, spherical targets).
 
 pub mod camera;
+pub mod control;
+pub mod episode;
 pub mod eval;
 pub mod features;
 pub mod geometry;
 pub mod law;
+pub mod object;
 pub mod plant;
-pub mod target;
-pub mod task;
+pub mod scenario;
+pub mod vector;

@@ -2,7 +2,11 @@
 //! digest of every number it records: the papers' cases are the reference a refactoring of the
 //! episode loop must leave bit for bit as it is.
 
-use servoarena_env::task::{DIVERGED, Fnv1a, Reason, ServoConfig, Summary, simulate};
+use servoarena_env::{
+    control::{DIVERGED, Summary, simulate},
+    episode::Reason,
+    scenario::{Fnv1a, ServoConfig},
+};
 use std::path::PathBuf;
 
 /// The digests of the runs' trajectories (every number but the image coordinates) and of their

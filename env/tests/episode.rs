@@ -6,9 +6,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servoarena_env::eval::Builtin;
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::{
-    ActionSpec, Controller, Env, EnvError, EnvSpec, Fnv1a, LawController, PlantSpec, Reason, ResetOptions, Task,
-    env_ids, make_spec, run_episode,
+use servoarena_env::{
+    control::{Controller, LawController, Task, run_episode},
+    episode::{Env, EnvError, Reason, ResetOptions},
+    scenario::{ActionSpec, EnvSpec, Fnv1a, PlantSpec, env_ids, make_spec},
 };
 
 fn env(id: &str) -> Env {
@@ -173,7 +174,7 @@ fn success_ends_the_episode_with_is_success() {
 }
 
 /// Steps `action` until the episode ends; the last step.
-fn until_end(e: &mut Env, action: &[f64]) -> servoarena_env::task::Step {
+fn until_end(e: &mut Env, action: &[f64]) -> servoarena_env::episode::Step {
     loop {
         let s = e.step(action).unwrap();
         if s.terminated || s.truncated {
@@ -330,7 +331,7 @@ fn refused_input_changes_nothing() {
     let s = a.step(&[5.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
     assert!(s.info.action_clipped);
     let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
-    spec.out_of_bounds = servoarena_env::task::OutOfBounds::Reject;
+    spec.out_of_bounds = servoarena_env::scenario::OutOfBounds::Reject;
     let mut r = Env::new(spec).unwrap();
     r.reset(Some(5), &none()).unwrap();
     assert!(matches!(
@@ -601,7 +602,7 @@ fn a_users_urdf_runs_through_an_env_spec() {
 }
 
 /// Every component of `obs` within the declared bounds, as a float32 Box would check it.
-fn assert_in_bounds(e: &Env, obs: &servoarena_env::task::Observation, what: &str) {
+fn assert_in_bounds(e: &Env, obs: &servoarena_env::episode::Observation, what: &str) {
     let (lo, hi) = e.observation_bounds();
     let v = obs.vector();
     assert_eq!(v.len(), lo.len(), "{what}");

@@ -5,7 +5,10 @@
 use servoarena_env::eval::{
     Aggregate, Builtin, EpisodeMetrics, Evaluation, Recorded, Suite, all_baselines, evaluate, replay,
 };
-use servoarena_env::task::{EnvSpec, Task, env_ids, make_spec};
+use servoarena_env::{
+    control::Task,
+    scenario::{EnvSpec, env_ids, make_spec},
+};
 
 fn run(spec: &EnvSpec, suite: &Suite, b: &Builtin, parallel: bool) -> Vec<(EpisodeMetrics, Vec<f64>)> {
     evaluate(spec, &suite.seeds, &|| b.controller(), parallel, true, &|| {}).unwrap()

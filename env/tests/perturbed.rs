@@ -3,7 +3,11 @@
 //! bounds and their determinism.
 
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::{Env, EnvSpec, Perturbations, ResetOptions, Task, make_spec};
+use servoarena_env::{
+    control::Task,
+    episode::{Env, ResetOptions},
+    scenario::{EnvSpec, Perturbations, make_spec},
+};
 
 fn perturbed(target: &str) -> EnvSpec {
     make_spec(&format!("{target}-FreeCamera-Perturbed-v1")).unwrap()
@@ -166,9 +170,9 @@ fn perturbed_episodes_repeat_with_their_seed_and_stay_in_the_observation_space()
             let (oa, _) = a.reset(Some(seed), &ResetOptions::default()).unwrap();
             let (ob, _) = b.reset(Some(seed), &ResetOptions::default()).unwrap();
             assert_eq!(oa.vector(), ob.vector());
-            let mut law = servoarena_env::task::LawController::default_for(a.spec().feature.clone());
+            let mut law = servoarena_env::control::LawController::default_for(a.spec().feature.clone());
             let bounds = a.action_bounds();
-            servoarena_env::task::Controller::reset(&mut law, &Task::of(&a, &bounds).unwrap()).unwrap();
+            servoarena_env::control::Controller::reset(&mut law, &Task::of(&a, &bounds).unwrap()).unwrap();
             let mut obs = oa;
             for _ in 0..150 {
                 let x = obs.vector();
@@ -178,7 +182,7 @@ fn perturbed_episodes_repeat_with_their_seed_and_stay_in_the_observation_space()
                         .all(|(v, (l, h))| (*l as f32) <= *v && *v <= (*h as f32)),
                     "{target} seed {seed}: observation outside its bounds"
                 );
-                let act = servoarena_env::task::Controller::act(&mut law, &obs).unwrap_or(vec![0.0; 6]);
+                let act = servoarena_env::control::Controller::act(&mut law, &obs).unwrap_or(vec![0.0; 6]);
                 let (sa, sb) = (a.step(&act).unwrap(), b.step(&act).unwrap());
                 assert_eq!(sa.info.state_hash, sb.info.state_hash, "{target} seed {seed}");
                 obs = sa.obs;

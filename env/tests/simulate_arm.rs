@@ -2,7 +2,7 @@
 //! maps the law's camera twists to joint velocities and tracks them, so the two trajectories agree
 //! to within the damped least squares' and the IK start's small errors.
 
-use servoarena_env::task::{Reason, ServoConfig, simulate};
+use servoarena_env::{control::simulate, episode::Reason, scenario::ServoConfig};
 
 fn config(name: &str) -> ServoConfig {
     let path = format!("{}/../configs/tro2011/{name}.json", env!("CARGO_MANIFEST_DIR"));

@@ -2,7 +2,10 @@
 //! or it resets and steps; it never panics (a panic is a server's 500).
 
 use serde_json::Value;
-use servoarena_env::task::{Env, EnvSpec, ResetOptions, make_spec};
+use servoarena_env::{
+    episode::{Env, ResetOptions},
+    scenario::{EnvSpec, make_spec},
+};
 
 /// Paths to every number in `v`.
 fn numbers(v: &Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {

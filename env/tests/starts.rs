@@ -8,8 +8,10 @@ use servoarena_env::eval::Builtin;
 use servoarena_env::features::FeatureSet;
 use servoarena_env::geometry::PoseVector;
 use servoarena_env::plant::arm::UR5E_HOME;
-use servoarena_env::task::{
-    Env, EnvError, EnvSpec, LawController, NearBoundary, ResetOptions, Rotations, drive, make_spec, run_episode,
+use servoarena_env::{
+    control::{LawController, drive, run_episode},
+    episode::{Env, EnvError, ResetOptions},
+    scenario::{EnvSpec, NearBoundary, Rotations, make_spec},
 };
 
 /// ThreePoints on the free camera with starts drawn over any orientation in a 0.3 m box.

@@ -1,7 +1,10 @@
 //! T-RO 2009 §IV-A on the FreeCamera: s = O/R converges for every R^ > 0 (global asymptotic
 //! stability), faster for an over-estimated radius, and diverges for R^ < 0.
 
-use servoarena_env::task::{Run, ServoConfig, simulate};
+use servoarena_env::{
+    control::{Run, simulate},
+    scenario::ServoConfig,
+};
 use std::path::PathBuf;
 
 fn run(case: &str) -> Run {

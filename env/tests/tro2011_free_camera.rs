@@ -2,8 +2,11 @@
 //! target/results/tro2011-iva.json (which law converges where, final pose errors, cond(L_v)).
 
 use servoarena_env::features::{FeatureSet, Orientation};
-use servoarena_env::target::TargetSpec;
-use servoarena_env::task::{Run, ServoConfig, simulate};
+use servoarena_env::object::TargetSpec;
+use servoarena_env::{
+    control::{Run, simulate},
+    scenario::ServoConfig,
+};
 use std::path::PathBuf;
 
 fn run(case: &str) -> Run {

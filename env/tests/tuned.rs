@@ -4,10 +4,11 @@
 //! no chosen gain does worse on the training seeds than the papers' lambda = 0.5, which the grid
 //! holds.
 
-use servoarena_env::eval::tuned::{TRAINING_EPISODES, shipped, tunable, with_gain};
+use servoarena_env::eval::tuned::shipped;
+use servoarena_env::eval::tuning::TRAINING_EPISODES;
 use servoarena_env::eval::{Aggregate, Builtin, all_baselines, evaluate};
 use servoarena_env::law::Gain;
-use servoarena_env::task::{EnvSpec, PlantSpec, env_ids, make_spec};
+use servoarena_env::scenario::{EnvSpec, PlantSpec, env_ids, make_spec};
 
 fn score(spec: &EnvSpec, b: &Builtin) -> (usize, Option<f64>) {
     let seeds: Vec<u64> = (0..TRAINING_EPISODES).collect();
@@ -24,15 +25,15 @@ fn the_shipped_gains_cover_every_variant_and_score_as_recorded() {
     for id in env_ids() {
         let spec = make_spec(&id).unwrap();
         let all = all_baselines(&spec);
-        for base in all.iter().filter(|b| tunable(b)) {
+        for base in all.iter().filter(|b| b.tunable()) {
             let t = file
                 .gains
                 .get(&id)
                 .and_then(|v| v.get(&base.id()))
                 .unwrap_or_else(|| panic!("{id} {}: no tuned gains; run `servoarena tune`", base.id()));
             let [l0, linf, slope0] = t.adaptive.gain;
-            let constant = with_gain(base, Gain::Constant { lambda: t.lambda.gain });
-            let adaptive = with_gain(base, Gain::Adaptive { l0, linf, slope0 });
+            let constant = base.with_gain(Gain::Constant { lambda: t.lambda.gain });
+            let adaptive = base.with_gain(Gain::Adaptive { l0, linf, slope0 });
             for b in [&constant, &adaptive] {
                 assert!(
                     *b == *base || all.contains(b),

@@ -5,7 +5,11 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::{Autoreset, Env, EnvError, ResetOptions, VectorEnv, VectorError, make_spec};
+use servoarena_env::{
+    episode::{Env, EnvError, ResetOptions},
+    scenario::make_spec,
+    vector::{Autoreset, VectorEnv, VectorError},
+};
 
 /// (obs, reward, terminated, truncated, state hash) of every member at every step.
 type Trace = Vec<Vec<(Vec<f32>, u64, bool, bool, u64)>>;
@@ -132,7 +136,7 @@ fn meanwhile_runs_once_per_step_and_not_for_refused_actions() {
 /// An Arm spec whose drawn initial poses are all refused (no pose keeps the target this far
 /// inside the image), with max_steps 2, and the reset options that give an explicit start (which
 /// needs no margin), off the desired pose so that the still arm does not converge.
-fn no_drawn_pose() -> (servoarena_env::task::EnvSpec, ResetOptions) {
+fn no_drawn_pose() -> (servoarena_env::scenario::EnvSpec, ResetOptions) {
     let mut spec = make_spec("ThreePoints-Arm-v1").unwrap();
     // 239 px leaves a band 2 px high inside the border: no view of the triangle fits in it.
     spec.initial.margin = 239.0;
@@ -192,7 +196,7 @@ fn a_vector_env_is_bounded_in_members_and_in_work_per_step() {
         assert!(VectorEnv::new(spec.clone(), n, Autoreset::NextStep).is_err(), "{n}");
     }
     let mut heavy = spec;
-    let servoarena_env::task::PlantSpec::Arm(arm) = &mut heavy.plant else {
+    let servoarena_env::scenario::PlantSpec::Arm(arm) = &mut heavy.plant else {
         unreachable!("an arm env")
     };
     arm.physics_dt = arm.control_period / 1000.0;

@@ -13,7 +13,7 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 use pyo3::{IntoPyObjectExt, intern};
 use servoarena_env::plant::ArmReport;
-use servoarena_env::task::{Info, MemberStep};
+use servoarena_env::{episode::Info, vector::MemberStep};
 
 /// 16 hex digits, as on the wire.
 pub fn hex<'py>(py: Python<'py>, x: u64) -> Bound<'py, PyString> {

@@ -13,9 +13,11 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
 use servoarena_env::eval::{Builtin, RunResults, all_baselines};
-use servoarena_env::task::{
-    ActionFault, Autoreset, Controller, Description, Env, EnvError, EnvSpec, Info, MAX_MEMBERS, ResetOptions, Task,
-    VectorEnv, VectorError, env_ids as ids, finite_action, make_spec_with,
+use servoarena_env::{
+    control::{Controller, Task},
+    episode::{ActionFault, Description, Env, EnvError, Info, ResetOptions, finite_action},
+    scenario::{EnvSpec, env_ids as ids, make_spec_with},
+    vector::{Autoreset, MAX_MEMBERS, VectorEnv, VectorError},
 };
 
 fn err(e: EnvError) -> PyErr {
@@ -485,7 +487,7 @@ fn env_ids() -> Vec<String> {
 /// The largest seed a reset of `members` envs takes (member i gets seed + i).
 #[pyfunction]
 fn max_seed(members: usize) -> u64 {
-    servoarena_env::task::max_seed(members)
+    servoarena_env::vector::max_seed(members)
 }
 
 /// The built-in variants `servoarena eval --all-baselines` runs on `env_id`, by name.

@@ -171,7 +171,7 @@ mod tests {
     use super::*;
     use crate::camera::{Camera, Intrinsics};
     use crate::geometry::{PoseVector, theta_u};
-    use crate::target::{four_point_square, three_points};
+    use crate::object::{four_point_square, three_points};
 
     /// `n` poses spread around c*To = (0, 0, z): translations up to `t` per axis, rotations up
     /// to `angle` about varied axes (a deterministic sweep, so a failure names its pose).

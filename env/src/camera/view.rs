@@ -4,7 +4,7 @@
 use super::model::{Camera, CameraError};
 use super::sphere_image::EllipseMoments;
 use crate::geometry::Pose;
-use crate::target::Target;
+use crate::object::Target;
 use nalgebra::{Vector2, Vector3};
 
 /// One image, in the normalised coordinates of the controller's camera model.
@@ -106,7 +106,7 @@ fn hidden_by_ball(p: &Vector3<f64>, o: &Vector3<f64>, r: f64) -> bool {
 mod tests {
     use super::*;
     use crate::geometry::PoseVector;
-    use crate::target::special_sphere;
+    use crate::object::special_sphere;
 
     #[test]
     fn a_mark_behind_the_ball_is_occluded_and_one_in_front_is_not() {

@@ -4,11 +4,14 @@
 //! depths, and PBVS where the target gives a pose: ground truth (the oracle) and estimated from
 //! the image (its depths start the estimate); each law also with the gains tuned for the id.
 
-use super::tuned::{shipped, with_gain};
+use super::tuned::shipped;
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::law::{DepthSource, Gain, Interaction, LawConfig};
-use crate::target::TargetSpec;
-use crate::task::{Controller, EnvSpec, LawController, Zero};
+use crate::object::TargetSpec;
+use crate::{
+    control::{Controller, LawController, Zero},
+    scenario::EnvSpec,
+};
 use serde::{Deserialize, Serialize};
 
 /// A built-in controller: what a run stores as its controller config, and what replays it.
@@ -77,7 +80,7 @@ impl Builtin {
         }
         let law = Self::law(feature, interaction, depth);
         Ok(match gain {
-            Some(g) => with_gain(&law, g),
+            Some(g) => law.with_gain(g),
             None => law,
         })
     }
@@ -118,13 +121,30 @@ impl Builtin {
         }
     }
 
+    /// Whether `all_baselines` gives it tuned twins: a law (ground-truth PBVS aside) with the
+    /// papers' gain.
+    pub fn tunable(&self) -> bool {
+        matches!(self, Builtin::Law { feature, law } if *feature != FeatureSet::Pbvs && law.gain == Gain::default())
+    }
+
+    /// This variant with `gain`.
+    pub fn with_gain(&self, gain: Gain) -> Builtin {
+        match self {
+            Builtin::Law { feature, law } => Builtin::Law {
+                feature: feature.clone(),
+                law: LawConfig { gain, ..law.clone() },
+            },
+            other => other.clone(),
+        }
+    }
+
     /// Which of the gains tuned for `env_id` (env/tuned-gains.json) it runs with, if one.
     fn tuned_for(&self, env_id: &str) -> Option<TunedGain> {
         let Builtin::Law { law, .. } = self else { return None };
         let t = shipped()
             .gains
             .get(env_id)?
-            .get(&with_gain(self, Gain::default()).id())?;
+            .get(&self.with_gain(Gain::default()).id())?;
         let [l0, linf, slope0] = t.adaptive.gain;
         match law.gain {
             g if g == Gain::default() => None,
@@ -139,8 +159,8 @@ impl Builtin {
     /// and the family board counts one tuned variant once.
     pub fn family_id(&self, env_id: &str) -> String {
         match self.tuned_for(env_id) {
-            Some(TunedGain::Constant) => format!("{}/lambda=tuned", with_gain(self, Gain::default()).id()),
-            Some(TunedGain::Adaptive) => format!("{}/adaptive=tuned", with_gain(self, Gain::default()).id()),
+            Some(TunedGain::Constant) => format!("{}/lambda=tuned", self.with_gain(Gain::default()).id()),
+            Some(TunedGain::Adaptive) => format!("{}/adaptive=tuned", self.with_gain(Gain::default()).id()),
             None => self.id(),
         }
     }
@@ -275,8 +295,8 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
                 let tuned = shipped().gains.get(&spec.id).and_then(|v| v.get(&base.id())).map(|t| {
                     let [l0, linf, slope0] = t.adaptive.gain;
                     [
-                        with_gain(&base, Gain::Constant { lambda: t.lambda.gain }),
-                        with_gain(&base, Gain::Adaptive { l0, linf, slope0 }),
+                        base.with_gain(Gain::Constant { lambda: t.lambda.gain }),
+                        base.with_gain(Gain::Adaptive { l0, linf, slope0 }),
                     ]
                 });
                 let tuned: Vec<Builtin> = tuned.into_iter().flatten().filter(|b| *b != base).collect();
@@ -291,7 +311,7 @@ pub fn all_baselines(spec: &EnvSpec) -> Vec<Builtin> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::task::make_spec;
+    use crate::scenario::make_spec;
 
     #[test]
     fn pbvs_on_estimated_poses_competes_and_only_ground_truth_pbvs_is_the_oracle() {

@@ -3,7 +3,10 @@
 
 use super::metrics::{EpisodeMetrics, Recorder};
 use super::suite::Suite;
-use crate::task::{Env, EnvError, EnvSpec, Info, Observation, ResetOptions, Step};
+use crate::{
+    episode::{Env, EnvError, Info, Observation, ResetOptions, Step},
+    scenario::EnvSpec,
+};
 
 /// Why an evaluation refused a call (its state is unchanged).
 #[derive(Debug, thiserror::Error)]

@@ -1,8 +1,8 @@
 //! What one episode scored. One `Recorder` follows every scored episode, whoever acts: the
 //! built-in runner and the server's evaluation sessions feed it the same events.
 
+use crate::episode::{Env, Info, Reason, Step};
 use crate::geometry::Pose;
-use crate::task::{Env, Info, Reason, Step};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,7 @@
 //! what a run of episodes scored (`aggregate`), one score across a family's tiers (`family`),
 //! the built-in baselines a suite is run with
 //! (`baselines`), the parallel runner (`runner`), a run computed elsewhere (`results`), the
-//! laws' gains tuned on training seeds (`tuned`) and the client-driven form a server scores
+//! laws' gains tuned on training seeds (`tuned`, as shipped; `tuning`, the search) and the client-driven form a server scores
 //! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
 
 mod aggregate;
@@ -14,6 +14,7 @@ mod results;
 mod runner;
 mod suite;
 pub mod tuned;
+pub mod tuning;
 
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};

@@ -7,7 +7,7 @@ use super::baselines::Builtin;
 use super::metrics::EpisodeMetrics;
 use super::runner::evaluate;
 use super::suite::{SUITE_EPISODES, Suite};
-use crate::task::{EnvSpec, make_spec};
+use crate::scenario::{EnvSpec, make_spec};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

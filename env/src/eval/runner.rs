@@ -1,7 +1,11 @@
 //! Runs a suite with a controller on this machine's cores, and replays one episode for its plots.
 
 use super::metrics::{EpisodeMetrics, Recorder};
-use crate::task::{Controller, Env, EnvError, EnvSpec, Event, Observation, ResetOptions, Task, drive};
+use crate::{
+    control::{Controller, Event, Task, drive},
+    episode::{Env, EnvError, Observation, ResetOptions},
+    scenario::EnvSpec,
+};
 use rayon::prelude::*;
 use serde::Serialize;
 

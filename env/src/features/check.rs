@@ -4,7 +4,7 @@
 use super::{Estimates, Feature};
 use crate::camera::{Camera, View};
 use crate::geometry::{Pose, PoseVector, exp_twist};
-use crate::target::Target;
+use crate::object::Target;
 use nalgebra::{DVector, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

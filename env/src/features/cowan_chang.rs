@@ -77,7 +77,7 @@ mod tests {
     use crate::camera::Camera;
     use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
-    use crate::target::cc_target;
+    use crate::object::cc_target;
 
     #[test]
     fn s_cc_interaction_matrix_matches_finite_differences() {

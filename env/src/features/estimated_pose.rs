@@ -54,7 +54,7 @@ mod tests {
     use crate::camera::{Camera, Intrinsics};
     use crate::features::check::{PoseDraws, check_against_finite_differences, tro2011_desired, true_estimates};
     use crate::geometry::PoseVector;
-    use crate::target::{four_point_square, three_points};
+    use crate::object::{four_point_square, three_points};
 
     #[test]
     fn pbvs_pnp_interaction_matrix_matches_finite_differences() {

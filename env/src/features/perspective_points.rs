@@ -66,7 +66,7 @@ mod tests {
     use crate::camera::Camera;
     use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
-    use crate::target::{four_point_square, three_points};
+    use crate::object::{four_point_square, three_points};
 
     #[test]
     fn s_pp_interaction_matrix_matches_finite_differences() {

@@ -48,7 +48,7 @@ mod tests {
     use crate::camera::Camera;
     use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::geometry::PoseVector;
-    use crate::target::four_point_square;
+    use crate::object::four_point_square;
 
     #[test]
     fn pbvs_interaction_matrix_matches_finite_differences() {

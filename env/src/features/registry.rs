@@ -4,7 +4,7 @@ use super::{
     CowanChang, EstimatedPose, Feature, Marks, Orientation, PerspectivePoints, PoseFeature, SphereCentre,
     SphereCylindrical, SpherePose, SpherePoseTranslation, SphericalDistances, Stack, TwoPointOrientation,
 };
-use crate::target::Target;
+use crate::object::Target;
 use serde::{Deserialize, Serialize};
 
 /// A feature set as written in a config (`"feature": {"kind": "s_sp"}`).

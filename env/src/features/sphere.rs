@@ -97,7 +97,7 @@ mod tests {
     use crate::camera::{Camera, Intrinsics};
     use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
-    use crate::target::{sphere, three_points};
+    use crate::object::{sphere, three_points};
     use nalgebra::SymmetricEigen;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;

@@ -92,7 +92,7 @@ mod tests {
     use crate::camera::{Camera, Intrinsics};
     use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
-    use crate::target::sphere;
+    use crate::object::sphere;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

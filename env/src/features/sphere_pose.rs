@@ -170,7 +170,7 @@ mod tests {
     use crate::camera::{Camera, Intrinsics};
     use crate::features::check::{PoseDraws, check_against_finite_differences, random_pose, true_estimates};
     use crate::geometry::{Pose, PoseVector};
-    use crate::target::{Target, cc_target, special_sphere, sphere};
+    use crate::object::{Target, cc_target, special_sphere, sphere};
     use nalgebra::Point3;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -110,7 +110,7 @@ mod tests {
         PoseDraws, check_against_finite_differences, random_pose, tro2011_desired, true_estimates,
     };
     use crate::geometry::exp_twist;
-    use crate::target::three_points;
+    use crate::object::three_points;
     use nalgebra::{Point3, Vector6};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -57,7 +57,7 @@ mod tests {
     use crate::features::check::{PoseDraws, check_against_finite_differences};
     use crate::features::{FeatureSet, Orientation};
     use crate::geometry::PoseVector;
-    use crate::target::three_points;
+    use crate::object::three_points;
 
     #[test]
     fn s_sp_is_lower_block_triangular_and_matches_finite_differences() {

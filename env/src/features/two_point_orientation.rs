@@ -140,7 +140,7 @@ mod tests {
     use crate::features::check::{
         PoseDraws, check_against_finite_differences, random_pose, tro2011_desired, true_estimates,
     };
-    use crate::target::three_points;
+    use crate::object::three_points;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

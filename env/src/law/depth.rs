@@ -54,7 +54,7 @@ mod tests {
     use super::*;
     use crate::camera::Camera;
     use crate::geometry::PoseVector;
-    use crate::target::three_points;
+    use crate::object::three_points;
 
     #[test]
     fn desired_depth_estimate_is_exact_for_a_parallel_image_plane() {

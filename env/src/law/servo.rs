@@ -3,7 +3,7 @@
 use super::{DepthSource, Gain, Saturation, desired_depth_from_distance};
 use crate::camera::View;
 use crate::features::{Estimates, Feature, FeatureError, Measured};
-use crate::target::Target;
+use crate::object::Target;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
@@ -255,7 +255,7 @@ mod tests {
     use crate::features::check::random_pose;
     use crate::features::{FeatureSet, TwoPointFrame};
     use crate::geometry::PoseVector;
-    use crate::target::three_points;
+    use crate::object::three_points;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

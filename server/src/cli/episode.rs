@@ -1,7 +1,11 @@
 //! `envs` and `run`: the registered scenarios, and one episode of a controller on one of them.
 
 use servoarena_env::eval::Builtin;
-use servoarena_env::task::{Description, Env, EnvSpec, env_ids, make_spec, run_episode};
+use servoarena_env::{
+    control::run_episode,
+    episode::{Description, Env},
+    scenario::{EnvSpec, env_ids, make_spec},
+};
 use std::io::{BufWriter, Write};
 
 /// The env: a registered id, or a spec file (JSON) when `env` ends in `.json`.

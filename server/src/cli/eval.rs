@@ -6,7 +6,10 @@ use super::remote_policy::RemotePolicy;
 use crate::db::{Db, NewRun, RunController};
 use indicatif::{ProgressBar, ProgressStyle};
 use servoarena_env::eval::{Aggregate, Builtin, EpisodeMetrics, RunResults, Suite, SuiteKind, all_baselines, evaluate};
-use servoarena_env::task::{Controller, env_ids, make_spec};
+use servoarena_env::{
+    control::Controller,
+    scenario::{env_ids, make_spec},
+};
 use std::path::Path;
 
 /// What to evaluate.

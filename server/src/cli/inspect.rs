@@ -1,6 +1,9 @@
 //! `features` and `simulate`: JSON in, JSON out.
 
-use servoarena_env::task::{ServoConfig, first_commands, simulate as run};
+use servoarena_env::{
+    control::{first_commands, simulate as run},
+    scenario::ServoConfig,
+};
 use std::io::{BufWriter, Read, Write};
 use std::path::Path;
 

@@ -3,7 +3,10 @@
 //! `{"observation": [..], "new_episode": bool, "episode": i}` (the observation vector gymnasium
 //! agents see, physical units), the answer `{"action": [..]}` in the env's physical units.
 
-use servoarena_env::task::{Controller, Observation, Task};
+use servoarena_env::{
+    control::{Controller, Task},
+    episode::Observation,
+};
 
 pub struct RemotePolicy {
     url: String,

@@ -2,9 +2,10 @@
 //! (`servoarena_env::eval::tuned`), written as the one file `all_baselines` reads.
 
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::eval::all_baselines;
-use servoarena_env::eval::tuned::{TunedGains, about, tunable, tune};
-use servoarena_env::task::{env_ids, make_spec};
+use servoarena_env::eval::tuned::TunedGains;
+use servoarena_env::eval::tuning::{about, tune};
+use servoarena_env::eval::{Builtin, all_baselines};
+use servoarena_env::scenario::{env_ids, make_spec};
 use std::path::Path;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
@@ -25,7 +26,7 @@ pub fn run(only: &[String], features: &[String], out: &Path) -> Result<()> {
     let mut plan = Vec::new();
     for id in &ids {
         let spec = make_spec(id)?;
-        for b in all_baselines(&spec).into_iter().filter(tunable) {
+        for b in all_baselines(&spec).into_iter().filter(Builtin::tunable) {
             if features.is_empty() || features.iter().any(|f| b.id().split('/').next() == Some(f)) {
                 plan.push((spec.clone(), b));
             }

@@ -165,7 +165,7 @@ fn run_row(r: &Row) -> rusqlite::Result<RunRow> {
     let aggregate: String = r.get(8)?;
     let suite: String = r.get(6)?;
     let env_id: String = r.get(1)?;
-    let (family, tier) = servoarena_env::task::family_of(&env_id).unzip();
+    let (family, tier) = servoarena_env::scenario::family_of(&env_id).unzip();
     let kind: String = r.get(5)?;
     let controller: String = r.get(4)?;
     let builtin = match kind == "builtin" {

@@ -13,12 +13,15 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use servoarena_env::task::{Autoreset, Info, ResetOptions, VectorEnv, VectorError};
+use servoarena_env::{
+    episode::{Info, ResetOptions},
+    vector::{Autoreset, VectorEnv, VectorError},
+};
 use std::sync::Arc;
 use utoipa::ToSchema;
 
 /// The most envs one batch may hold (work per request is bounded).
-pub const MAX_BATCH: usize = servoarena_env::task::MAX_MEMBERS;
+pub const MAX_BATCH: usize = servoarena_env::vector::MAX_MEMBERS;
 
 #[derive(Clone, Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -190,7 +193,7 @@ fn vector_error(e: VectorError) -> ApiError {
         VectorError::NotReset => ApiError::new(StatusCode::CONFLICT, "not_reset", m),
         VectorError::EpisodeOver(_) => ApiError::new(StatusCode::CONFLICT, "episode_over", m),
         VectorError::Member(i, e) => {
-            let action = matches!(e, servoarena_env::task::EnvError::BadAction(_));
+            let action = matches!(e, servoarena_env::episode::EnvError::BadAction(_));
             // The member's own status and code, in a message that names the member.
             let err = ApiError {
                 message: m,

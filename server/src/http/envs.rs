@@ -6,7 +6,7 @@ use super::error::{ApiError, PathParam};
 use super::wire::EnvDescription;
 use axum::Json;
 use axum::extract::State;
-use servoarena_env::task::{EnvSpec, SpecError, make_spec_with};
+use servoarena_env::scenario::{EnvSpec, SpecError, make_spec_with};
 use std::sync::Arc;
 
 /// Every registered env, described.

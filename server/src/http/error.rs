@@ -97,9 +97,9 @@ impl IntoResponse for ApiError {
 }
 
 /// Maps env errors to statuses: call order 409, input the env refuses 422.
-impl From<servoarena_env::task::EnvError> for ApiError {
-    fn from(e: servoarena_env::task::EnvError) -> Self {
-        use servoarena_env::task::EnvError as E;
+impl From<servoarena_env::episode::EnvError> for ApiError {
+    fn from(e: servoarena_env::episode::EnvError) -> Self {
+        use servoarena_env::episode::EnvError as E;
         let m = e.to_string();
         match e {
             E::NotReset => Self::new(StatusCode::CONFLICT, "not_reset", m),

@@ -16,8 +16,8 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
 use serde::{Deserialize, Serialize};
+use servoarena_env::episode::Info;
 use servoarena_env::eval::{Aggregate, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind};
-use servoarena_env::task::Info;
 use std::sync::Arc;
 use utoipa::ToSchema;
 

@@ -9,7 +9,7 @@ use axum::Json;
 use axum::extract::State;
 use serde::{Deserialize, Serialize};
 use servoarena_env::eval::{Interval, SuiteKind, family_score};
-use servoarena_env::task::family_of;
+use servoarena_env::scenario::family_of;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use utoipa::{IntoParams, ToSchema};

@@ -11,7 +11,7 @@ use axum::http::{StatusCode, header};
 use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use servoarena_env::eval::{Builtin, Recorded, ReplayStep, SuiteKind, replay};
-use servoarena_env::task::{Controller, make_spec};
+use servoarena_env::{control::Controller, scenario::make_spec};
 use std::sync::Arc;
 use utoipa::{IntoParams, ToSchema};
 

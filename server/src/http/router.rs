@@ -13,7 +13,10 @@ use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::Next;
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
-use servoarena_env::task::{Env, env_ids, make_spec};
+use servoarena_env::{
+    episode::Env,
+    scenario::{env_ids, make_spec},
+};
 use sha2::{Digest, Sha256};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};

@@ -11,7 +11,7 @@ use super::wire::*;
 use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
-use servoarena_env::task::{Env, EnvError, Frame};
+use servoarena_env::episode::{Env, EnvError, Frame};
 use std::sync::Arc;
 
 type Shared = State<Arc<AppState>>;

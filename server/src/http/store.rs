@@ -9,7 +9,7 @@ use super::error::ApiError;
 use crate::db::RunController;
 use axum::http::StatusCode;
 use servoarena_env::eval::Evaluation;
-use servoarena_env::task::{Env, VectorEnv};
+use servoarena_env::{episode::Env, vector::VectorEnv};
 use std::collections::{HashMap, VecDeque};
 use std::net::IpAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -520,7 +520,7 @@ fn gone_error(kind: Kind, why: Gone) -> ApiError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use servoarena_env::task::make_spec;
+    use servoarena_env::scenario::make_spec;
 
     fn store(max_sessions: usize, per_client: usize, max_evaluations: usize) -> Store {
         Store::new(Limits {

@@ -1,7 +1,7 @@
 //! What travels over HTTP: request and response bodies, lossless floats and spaces.
 
 use serde::{Deserialize, Serialize};
-use servoarena_env::task::{ActionFault, Description, Element, Env, Info, Termination, TimeLimit, read_action};
+use servoarena_env::episode::{ActionFault, Description, Element, Env, Info, Termination, TimeLimit, read_action};
 use utoipa::ToSchema;
 
 /// The strings that stand for the floats JSON cannot carry.
@@ -189,7 +189,7 @@ pub struct CreateSession {
 pub fn spec_overrides() -> utoipa::openapi::schema::Object {
     use utoipa::openapi::schema::{AdditionalProperties, Object, ObjectBuilder, SchemaType, Type};
     let any = || Object::with_type(SchemaType::AnyValue);
-    servoarena_env::task::EnvSpec::OVERRIDABLE
+    servoarena_env::scenario::EnvSpec::OVERRIDABLE
         .iter()
         .fold(ObjectBuilder::new().schema_type(Type::Object), |o, name| {
             o.property(*name, any())
@@ -226,7 +226,7 @@ pub struct ResetRequest {
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
     #[serde(default, deserialize_with = "optional_object")]
-    pub options: Option<servoarena_env::task::ResetOptions>,
+    pub options: Option<servoarena_env::episode::ResetOptions>,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
@@ -258,7 +258,7 @@ pub struct StepResponse {
 }
 
 impl StepResponse {
-    pub fn of(step: servoarena_env::task::Step) -> Self {
+    pub fn of(step: servoarena_env::episode::Step) -> Self {
         Self {
             obs: step.obs.vector(),
             reward: step.reward,

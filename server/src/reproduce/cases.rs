@@ -6,7 +6,7 @@
 
 use super::sweeps::{Draw, Rotation, poses};
 use super::{readings, table_one};
-use servoarena_env::task::{Run, ServoConfig};
+use servoarena_env::{control::Run, scenario::ServoConfig};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -213,7 +213,7 @@ fn s_n_local_sweep() -> Vec<(String, ServoConfig)> {
 /// parallel to the image), the radius the circumradius, 0.5 m.
 fn from_axis(r: &Run) -> (f64, f64) {
     let d = |t: [f64; 3]| t[0].hypot(t[1]);
-    let at = |i: Option<&servoarena_env::task::Iteration>| i.map_or(f64::NAN, |i| d(i.pose.t));
+    let at = |i: Option<&servoarena_env::control::Iteration>| i.map_or(f64::NAN, |i| d(i.pose.t));
     (at(r.iterations.first()), at(r.iterations.last()))
 }
 

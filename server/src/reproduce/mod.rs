@@ -10,7 +10,10 @@ use crate::plot;
 
 use cases::{CASES, Case, Runs};
 use indicatif::{ProgressBar, ProgressStyle};
-use servoarena_env::task::{Run, ServoConfig, simulate};
+use servoarena_env::{
+    control::{Run, simulate},
+    scenario::ServoConfig,
+};
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -3,8 +3,8 @@
 //! and without velocity saturation, for s_sp and s_pp; reported as where each run ends.
 
 use servoarena_env::law::{Gain, Saturation};
-use servoarena_env::target::TargetSpec;
-use servoarena_env::task::{Run, ServoConfig};
+use servoarena_env::object::TargetSpec;
+use servoarena_env::{control::Run, scenario::ServoConfig};
 use std::fmt::Write as _;
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;

@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servoarena_env::camera::View;
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::ServoConfig;
+use servoarena_env::scenario::ServoConfig;
 
 /// How the initial orientation is drawn.
 pub enum Rotation {

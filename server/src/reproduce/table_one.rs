@@ -10,7 +10,7 @@ use crate::plot;
 use servoarena_env::eval::wilson;
 use servoarena_env::features::{FeatureSet, Marks};
 use servoarena_env::geometry::PoseVector;
-use servoarena_env::task::{Run, ServoConfig};
+use servoarena_env::{control::Run, scenario::ServoConfig};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -271,7 +271,7 @@ pub fn tabulate(runs: &[(String, Run)], figures: Option<&Path>) -> Result<(Strin
 #[cfg(test)]
 mod tests {
     use super::*;
-    use servoarena_env::task::simulate;
+    use servoarena_env::control::simulate;
 
     #[test]
     fn a_reduced_table_one_fails_s_cc_where_the_marks_turn_far_and_s_n_nowhere() {

@@ -10,45 +10,22 @@
 //! still succeed.
 
 use super::action::{check_action, clip_action};
-use super::bounds::{observation_bounds, ranges};
-use super::episode::{Episode, Plant};
-use super::hash::state_hash;
+use super::error::EnvError;
 use super::observation::{Info, Observation, Reason, Step};
-use super::reset::{self, PreparedReset, ResetOptions, home_of};
-use super::reward::reward;
-use super::spec::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, PlantSpec, SpecError};
+use super::oracle::Oracle;
+use super::reset::home_of;
+use super::reset::options::{PreparedReset, ResetOptions};
+use super::state::{Episode, Plant, state_hash};
 use crate::camera::{Camera, View};
-use crate::features::{Estimates, Feature, FeatureSet, Ranges};
+use crate::features::{Estimates, Feature, Ranges};
 use crate::geometry::Pose;
+use crate::object::Target;
 use crate::plant::{Arm, ArmCommand, ArmModel, ArmReport};
-use crate::target::Target;
+use crate::scenario::{ActionSpec, DepthInfo, EnvSpec, PlantSpec, observation_bounds, ranges, reward};
 use nalgebra::{DVector, Vector2, Vector6};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
-
-/// Why a call was refused. A refused call changes nothing.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum EnvError {
-    #[error("{0}")]
-    Spec(String),
-    #[error("the env has not been reset; call reset first")]
-    NotReset,
-    #[error("the episode is over; call reset")]
-    EpisodeOver,
-    #[error("invalid action: {0}")]
-    BadAction(String),
-    #[error("invalid reset options: {0}")]
-    BadOptions(String),
-    #[error("no initial pose found: {0}")]
-    NoInitialPose(String),
-}
-
-impl From<SpecError> for EnvError {
-    fn from(e: SpecError) -> Self {
-        Self::Spec(e.to_string())
-    }
-}
 
 /// A scenario that runs episodes.
 pub struct Env {
@@ -65,13 +42,14 @@ pub struct Env {
     ranges: Ranges,
     pub(super) rng: Option<ChaCha8Rng>,
     episode: Option<Episode>,
-    /// The privileged reference that certifies drawn starts (`initial.certified`): this env
-    /// with ground-truth PBVS observed, without noise, calibration errors or latency.
-    pub(super) oracle: Option<Box<Env>>,
+    /// The privileged reference that certifies drawn starts (`initial.certified`).
+    pub(super) oracle: Option<Box<dyn Oracle>>,
 }
 
 impl Env {
-    pub fn new(spec: EnvSpec) -> Result<Self, EnvError> {
+    /// An env of `spec` whose drawn starts `oracle` certifies. `Env::new` (in `control`, the
+    /// layer that runs episodes) gives a certified spec its oracle.
+    pub(crate) fn with_oracle(spec: EnvSpec, oracle: Option<Box<dyn Oracle>>) -> Result<Self, EnvError> {
         spec.validate()?;
         let target = spec.target.build();
         let feature = spec.feature.build_for(&target);
@@ -100,21 +78,6 @@ impl Env {
         };
         let spec_hash = spec.hash();
         let ranges = ranges(&spec, &truth, &believed, &target);
-        let oracle = match spec.initial.certified {
-            false => None,
-            true => Some(Box::new(Env::new(EnvSpec {
-                feature: FeatureSet::Pbvs,
-                pixel_noise: 0.0,
-                calibration_error: None,
-                depths: DepthInfo::True,
-                perturbations: None,
-                initial: InitialPoses {
-                    certified: false,
-                    ..spec.initial.clone()
-                },
-                ..spec.clone()
-            })?)),
-        };
         let env = Self {
             spec: Arc::new(spec),
             spec_hash,
@@ -152,7 +115,7 @@ impl Env {
             ranges: self.ranges.clone(),
             rng: None,
             episode: None,
-            oracle: self.oracle.as_ref().map(|o| Box::new(o.twin())),
+            oracle: self.oracle.as_ref().map(|o| o.twin()),
         }
     }
 
@@ -209,12 +172,6 @@ impl Env {
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(Observation, Info), EnvError> {
         let next = self.prepare_reset(seed, options)?;
         Ok(self.apply_reset(next))
-    }
-
-    /// The episode a reset would start, worked out without touching the env: a vector env
-    /// prepares every member's reset before it applies any, so that one refusal moves nothing.
-    pub fn prepare_reset(&self, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
-        reset::prepare(self, seed, options)
     }
 
     /// Starts the prepared episode (which cannot fail): it replaces the RNG and the episode.
@@ -482,7 +439,7 @@ fn estimates(known: &Target, depths: &[f64], desired_depths: &[f64]) -> Estimate
 mod tests {
     use super::*;
     use crate::plant::arm::UrdfSource;
-    use crate::task::make_spec;
+    use crate::scenario::make_spec;
 
     /// A twin shares the spec and the parsed arm, and runs the same episodes, bit for bit, as
     /// an env made from the spec.

@@ -4,13 +4,13 @@
 use super::spec::EnvSpec;
 use crate::camera::{Camera, Intrinsics};
 use crate::features::{Feature, MIN_Z, Ranges};
+use crate::object::Target;
 use crate::plant::arm::JointLimits;
-use crate::target::Target;
 use nalgebra::Vector2;
 
 /// Bounds of `Observation::vector()`: the feature's bounds for s and for s*, then the joint
 /// limits.
-pub(super) fn observation_bounds(
+pub(crate) fn observation_bounds(
     feature: &dyn Feature,
     ranges: &Ranges,
     limits: &[JointLimits],
@@ -27,7 +27,7 @@ pub(super) fn observation_bounds(
 /// spec's pixel noise; a point seen at more than 89.9 degrees off axis has no perspective
 /// coordinates. |O|/R is at most max_range/R^ + 1 for the smallest R^, doubled for
 /// calibration errors.
-pub(super) fn ranges(spec: &EnvSpec, truth: &Camera, believed: &Camera, target: &Target) -> Ranges {
+pub(crate) fn ranges(spec: &EnvSpec, truth: &Camera, believed: &Camera, target: &Target) -> Ranges {
     let margin = 32.0 + 10.0 * spec.pixel_noise;
     let (w, h) = (truth.width + 2.0 * margin, truth.height + 2.0 * margin);
     let n = 256;

@@ -1,8 +1,8 @@
 //! Reading an action: its length, finite numbers, its bounds and what is done outside them. The
 //! env, the vector env, the server and the Python package (both transports) read actions here.
 
-use super::env::EnvError;
-use super::spec::OutOfBounds;
+use super::error::EnvError;
+use crate::scenario::OutOfBounds;
 
 /// Why an action is refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -7,9 +7,9 @@
 
 use super::env::Env;
 use super::observation::Reason;
-use super::reward::describe as reward_text;
-use super::spec::{ActionSpec, OutOfBounds, PlantSpec, Rotations};
 use crate::plant::Dynamics;
+use crate::scenario::describe_reward as reward_text;
+use crate::scenario::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, Rotations};
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -194,7 +194,7 @@ fn ending(r: &Reason) -> (&'static str, &'static str) {
 }
 
 /// Why a draw is redrawn, for the spec's initial poses.
-fn rejection(i: &super::spec::InitialPoses) -> String {
+fn rejection(i: &InitialPoses) -> String {
     let mut why = "a draw is redrawn when the target is not fully visible at least `margin` px inside the image \
                    border, or (arm) when the pose is out of reach, outside the joint limits or in contact"
         .to_string();
@@ -569,7 +569,7 @@ impl Description {
 
 /// What the controller is given, said from the spec's noise, calibration, depths and
 /// perturbations.
-fn sensing(spec: &super::spec::EnvSpec) -> String {
+fn sensing(spec: &EnvSpec) -> String {
     let mut parts = Vec::new();
     parts.push(match spec.pixel_noise {
         0.0 => "Pixel coordinates are exact".to_string(),
@@ -590,8 +590,8 @@ fn sensing(spec: &super::spec::EnvSpec) -> String {
     }
     parts.push(
         match spec.depths {
-            super::spec::DepthInfo::True => "the point depths given are the true ones at the current pose",
-            super::spec::DepthInfo::Desired => "the point depths given are those at the desired pose, all episode long",
+            DepthInfo::True => "the point depths given are the true ones at the current pose",
+            DepthInfo::Desired => "the point depths given are those at the desired pose, all episode long",
         }
         .to_string(),
     );
@@ -625,7 +625,7 @@ fn number(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::task::{env_ids, make_spec};
+    use crate::scenario::{env_ids, make_spec};
 
     /// Every `Reason` the episode can end with: an exhaustive match, so that a new variant must
     /// be added here, where the test below then checks that the description lists it.

@@ -3,8 +3,8 @@
 //! package draws it (in-process and over HTTP alike, GET /v1/sessions/{id}/frame).
 
 use super::env::Env;
-use super::spec::PlantSpec;
 use crate::geometry::Pose;
+use crate::scenario::PlantSpec;
 use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 

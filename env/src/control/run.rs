@@ -1,9 +1,7 @@
 //! One episode of a controller on an env: the trace and the summary `servoarena run` prints.
 
 use super::controller::{Controller, Task};
-use super::env::{Env, EnvError};
-use super::observation::{Info, Observation, Reason, Step};
-use super::reset::ResetOptions;
+use crate::episode::{Env, EnvError, Info, Observation, Reason, ResetOptions, Step};
 use serde::Serialize;
 
 /// One step of the trace.
@@ -15,7 +13,7 @@ pub struct TraceStep {
     pub e2: f64,
     pub s: Vec<f64>,
     pub q: Vec<f64>,
-    #[serde(serialize_with = "super::hash::hex")]
+    #[serde(serialize_with = "crate::scenario::hex")]
     pub state_hash: u64,
 }
 
@@ -23,7 +21,7 @@ pub struct TraceStep {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeSummary {
     pub env: String,
-    #[serde(serialize_with = "super::hash::hex")]
+    #[serde(serialize_with = "crate::scenario::hex")]
     pub spec_hash: u64,
     pub controller: String,
     pub seed: u64,
@@ -35,7 +33,7 @@ pub struct EpisodeSummary {
     pub final_e2: f64,
     /// Set when the controller failed to produce an action (the episode stops there).
     pub controller_error: Option<String>,
-    #[serde(serialize_with = "super::hash::hex")]
+    #[serde(serialize_with = "crate::scenario::hex")]
     pub state_hash: u64,
 }
 

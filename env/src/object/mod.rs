@@ -1,4 +1,4 @@
-//! Targets: the geometry the camera looks at, in the object frame (metres).
+//! The objects servoed to, the targets: their geometry in the object frame (metres).
 
 mod cc_target;
 mod coplanar_points;

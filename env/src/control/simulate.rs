@@ -1,14 +1,12 @@
 //! A config's case run as an episode of its env (`ServoConfig::spec`) under its law, through the
 //! one episode loop (`drive`), recorded iteration by iteration; and the first commands of a case.
 
-use super::config::{ConfigError, ServoConfig};
 use super::controller::{Controller, LawController, Task};
-use super::env::{Env, EnvError};
-use super::observation::{Observation, Reason};
-use super::reset::ResetOptions;
 use super::run::drive;
+use crate::episode::{Env, EnvError, Observation, Reason, ResetOptions};
 use crate::geometry::{Pose, PoseVector, theta_u};
 use crate::law::{Interaction, LawOutput, condition_number};
+use crate::scenario::{ConfigError, ServoConfig};
 use nalgebra::DMatrix;
 use nalgebra::Point3;
 use serde::Serialize;

@@ -1,11 +1,12 @@
 //! The state of one episode: the plant, the target's pose, what the controller was taught and
-//! the last observation. `Env` owns one; a reset replaces it whole.
+//! the last observation, and its hash. `Env` owns one; a reset replaces it whole.
 
 use super::observation::Observation;
 use crate::camera::{Camera, View};
 use crate::geometry::Pose;
+use crate::object::Target;
 use crate::plant::{Arm, FreeCamera};
-use crate::target::Target;
+use crate::scenario::Fnv1a;
 use nalgebra::DVector;
 use std::collections::VecDeque;
 
@@ -71,4 +72,29 @@ pub(super) fn empty_observation() -> Observation {
         },
         depths: Vec::new(),
     }
+}
+
+/// FNV-1a over the bits of the step count, the camera pose, the joint state and s, then of the
+/// images and commands still in flight (none without latency): equal hashes mean the same
+/// episode state, across runs, processes and transports.
+pub(super) fn state_hash(ep: &Episode) -> u64 {
+    let mut h = Fnv1a::default();
+    h.write(&(ep.k as u64).to_le_bytes());
+    let m = ep.plant.camera_pose().to_homogeneous();
+    let joints: &[&[f64]] = match &ep.plant {
+        Plant::Free(_) => &[],
+        Plant::Arm(a) => &[a.q(), a.q_dot()],
+    };
+    let in_flight = ep.pending_images.iter().flat_map(|o| &o.s);
+    let commands = ep.pending_commands.iter().flatten();
+    for x in m
+        .iter()
+        .chain(joints.iter().flat_map(|j| j.iter()))
+        .chain(&ep.last.s)
+        .chain(in_flight)
+        .chain(commands)
+    {
+        h.write(&x.to_bits().to_le_bytes());
+    }
+    h.0
 }

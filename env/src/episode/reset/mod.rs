@@ -3,54 +3,24 @@
 //! explicit start taken as it is, if it is valid. Scenario start distributions plug in here.
 
 mod draw;
+pub(super) mod options;
 mod perturb;
 mod place;
 
 pub(super) use place::home_of;
 
-use super::controller::LawController;
-use super::env::{Env, EnvError};
-use super::episode::{Episode, Plant, empty_observation};
-use super::observation::Reason;
-use super::run::drive;
-use super::spec::{MAX_PIXEL_NOISE, PlantSpec};
+use super::env::Env;
+use super::error::EnvError;
+use super::oracle::Oracle;
+use super::state::{Episode, Plant, empty_observation};
 use crate::camera::{Camera, View};
-use crate::features::FeatureSet;
 use crate::geometry::{Pose, PoseVector};
 use crate::plant::{Arm, FreeCamera};
+use crate::scenario::{MAX_PIXEL_NOISE, PlantSpec};
+use options::{PreparedReset, ResetOptions};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-
-/// What `reset` may override for one episode.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
-#[serde(deny_unknown_fields)]
-pub struct ResetOptions {
-    /// c*Tc: an explicit initial camera pose in the desired frame (instead of a draw); refused
-    /// where the target is not fully in view from it.
-    #[serde(default)]
-    pub initial: Option<PoseVector>,
-    /// An explicit initial joint configuration (arm envs only): one angle (rad) per joint,
-    /// inside the joint limits.
-    #[serde(default)]
-    #[cfg_attr(feature = "schema", schema(min_items = 1, max_items = 12))]
-    pub q: Option<Vec<f64>>,
-    /// c*To for this episode.
-    #[serde(default)]
-    pub desired: Option<PoseVector>,
-    /// Pixel noise (px) for this episode.
-    #[serde(default)]
-    #[cfg_attr(feature = "schema", schema(minimum = 0.0, maximum = 100.0))]
-    pub pixel_noise: Option<f64>,
-}
-
-/// A reset worked out by `Env::prepare_reset`, for `Env::apply_reset`.
-pub struct PreparedReset {
-    pub(super) rng: ChaCha8Rng,
-    pub(super) episode: Episode,
-}
 
 /// Seeded draws give up after this many rejected initial poses of a free camera (a pose and a
 /// projection each): a wide tier keeps about one draw in a hundred, so a thousand failed one
@@ -65,8 +35,16 @@ const MAX_ARM_DRAWS: usize = 1000;
 /// work of a reset whose starts are seen but never certified.
 const MAX_IN_VIEW: usize = 1000;
 
+impl Env {
+    /// The episode a reset would start, worked out without touching the env: a vector env
+    /// prepares every member's reset before it applies any, so that one refusal moves nothing.
+    pub fn prepare_reset(&self, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
+        prepare(self, seed, options)
+    }
+}
+
 /// The episode a reset of `env` with `seed` and `options` would start; `env` is not touched.
-pub(super) fn prepare(env: &Env, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
+fn prepare(env: &Env, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
     let noise = options.pixel_noise.unwrap_or(env.spec.pixel_noise);
     if !(0.0..=MAX_PIXEL_NOISE).contains(&noise) {
         return Err(EnvError::BadOptions("pixel_noise must be in [0, 100] px".into()));
@@ -191,7 +169,7 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
             })
             .inspect(|_| in_view += 1)
             .and_then(|_| match &env.oracle {
-                Some(oracle) if !explicit => certify(oracle, &plant, env.w_t_desired, options.desired),
+                Some(oracle) if !explicit => certify(oracle.as_ref(), &plant, env.w_t_desired, options.desired),
                 _ => Ok(()),
             }) {
             Ok(()) => {
@@ -251,11 +229,10 @@ fn shrunk(camera: &Camera, m: f64) -> Camera {
     inner
 }
 
-/// Whether the privileged reference (ground-truth PBVS on a twin of the plant, `oracle`) reaches
-/// the desired pose from the start the plant is in.
-fn certify(oracle: &Env, plant: &Plant, w_t_desired: Pose, desired: Option<PoseVector>) -> Result<(), String> {
-    let mut env = oracle.twin();
-    let options = match plant {
+/// Whether the privileged reference (`oracle`) reaches the desired pose from the start the plant
+/// is in, given to it as an explicit start.
+fn certify(oracle: &dyn Oracle, plant: &Plant, w_t_desired: Pose, desired: Option<PoseVector>) -> Result<(), String> {
+    let start = match plant {
         Plant::Arm(arm) => ResetOptions {
             q: Some(arm.q().to_vec()),
             desired,
@@ -267,14 +244,5 @@ fn certify(oracle: &Env, plant: &Plant, w_t_desired: Pose, desired: Option<PoseV
             ..Default::default()
         },
     };
-    let mut reference = LawController::default_for(FeatureSet::Pbvs);
-    let end = drive(&mut env, &mut reference, 0, &options, |_, _| {}).map_err(|e| e.to_string())?;
-    match (end.info.is_success, end.info.reason, end.controller_error) {
-        (true, _, _) => Ok(()),
-        (_, _, Some(e)) => Err(format!("the reference fails from it: {e}")),
-        (_, reason, _) => Err(format!(
-            "the reference does not reach the desired pose from it ({})",
-            reason.as_ref().map_or("running", Reason::code)
-        )),
-    }
+    oracle.certify(&start)
 }

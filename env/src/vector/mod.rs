@@ -4,11 +4,9 @@
 
 mod crew;
 
-use super::env::{Env, EnvError};
-use super::observation::Info;
-use super::reset::{PreparedReset, ResetOptions};
-use super::spec::{EnvSpec, PlantSpec};
+use crate::episode::{Env, EnvError, Info, PreparedReset, ResetOptions};
 use crate::plant::Dynamics;
+use crate::scenario::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};

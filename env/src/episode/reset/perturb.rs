@@ -2,10 +2,11 @@
 //! target as it is told it, and how late its images arrive.
 
 use crate::camera::{Camera, Intrinsics, View};
+use crate::episode::env::Env;
+use crate::episode::error::EnvError;
 use crate::geometry::Pose;
-use crate::target::Target;
-use crate::task::env::Env;
-use crate::task::{EnvError, Perturbations};
+use crate::object::Target;
+use crate::scenario::Perturbations;
 use nalgebra::DVector;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

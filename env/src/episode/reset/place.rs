@@ -1,17 +1,17 @@
 //! Putting the plant where an episode starts: the camera at a pose (IK on the arm), or the arm's
 //! joints at a configuration, out of collision; and the target as the arm's obstacle.
 
+use crate::episode::error::EnvError;
+use crate::episode::state::Plant;
 use crate::geometry::Pose;
+use crate::object::Target;
 use crate::plant::Arm;
 use crate::plant::arm::{Obstacle, UR5E_HOME, UrdfSource};
-use crate::target::Target;
-use crate::task::env::EnvError;
-use crate::task::episode::Plant;
 use nalgebra::Vector3;
 use rapier3d::prelude::SharedShape;
 
 /// The arm's home: the config's, else UR5e's for the built-in arm, else zeros.
-pub(in crate::task) fn home_of(home: Option<&[f64]>, urdf: &UrdfSource, dof: usize) -> Result<Vec<f64>, EnvError> {
+pub(in crate::episode) fn home_of(home: Option<&[f64]>, urdf: &UrdfSource, dof: usize) -> Result<Vec<f64>, EnvError> {
     let q = match (home, urdf) {
         (Some(h), _) => h.to_vec(),
         (None, UrdfSource::Ur5e) => UR5E_HOME.to_vec(),

@@ -8,9 +8,9 @@ use super::hash::Fnv1a;
 use crate::camera::{Camera, Intrinsics};
 use crate::features::FeatureSet;
 use crate::geometry::PoseVector;
+use crate::object::TargetSpec;
 use crate::plant::ArmConfig;
 use crate::plant::arm::{UR5E_URDF, UrdfSource};
-use crate::target::TargetSpec;
 use serde::{Deserialize, Serialize};
 
 /// What moves the camera.
@@ -428,7 +428,7 @@ impl EnvSpec {
 #[cfg(test)]
 mod tests {
     use super::EnvSpec;
-    use crate::task::make_spec;
+    use crate::scenario::make_spec;
     use std::collections::BTreeSet;
 
     #[test]

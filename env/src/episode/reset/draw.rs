@@ -3,7 +3,7 @@
 
 use crate::geometry::{Pose, rotation_from_theta_u};
 use crate::plant::arm::JointLimits;
-use crate::task::{InitialPoses, JointStarts, Rotations};
+use crate::scenario::{InitialPoses, JointStarts, Rotations};
 use nalgebra::{Quaternion, Rotation3, UnitQuaternion, Vector3, Vector4};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

@@ -1,11 +1,10 @@
 //! Controllers: one trait for the built-in laws and for anything else that acts on observations.
 
-use super::env::Env;
-use super::observation::Observation;
 use crate::camera::View;
+use crate::episode::{Env, Observation};
 use crate::features::FeatureSet;
 use crate::law::{LawConfig, LawOutput, ServoLaw, Solver};
-use crate::target::Target;
+use crate::object::Target;
 
 /// What a controller is told at the start of an episode: the desired image and depths (the
 /// "teaching by showing" a visual servo needs), the target's known geometry and the period.

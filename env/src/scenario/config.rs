@@ -6,8 +6,8 @@ use crate::camera::{Camera, Intrinsics, View};
 use crate::features::{Feature, FeatureSet};
 use crate::geometry::{Pose, PoseVector};
 use crate::law::{LawConfig, LawError, ServoLaw};
+use crate::object::{Target, TargetSpec};
 use crate::plant::ArmConfig;
-use crate::target::{Target, TargetSpec};
 use serde::{Deserialize, Serialize};
 
 /// One servoing case: target, camera, feature set, law, and the desired and initial poses.

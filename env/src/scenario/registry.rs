@@ -15,9 +15,9 @@ use super::spec::{
 use crate::camera::{Camera, Intrinsics};
 use crate::features::{FeatureSet, Marks, Orientation};
 use crate::geometry::PoseVector;
+use crate::object::TargetSpec;
 use crate::plant::arm::UR5E_HOME;
 use crate::plant::{ArmConfig, Dynamics};
-use crate::target::TargetSpec;
 
 const TARGETS: [&str; 5] = ["ThreePoints", "FourPoints", "Sphere", "CCTarget", "SpecialSphere"];
 const PLANTS: [&str; 3] = ["FreeCamera", "Arm", "ArmDynamic"];

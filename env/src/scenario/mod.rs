@@ -1,0 +1,25 @@
+//! What an env is, before anything steps: its spec and hash (`spec`, `hash`), the versioned ids
+//! and tiers (`registry`), the reward (`reward`), the observation space's bounds (`bounds`) and
+//! the papers' cases as config files (`config`).
+//!
+//! Must not depend on `episode`, `control` or `vector`: a scenario is data, and stepping it is
+//! the layer above.
+
+mod bounds;
+mod config;
+mod hash;
+mod registry;
+mod reward;
+mod spec;
+
+pub(crate) use bounds::{observation_bounds, ranges};
+pub use config::{ConfigError, ServoConfig};
+pub use hash::Fnv1a;
+pub(crate) use hash::hex;
+pub use registry::{env_ids, family_of, make_spec, make_spec_with};
+pub(crate) use reward::describe as describe_reward;
+pub use reward::reward;
+pub use spec::{
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, JointStarts, MAX_LATENCY, MAX_PIXEL_NOISE, NearBoundary, OutOfBounds,
+    Perturbations, PlantSpec, RewardSpec, Rotations, SpecError,
+};
