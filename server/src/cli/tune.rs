@@ -1,5 +1,5 @@
 //! `servoarena tune`: every law variant's gains searched on training seeds
-//! (`servoarena_env::eval::tuned`), written as the one file `all_baselines` reads.
+//! (`servoarena_env::eval::tuning`), written as the one file `all_baselines` reads.
 
 use indicatif::{ProgressBar, ProgressStyle};
 use servoarena_env::eval::tuned::TunedGains;
