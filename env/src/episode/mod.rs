@@ -26,5 +26,5 @@ pub use env::Env;
 pub use error::EnvError;
 pub use frame::{Ball, Frame, Image};
 pub use observation::{Info, Observation, Reason, Step};
-pub use oracle::Oracle;
+pub(crate) use oracle::Oracle;
 pub use reset::options::{PreparedReset, ResetOptions};
