@@ -157,10 +157,10 @@ def train(
     starts from that agent's model and its normalisation, frozen, instead of a fresh policy (a
     curriculum: a tier's agent from its v1 agent); the card counts this run's steps and time,
     and the chain's in ``total_steps`` and ``total_wall_s``. A directory that already holds an
-agent (a ``model.zip`` or ``card.json``) is written over only with ``force``: the shipped
-agents live in such directories. PPO collects whole rollouts (``n_envs * n_steps`` steps), so
-``steps`` rounds up to a multiple of one; the rounding is printed, and the card counts the
-steps taken. Returns ``out`` as a Path."""
+    agent (a ``model.zip`` or ``card.json``) is written over only with ``force``: the shipped
+    agents live in such directories. PPO collects whole rollouts (``n_envs * n_steps`` steps),
+    so ``steps`` rounds up to a multiple of one; the rounding is printed, and the card counts
+    the steps taken. Returns ``out`` as a Path."""
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
