@@ -39,34 +39,29 @@ impl Env {
     /// The episode a reset would start, worked out without touching the env: a vector env
     /// prepares every member's reset before it applies any, so that one refusal moves nothing.
     pub fn prepare_reset(&self, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
-        prepare(self, seed, options)
-    }
-}
-
-/// The episode a reset of `env` with `seed` and `options` would start; `env` is not touched.
-fn prepare(env: &Env, seed: Option<u64>, options: &ResetOptions) -> Result<PreparedReset, EnvError> {
-    let noise = options.pixel_noise.unwrap_or(env.spec.pixel_noise);
-    if !(0.0..=MAX_PIXEL_NOISE).contains(&noise) {
-        return Err(EnvError::BadOptions("pixel_noise must be in [0, 100] px".into()));
-    }
-    if options.q.is_some() && env.arm_model.is_none() {
-        return Err(EnvError::BadOptions("q applies to an arm".into()));
-    }
-    if options.q.is_some() && options.initial.is_some() {
-        return Err(EnvError::BadOptions("give q or initial, not both".into()));
-    }
-    for p in [&options.initial, &options.desired].into_iter().flatten() {
-        if !p.t.iter().chain(&p.tu).all(|x| x.is_finite()) {
-            return Err(EnvError::BadOptions("poses must be finite".into()));
+        let noise = options.pixel_noise.unwrap_or(self.spec.pixel_noise);
+        if !(0.0..=MAX_PIXEL_NOISE).contains(&noise) {
+            return Err(EnvError::BadOptions("pixel_noise must be in [0, 100] px".into()));
         }
+        if options.q.is_some() && self.arm_model.is_none() {
+            return Err(EnvError::BadOptions("q applies to an arm".into()));
+        }
+        if options.q.is_some() && options.initial.is_some() {
+            return Err(EnvError::BadOptions("give q or initial, not both".into()));
+        }
+        for p in [&options.initial, &options.desired].into_iter().flatten() {
+            if !p.t.iter().chain(&p.tu).all(|x| x.is_finite()) {
+                return Err(EnvError::BadOptions("poses must be finite".into()));
+            }
+        }
+        let mut rng = match (seed, &self.rng) {
+            (Some(s), _) => ChaCha8Rng::seed_from_u64(s),
+            (None, Some(r)) => r.clone(),
+            (None, None) => ChaCha8Rng::from_os_rng(),
+        };
+        let episode = start(self, &mut rng, options, noise)?;
+        Ok(PreparedReset { rng, episode })
     }
-    let mut rng = match (seed, &env.rng) {
-        (Some(s), _) => ChaCha8Rng::seed_from_u64(s),
-        (None, Some(r)) => r.clone(),
-        (None, None) => ChaCha8Rng::from_os_rng(),
-    };
-    let episode = start(env, &mut rng, options, noise)?;
-    Ok(PreparedReset { rng, episode })
 }
 
 /// The first state of an episode: the desired view, the plant, and an initial pose drawn (and
