@@ -6,6 +6,7 @@ use super::blocking::blocking;
 use super::connections::Peer;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
+use super::lookup::Found;
 use super::store::{Holder, Kind, Session, SessionEnv, format_id, lock_kind, parse_id};
 use super::wire::{LosslessFloat, Space};
 use axum::Json;
@@ -221,13 +222,11 @@ pub async fn delete_batch(State(s): Shared, PathParam(batch_id): PathParam<Strin
     responses((status = 200, body = BatchResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
         (status = 422, body = ApiError)))]
 pub async fn reset_batch(
-    State(s): Shared,
-    PathParam(batch_id): PathParam<String>,
+    found: Found,
     JsonBody(req): JsonBody<BatchReset>,
 ) -> Result<Json<BatchResetResponse>, ApiError> {
-    let session = s.sessions.get(parse_id(&batch_id)?)?;
     blocking(move || {
-        let mut g = lock_kind(&session, Kind::Batch)?;
+        let mut g = lock_kind(&found.session, Kind::Batch)?;
         let batch = g.batch();
         let seeds = batch.seeds(req.seeds.as_deref(), req.seed).map_err(vector_error)?;
         let options = req.options.unwrap_or_default();
@@ -244,14 +243,9 @@ pub async fn reset_batch(
 #[utoipa::path(post, path = "/v1/batches/{batch_id}/step", params(("batch_id" = String, Path)), request_body = BatchStep,
     responses((status = 200, body = BatchStepResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
         (status = 410, body = ApiError), (status = 422, body = ApiError)))]
-pub async fn step_batch(
-    State(s): Shared,
-    PathParam(batch_id): PathParam<String>,
-    JsonBody(req): JsonBody<BatchStep>,
-) -> Result<Json<BatchStepResponse>, ApiError> {
-    let session = s.sessions.get(parse_id(&batch_id)?)?;
+pub async fn step_batch(found: Found, JsonBody(req): JsonBody<BatchStep>) -> Result<Json<BatchStepResponse>, ApiError> {
     blocking(move || {
-        let mut g = lock_kind(&session, Kind::Batch)?;
+        let mut g = lock_kind(&found.session, Kind::Batch)?;
         let n = g.batch().len();
         if req.actions.len() != n {
             return Err(vector_error(VectorError::Length {

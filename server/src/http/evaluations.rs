@@ -6,15 +6,16 @@
 //! database (rate limit, attempts, how it ended).
 
 use super::AppState;
+use super::authorize::{Caller, Scored, bearer, revoked_error};
 use super::blocking::blocking;
 use super::envs::spec_with;
-use super::error::{ApiError, JsonBody, PathParam};
-use super::store::{Holder, Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id, lock_kind, parse_id};
+use super::error::{ApiError, JsonBody};
+use super::store::{Holder, Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id};
 use super::wire::{LosslessFloat, Space, StepResponse};
-use crate::db::{EvaluationEnd, NewEvaluation, NewRun, RunController, TokenCheck};
+use crate::db::{EvaluationEnd, NewEvaluation, NewRun, RunController};
 use axum::Json;
 use axum::extract::State;
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{HeaderMap, StatusCode};
 use serde::{Deserialize, Serialize};
 use servoarena_env::episode::Info;
 use servoarena_env::eval::{Aggregate, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind};
@@ -119,81 +120,6 @@ pub struct EvaluationStatus {
     pub run_id: Option<i64>,
 }
 
-/// Who calls: the token of `Authorization: Bearer <token>` (the scheme in any case, RFC 7235),
-/// looked up in the database on every request so that a revocation from the CLI (another
-/// process) takes effect at once: its id, and whether it was revoked. 401 without a token the
-/// database knows, before anything else is looked at.
-#[derive(Clone, Copy)]
-struct Caller {
-    id: i64,
-    revoked: bool,
-}
-
-fn caller(s: &AppState, headers: &HeaderMap) -> Result<Caller, ApiError> {
-    let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
-    let value = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .ok_or_else(|| {
-            unauthorized("a scored evaluation needs Authorization: Bearer <token> (servoarena token create)")
-        })?;
-    let token = value
-        .split_once(' ')
-        .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
-        .map(|(_, token)| token.trim())
-        .filter(|t| !t.is_empty())
-        .ok_or_else(|| unauthorized("the Authorization header must be Bearer <token>"))?;
-    let check = s.db().check_token(token).map_err(ApiError::store_unavailable)?;
-    match check {
-        TokenCheck::Unknown => Err(unauthorized("unknown or revoked token")),
-        TokenCheck::Valid(id) => Ok(Caller { id, revoked: false }),
-        TokenCheck::Revoked(id) => Ok(Caller { id, revoked: true }),
-    }
-}
-
-/// The one check of every evaluation route, after `caller`: a revoked token starts nothing
-/// (401). `of`: the evaluation the request is for: with another token it is 404
-/// `unknown_session` (its existence is not confirmed); once its own token is revoked it ends,
-/// recorded `revoked` and never stored, and answers 410 `token_revoked`.
-fn authorize(s: &AppState, caller: Caller, of: Option<(SessionId, &ScoredEvaluation)>) -> Result<i64, ApiError> {
-    let Caller { id, revoked } = caller;
-    let unauthorized = |m: &str| ApiError::new(StatusCode::UNAUTHORIZED, "unauthorized", m);
-    let Some((session_id, scored)) = of else {
-        return if revoked {
-            Err(unauthorized("unknown or revoked token"))
-        } else {
-            Ok(id)
-        };
-    };
-    if scored.controller.token_id() != Some(id) {
-        return Err(ApiError::not_found(
-            "unknown_session",
-            format!("no session {}", format_id(session_id)),
-        ));
-    }
-    if revoked {
-        end_revoked(s, session_id, scored);
-        return Err(revoked_error());
-    }
-    Ok(id)
-}
-
-fn revoked_error() -> ApiError {
-    ApiError::new(
-        StatusCode::GONE,
-        "token_revoked",
-        "the evaluation ended: its token was revoked",
-    )
-}
-
-/// Ends an evaluation whose token was revoked (the CLI may have recorded it already).
-fn end_revoked(s: &AppState, id: SessionId, scored: &ScoredEvaluation) {
-    s.sessions.revoke(id);
-    if let Err(e) = s.db().end_evaluation(scored.row, EvaluationEnd::Revoked) {
-        ApiError::store_unavailable(e);
-    }
-}
-
 fn evaluation_error(e: EvaluationError) -> ApiError {
     let m = e.to_string();
     match e {
@@ -214,9 +140,10 @@ pub async fn create_evaluation(
     headers: HeaderMap,
     JsonBody(req): JsonBody<CreateEvaluation>,
 ) -> Result<(StatusCode, Json<EvaluationCreated>), ApiError> {
+    let token = bearer(&headers)?;
     let token_id = {
         let s = s.clone();
-        blocking(move || authorize(&s, caller(&s, &headers)?, None)).await?
+        blocking(move || Caller::of(&s, &token)?.starting()).await?
     };
     if req.episodes == 0 || req.episodes > SUITE_EPISODES {
         return Err(
@@ -326,40 +253,34 @@ pub async fn create_evaluation(
     responses((status = 200, body = EvaluationStatus), (status = 401, body = ApiError), (status = 404, body = ApiError),
         (status = 410, body = ApiError), (status = 503, body = ApiError)),
     security(("bearer" = [])))]
-pub async fn evaluation(
-    State(s): Shared,
-    headers: HeaderMap,
-    PathParam(evaluation_id): PathParam<String>,
-) -> Result<Json<EvaluationStatus>, ApiError> {
-    let id = parse_id(&evaluation_id)?;
+pub async fn evaluation(State(s): Shared, route: Scored) -> Result<Json<EvaluationStatus>, ApiError> {
+    let id = route.id;
     blocking(move || {
-        let who = caller(&s, &headers)?;
-        let session = s.sessions.get(id)?;
-        let mut g = lock_kind(&session, Kind::Evaluation)?;
-        let e = g.evaluation();
-        authorize(&s, who, Some((id, e)))?;
-        if e.evaluation.is_complete() && e.run_id.is_none() {
-            e.run_id = Some(store(&s, id, e)?);
-        }
-        let metrics: Vec<EpisodeMetrics> = e.evaluation.results().iter().map(|(m, _)| m.clone()).collect();
-        Ok(Json(EvaluationStatus {
-            evaluation_id: format_id(id),
-            env_id: e.evaluation.suite().env_id.clone(),
-            suite: e.evaluation.suite().kind,
-            controller_name: e.controller.name(),
-            episodes: e.evaluation.suite().seeds.len(),
-            episodes_done: metrics.len(),
-            running: e.evaluation.running(),
-            status: if e.evaluation.is_complete() {
-                "complete"
-            } else if e.evaluation.running().is_some() {
-                "running"
-            } else {
-                "between_episodes"
-            },
-            aggregate: Aggregate::of(&metrics),
-            run_id: e.run_id,
-        }))
+        route.open(&s, |g| {
+            let e = g.evaluation();
+            if e.evaluation.is_complete() && e.run_id.is_none() {
+                e.run_id = Some(store(&s, id, e)?);
+            }
+            let metrics: Vec<EpisodeMetrics> = e.evaluation.results().iter().map(|(m, _)| m.clone()).collect();
+            Ok(Json(EvaluationStatus {
+                evaluation_id: format_id(id),
+                env_id: e.evaluation.suite().env_id.clone(),
+                suite: e.evaluation.suite().kind,
+                controller_name: e.controller.name(),
+                episodes: e.evaluation.suite().seeds.len(),
+                episodes_done: metrics.len(),
+                running: e.evaluation.running(),
+                status: if e.evaluation.is_complete() {
+                    "complete"
+                } else if e.evaluation.running().is_some() {
+                    "running"
+                } else {
+                    "between_episodes"
+                },
+                aggregate: Aggregate::of(&metrics),
+                run_id: e.run_id,
+            }))
+        })
     })
     .await
 }
@@ -370,30 +291,24 @@ pub async fn evaluation(
     responses((status = 204), (status = 401, body = ApiError), (status = 404, body = ApiError),
         (status = 410, body = ApiError), (status = 503, body = ApiError)),
     security(("bearer" = [])))]
-pub async fn delete_evaluation(
-    State(s): Shared,
-    headers: HeaderMap,
-    PathParam(evaluation_id): PathParam<String>,
-) -> Result<StatusCode, ApiError> {
-    let id = parse_id(&evaluation_id)?;
-    blocking(move || {
-        let who = caller(&s, &headers)?;
-        let session = match s.sessions.get(id) {
-            Ok(session) => session,
-            Err(e) if e.status == StatusCode::GONE && e.code != "token_revoked" => return Ok(StatusCode::NO_CONTENT),
-            Err(e) => return Err(e),
-        };
-        let mut g = lock_kind(&session, Kind::Evaluation)?;
-        let e = g.evaluation();
-        authorize(&s, who, Some((id, e)))?;
-        s.sessions.remove(id, Kind::Evaluation)?;
-        // A complete evaluation's record already says so; only a running one is abandoned.
-        s.db()
-            .end_evaluation(e.row, EvaluationEnd::Abandoned)
-            .map_err(ApiError::store_unavailable)?;
-        Ok(StatusCode::NO_CONTENT)
+pub async fn delete_evaluation(State(s): Shared, route: Scored) -> Result<StatusCode, ApiError> {
+    let id = route.id;
+    let deleted = blocking(move || {
+        route.open(&s, |g| {
+            s.sessions.remove(id, Kind::Evaluation)?;
+            // A complete evaluation's record already says so; only a running one is abandoned.
+            s.db()
+                .end_evaluation(g.evaluation().row, EvaluationEnd::Abandoned)
+                .map_err(ApiError::store_unavailable)
+                .map(|_| ())
+        })
     })
-    .await
+    .await;
+    match deleted {
+        // Gone already (expired or deleted): deleting it again is not an error.
+        Err(e) if e.status == StatusCode::GONE && e.code != "token_revoked" => Ok(StatusCode::NO_CONTENT),
+        r => r.map(|()| StatusCode::NO_CONTENT),
+    }
 }
 
 /// Starts the suite's next episode on the seed the server holds.
@@ -401,27 +316,19 @@ pub async fn delete_evaluation(
     responses((status = 200, body = EvaluationReset), (status = 401, body = ApiError), (status = 404, body = ApiError),
         (status = 409, body = ApiError), (status = 410, body = ApiError), (status = 503, body = ApiError)),
     security(("bearer" = [])))]
-pub async fn reset_evaluation(
-    State(s): Shared,
-    headers: HeaderMap,
-    PathParam(evaluation_id): PathParam<String>,
-) -> Result<Json<EvaluationReset>, ApiError> {
-    let id = parse_id(&evaluation_id)?;
+pub async fn reset_evaluation(State(s): Shared, route: Scored) -> Result<Json<EvaluationReset>, ApiError> {
     blocking(move || {
-        let who = caller(&s, &headers)?;
-        let session = s.sessions.get(id)?;
-        let mut g = lock_kind(&session, Kind::Evaluation)?;
-        let scored = g.evaluation();
-        authorize(&s, who, Some((id, scored)))?;
-        let e = &mut scored.evaluation;
-        let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
-        let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
-        Ok(Json(EvaluationReset {
-            obs: obs.vector(),
-            info,
-            episode,
-            seed,
-        }))
+        route.open(&s, |g| {
+            let e = &mut g.evaluation().evaluation;
+            let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
+            let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
+            Ok(Json(EvaluationReset {
+                obs: obs.vector(),
+                info,
+                episode,
+                seed,
+            }))
+        })
     })
     .await
 }
@@ -435,48 +342,45 @@ pub async fn reset_evaluation(
     security(("bearer" = [])))]
 pub async fn step_evaluation(
     State(s): Shared,
-    headers: HeaderMap,
-    PathParam(evaluation_id): PathParam<String>,
+    route: Scored,
     JsonBody(req): JsonBody<EvaluationStepRequest>,
 ) -> Result<Json<EvaluationStep>, ApiError> {
-    let id = parse_id(&evaluation_id)?;
+    let id = route.id;
     blocking(move || {
-        let who = caller(&s, &headers)?;
-        let session = s.sessions.get(id)?;
-        let mut g = lock_kind(&session, Kind::Evaluation)?;
-        let scored = g.evaluation();
-        authorize(&s, who, Some((id, scored)))?;
-        let e = &mut scored.evaluation;
-        let n = e.env().action_bounds().len();
-        let action = super::wire::action(&req.action, n, "action")?;
-        let episode = e
-            .running()
-            .ok_or_else(|| evaluation_error(EvaluationError::NoEpisode))?;
-        let step = e.step(&action).map_err(evaluation_error)?;
-        let ended = step.terminated || step.truncated;
-        let metrics = ended.then(|| e.results().last().map(|(m, _)| m.clone())).flatten();
-        if e.is_complete() && scored.run_id.is_none() {
-            // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
-            // An evaluation whose token was revoked meanwhile is not stored.
-            match store(&s, id, scored) {
-                Ok(run_id) => scored.run_id = Some(run_id),
-                Err(e) if e.status == StatusCode::GONE => return Err(e),
-                Err(_) => {}
+        route.open(&s, |g| {
+            let scored = g.evaluation();
+            let e = &mut scored.evaluation;
+            let n = e.env().action_bounds().len();
+            let action = super::wire::action(&req.action, n, "action")?;
+            let episode = e
+                .running()
+                .ok_or_else(|| evaluation_error(EvaluationError::NoEpisode))?;
+            let step = e.step(&action).map_err(evaluation_error)?;
+            let ended = step.terminated || step.truncated;
+            let metrics = ended.then(|| e.results().last().map(|(m, _)| m.clone())).flatten();
+            if e.is_complete() && scored.run_id.is_none() {
+                // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
+                // An evaluation whose token was revoked meanwhile is not stored.
+                match store(&s, id, scored) {
+                    Ok(run_id) => scored.run_id = Some(run_id),
+                    Err(e) if e.status == StatusCode::GONE => return Err(e),
+                    Err(_) => {}
+                }
+            } else if ended {
+                let done = scored.evaluation.results().len();
+                if let Err(e) = s.db().evaluation_progress(scored.row, done) {
+                    ApiError::store_unavailable(e);
+                }
             }
-        } else if ended {
-            let done = scored.evaluation.results().len();
-            if let Err(e) = s.db().evaluation_progress(scored.row, done) {
-                ApiError::store_unavailable(e);
-            }
-        }
-        let answer = EvaluationStep {
-            step: StepResponse::of(step),
-            episode,
-            metrics,
-            run_id: scored.run_id,
-        };
-        g.steps += 1;
-        Ok(Json(answer))
+            let answer = EvaluationStep {
+                step: StepResponse::of(step),
+                episode,
+                metrics,
+                run_id: scored.run_id,
+            };
+            g.steps += 1;
+            Ok(Json(answer))
+        })
     })
     .await
 }

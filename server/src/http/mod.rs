@@ -6,6 +6,7 @@
 // An `ApiError` is ~140 bytes; it is built once per refused request, so boxing it buys nothing.
 #![allow(clippy::result_large_err)]
 
+mod authorize;
 mod batches;
 mod blocking;
 mod connections;
@@ -14,6 +15,7 @@ mod error;
 mod evaluations;
 mod families;
 mod leaderboard;
+mod lookup;
 mod router;
 mod service;
 mod sessions;

@@ -6,6 +6,7 @@ use super::blocking::blocking;
 use super::connections::Peer;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody, PathParam};
+use super::lookup::Found;
 use super::store::{Holder, Kind, Session, format_id, lock_kind, parse_id};
 use super::wire::*;
 use axum::Json;
@@ -53,17 +54,12 @@ pub async fn create_session(
 /// Status, step count and expiry of a session.
 #[utoipa::path(get, path = "/v1/sessions/{session_id}", params(("session_id" = String, Path)),
     responses((status = 200, body = SessionStatus), (status = 404, body = ApiError), (status = 410, body = ApiError)))]
-pub async fn session(
-    State(s): Shared,
-    PathParam(session_id): PathParam<String>,
-) -> Result<Json<SessionStatus>, ApiError> {
-    let id = parse_id(&session_id)?;
-    let session = s.sessions.get(id)?;
-    let expires_at = s.sessions.expires_at(id).unwrap_or(0.0);
+pub async fn session(State(s): Shared, found: Found) -> Result<Json<SessionStatus>, ApiError> {
+    let expires_at = s.sessions.expires_at(found.id).unwrap_or(0.0);
     blocking(move || {
-        let g = lock_kind(&session, Kind::Single)?;
+        let g = lock_kind(&found.session, Kind::Single)?;
         Ok(Json(SessionStatus {
-            session_id: format_id(id),
+            session_id: format_id(found.id),
             env_id: g.env_id.clone(),
             status: g.status().into(),
             steps: g.steps,
@@ -89,14 +85,9 @@ pub async fn delete_session(
     request_body = ResetRequest,
     responses((status = 200, body = ResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
         (status = 422, body = ApiError)))]
-pub async fn reset(
-    State(s): Shared,
-    PathParam(session_id): PathParam<String>,
-    JsonBody(req): JsonBody<ResetRequest>,
-) -> Result<Json<ResetResponse>, ApiError> {
-    let session = s.sessions.get(parse_id(&session_id)?)?;
+pub async fn reset(found: Found, JsonBody(req): JsonBody<ResetRequest>) -> Result<Json<ResetResponse>, ApiError> {
     blocking(move || {
-        let mut g = lock_kind(&session, Kind::Single)?;
+        let mut g = lock_kind(&found.session, Kind::Single)?;
         let (obs, info) = g.single_env().reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),
@@ -111,14 +102,9 @@ pub async fn reset(
     request_body = StepRequest,
     responses((status = 200, body = StepResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
         (status = 410, body = ApiError), (status = 422, body = ApiError)))]
-pub async fn step(
-    State(s): Shared,
-    PathParam(session_id): PathParam<String>,
-    JsonBody(req): JsonBody<StepRequest>,
-) -> Result<Json<StepResponse>, ApiError> {
-    let session = s.sessions.get(parse_id(&session_id)?)?;
+pub async fn step(found: Found, JsonBody(req): JsonBody<StepRequest>) -> Result<Json<StepResponse>, ApiError> {
     blocking(move || {
-        let mut g = lock_kind(&session, Kind::Single)?;
+        let mut g = lock_kind(&found.session, Kind::Single)?;
         let env = g.single_env();
         let action = super::wire::action(&req.action, env.action_bounds().len(), "action")?;
         let step = env.step(&action)?;
@@ -134,10 +120,9 @@ pub async fn step(
 #[utoipa::path(get, path = "/v1/sessions/{session_id}/frame", params(("session_id" = String, Path)),
     responses((status = 200, body = Frame), (status = 404, body = ApiError), (status = 409, body = ApiError),
         (status = 410, body = ApiError)))]
-pub async fn frame(State(s): Shared, PathParam(session_id): PathParam<String>) -> Result<Json<Frame>, ApiError> {
-    let session = s.sessions.get(parse_id(&session_id)?)?;
+pub async fn frame(found: Found) -> Result<Json<Frame>, ApiError> {
     blocking(move || {
-        let mut g = lock_kind(&session, Kind::Single)?;
+        let mut g = lock_kind(&found.session, Kind::Single)?;
         let frame = g.single_env().frame().ok_or(EnvError::NotReset)?;
         Ok(Json(frame))
     })
