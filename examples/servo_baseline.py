@@ -18,7 +18,7 @@ def evaluate(env, policy, seeds):
         obs, info = env.reset(seed=seed)
         total = 0.0
         while True:
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            obs, reward, terminated, truncated, info = env.step(policy(obs, info))
             total += reward
             if terminated or truncated:
                 break
@@ -37,7 +37,7 @@ def main():
     env.action_space.seed(0)
     policies = {
         "law (default for the env's feature)": servoarena.baseline("default", env),
-        "random agent": lambda obs: 0.1 * env.action_space.sample(),
+        "random agent": lambda obs, info: 0.1 * env.action_space.sample(),
     }
     print(f"{env_id}, seeds 0..{episodes - 1}")
     for name, policy in policies.items():

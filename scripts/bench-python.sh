@@ -12,7 +12,7 @@ VENV="${VENV:-target/bench-venv}"
 PY="$VENV/bin/python"
 "$PY" -c 'import gymnasium, mujoco, numpy, maturin' 2>/dev/null \
     || "$PY" -m pip install -q "gymnasium[mujoco]" numpy "maturin>=1.9.4,<2"
-PATH="$PWD/$VENV/bin:$PATH" MATURIN_PEP517_ARGS="--profile published" \
+PATH="$PWD/$VENV/bin:$PATH" MATURIN_PEP517_ARGS="--profile published --features bench" \
     "$PY" -m pip install -q --no-build-isolation --force-reinstall --no-deps ./clients/python
 "$PY" scripts/bench_python.py --write "${BENCH_OUT-docs/benchmarks/bench-python.md}" \
     --command "scripts/bench-python.sh $*" "$@"

@@ -40,6 +40,7 @@ import gymnasium
 import numpy as np
 
 import servoarena
+from servoarena._native import time_steps, time_vector_steps
 
 import bench_report
 
@@ -86,7 +87,7 @@ def physical_actions(env, actions):
 def warm_in_rust(env, physical, seed):
     """Steps the first 500 physical actions inside Rust, then resets to `seed`."""
     env.reset(seed=seed)
-    env.native._time_actions(physical[:500])
+    time_steps(env.native, physical[:500])
     env.reset(seed=seed)
 
 
@@ -103,7 +104,7 @@ def ours(env_id, steps, seed):
     python = steps / loop(env, actions, seed)
     physical = physical_actions(env, actions)
     warm_in_rust(env, physical, seed)
-    rust = steps / env.native._time_actions(physical)
+    rust = steps / time_steps(env.native, physical)
     env.close()
     return gym, python, rust
 
@@ -123,15 +124,15 @@ def vector(env_id, n, steps, seed):
     native = env.unwrapped._backend.native
     physical = actions.astype(np.float64) * env.unwrapped._bounds
     env.reset(seed=seed)
-    native._time_actions(physical[:50])
-    rust = len(actions) * n / native._time_actions(physical)
+    time_vector_steps(native, physical[:50])
+    rust = len(actions) * n / time_vector_steps(native, physical)
     env.close()
     return python, rust
 
 
 def pair(env_id, steps, seed):
     """Env steps/s of two single envs stepped inside Rust at the same time, one per thread
-    (``_time_actions`` releases the GIL): the most two threads of this machine give this work
+    (``time_steps`` releases the GIL): the most two threads of this machine give this work
     just now, with nothing shared between them. The vector env's figures are read against it."""
     envs = [servoarena.make(env_id) for _ in range(2)]
     physical = physical_actions(envs[0], twists((steps, envs[0].action_space.shape[0]), seed))
@@ -143,7 +144,7 @@ def pair(env_id, steps, seed):
     def work(env):
         go.wait()
         try:
-            env.native._time_actions(physical)
+            time_steps(env.native, physical)
         except Exception as e:  # raised below, on the main thread: no figure from a failed run
             failed.append(e)
 
@@ -305,16 +306,16 @@ def many_runs(args):
 
 
 ABOUT = """
-`scripts/bench_python.py`: servoarena's Python package against gymnasium's MuJoCo Reacher-v5 in
-one process, every env stepping through pre-generated actions and resetting where an episode
-ends. Each figure is the best of its rounds, the rounds interleaving every env and the peer.
-Reacher-v5 and ours are both made by `gymnasium.make`, so both step through gymnasium's default
-wrappers. The boundary is the time per step of `servoarena.make`'s env (no wrappers) minus that
-of the same actions stepped inside Rust (`NativeEnv._time_actions`). The vector env is
-`gymnasium.make_vec(..., 4)` (in-process, next_step autoreset) read against the single env
-without wrappers; its actions are also stepped inside Rust (`NativeVectorEnv._time_actions`),
-and two single envs stepped at once inside Rust, one per thread, give the machine's own ceiling
-for the vector figures in the same run. Written by `scripts/bench-python.sh` on each run.
+`scripts/bench_python.py`: servoarena's Python package against gymnasium's MuJoCo Reacher-v5 in one
+process, every env stepping through pre-generated actions and resetting where an episode ends. Each
+figure is the best of its rounds, the rounds interleaving every env and the peer. Reacher-v5 and
+ours are both made by `gymnasium.make`, so both step through gymnasium's default wrappers. The
+boundary is the time per step of `servoarena.make`'s env (no wrappers) minus that of the same
+actions stepped inside Rust (`time_steps`, in the wheel built with the `bench` feature). The vector
+env is `gymnasium.make_vec(..., 4)` (in-process, next_step autoreset) read against the single env
+without wrappers; its actions are also stepped inside Rust (`time_vector_steps`), and two single
+envs stepped at once inside Rust, one per thread, give the machine's own ceiling for the vector
+figures in the same run. Written by `scripts/bench-python.sh` on each run.
 """
 
 

@@ -26,10 +26,17 @@ import ray
 from ray.cluster_utils import Cluster
 
 import bench_report
-from servoarena.ray import rollouts, same_episodes
-from servoarena.ray.rllib import ppo_config, register_envs
+from servoarena.cluster import rollouts
+from servoarena.cluster.rllib import ppo_config, register_envs
 
 ENV = "ThreePoints-ArmDynamic-v1"
+
+
+def same_episodes(a, b):
+    """Whether two rollouts' results agree on everything but where they ran."""
+    return [{k: v for k, v in r.items() if k != "node_id"} for r in a] == [
+        {k: v for k, v in r.items() if k != "node_id"} for r in b
+    ]
 
 
 def timed(f):

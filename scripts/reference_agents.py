@@ -25,7 +25,7 @@ import servoarena.rl  # noqa: E402
 BIN = "./target/release/servoarena"
 TITLE = "Reference agents"
 ABOUT = """
-Every shipped agent (agents/<env id>/, trained by `python -m servoarena.rl.train` with the card's
+Every shipped agent (agents/<env id>/, trained by `python -m servoarena.rl` with the card's
 command) scored through evaluation sessions of a real server, on the public suite and on a hidden
 one, beside the best built-in law variant (tuned gains included, ground-truth PBVS aside) on the
 same public suite. Success with its 95% Wilson interval, IQM steps over the successes, the mean

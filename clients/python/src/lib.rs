@@ -5,18 +5,20 @@
 //! they share and the built-in runs a Ray sweep fans out; each method is a thin call into the env crate (infos are built in `info`).
 
 mod info;
+#[cfg(feature = "bench")]
+mod timing;
 
 use info::{VectorInfos, VectorStepResult, array, hex, info_dict, rows};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
-use servoarena_env::eval::{Builtin, RunResults, all_baselines};
+use servoarena_env::eval::{Builtin, PUBLIC_SEED_BASE, RunResults, all_baselines};
 use servoarena_env::{
     control::{Controller, Task},
     episode::{ActionFault, Description, Env, EnvError, Info, ResetOptions, finite_action},
-    scenario::{EnvSpec, env_ids as ids, make_spec_with},
+    scenario::{EnvSpec, env_ids as ids, id_parts, make_spec_with},
     vector::{Autoreset, MAX_MEMBERS, VectorEnv, VectorError},
 };
 
@@ -201,29 +203,6 @@ impl NativeEnv {
         serde_json::to_string(&frame).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 
-    /// Seconds to step through `actions` (n x k, physical units) inside Rust, resetting (without
-    /// a seed) where an episode ends: the same work as a Python loop of `step`, minus the
-    /// Python boundary, for the benchmark that measures that boundary.
-    fn _time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
-        if self.closed {
-            return Err(closed_err());
-        }
-        let a = actions.as_array();
-        let rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
-        let env = &mut self.env;
-        py.detach(|| {
-            let start = std::time::Instant::now();
-            for r in &rows {
-                let s = env.step(r)?;
-                if s.terminated || s.truncated {
-                    env.reset(None, &ResetOptions::default())?;
-                }
-            }
-            Ok(start.elapsed().as_secs_f64())
-        })
-        .map_err(err)
-    }
-
     /// The control period (s): one step.
     fn dt(&self) -> f64 {
         self.env.spec().dt()
@@ -395,29 +374,6 @@ impl NativeVectorEnv {
         self.envs.keep_warm(on);
     }
 
-    /// Seconds to step through `actions` (steps x n x k, physical units) inside Rust: the same
-    /// work as a Python loop of `step`, minus the Python boundary, for the benchmark that
-    /// measures what the boundary costs a vector step.
-    fn _time_actions(&mut self, py: Python<'_>, actions: PyReadonlyArray3<'_, f64>) -> PyResult<f64> {
-        if self.closed {
-            return Err(closed_err());
-        }
-        let a = actions.as_array();
-        let steps: Vec<Vec<Vec<f64>>> = a
-            .outer_iter()
-            .map(|s| s.rows().into_iter().map(|r| r.to_vec()).collect())
-            .collect();
-        let envs = &mut self.envs;
-        py.detach(|| {
-            let start = std::time::Instant::now();
-            for s in &steps {
-                envs.step(s)?;
-            }
-            Ok(start.elapsed().as_secs_f64())
-        })
-        .map_err(vector_err)
-    }
-
     /// One step of every member; actions n x k (a float32 or float64 array, or anything numpy
     /// reads as one), physical units unless a scale was set.
     fn step<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<VectorStepResult<'py>> {
@@ -485,6 +441,18 @@ fn env_ids() -> Vec<String> {
 }
 
 /// The largest seed a reset of `members` envs takes (member i gets seed + i).
+/// `{"target", "plant", "tier"}` of a registered id (`tier` None for the base scenario).
+#[pyfunction]
+fn env_id_parts<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDict>> {
+    let (target, plant, tier) =
+        id_parts(env_id).ok_or_else(|| PyValueError::new_err(format!("unknown env id {env_id:?}")))?;
+    let d = PyDict::new(py);
+    d.set_item("target", target)?;
+    d.set_item("plant", plant)?;
+    d.set_item("tier", tier)?;
+    Ok(d)
+}
+
 #[pyfunction]
 fn max_seed(members: usize) -> u64 {
     servoarena_env::vector::max_seed(members)
@@ -527,9 +495,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(action_vector, m)?)?;
     m.add_function(wrap_pyfunction!(action_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(env_id_parts, m)?)?;
     m.add_function(wrap_pyfunction!(max_seed, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_variants, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_builtin, m)?)?;
     m.add("MAX_MEMBERS", MAX_MEMBERS)?;
+    m.add("PUBLIC_SEED_BASE", PUBLIC_SEED_BASE)?;
+    #[cfg(feature = "bench")]
+    timing::add(m)?;
     Ok(())
 }

@@ -53,3 +53,9 @@ def same(a, b):
             return a.shape == b.shape and all(same(x, y) for x, y in zip(a.ravel(), b.ravel()))
         return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
     return type(a) is type(b) and a == b
+
+
+def same_episodes(a, b):
+    """Whether two rollouts' results agree on everything but where they ran."""
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "node_id"} for r in rs]  # noqa: E731
+    return strip(a) == strip(b)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import servoarena
-from servoarena.http import Client, RemoteStateError, RemoteValueError
+from servoarena.client import Client, RemoteStateError, RemoteValueError
 
 from conftest import BINARY
 
@@ -48,7 +48,8 @@ def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, ser
         return action
 
     result = servoarena.evaluate(
-        policy, env_id, url=server_url, token=token, controller_name=f"python {law}", episodes=5, on_reset=on_reset
+        policy, env_id, url=server_url, token=token, controller_name=f"python {law}", episodes=5, on_reset=on_reset,
+        normalize_actions=False,
     )
     assert state["resets"] == 5
     expected = json.loads(cli(server_db, "eval", "--json", "--env", env_id, "--controller", law, "--episodes", "5"))
@@ -63,11 +64,10 @@ def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, ser
     assert result["run"]["aggregate"]["successes"] >= 4
 
 
-def test_normalised_actions_are_scaled_to_the_action_space(server_url, token):
-    zero = lambda obs, info: np.zeros(6, dtype=np.float32)  # noqa: E731
+def test_actions_are_normalised_by_default_as_on_the_envs(server_url, token):
+    zero = lambda obs: np.zeros(6, dtype=np.float32)  # noqa: E731  (obs-only: adapted)
     result = servoarena.evaluate(
         zero, "Sphere-FreeCamera-v1", url=server_url, token=token, controller_name="zero", episodes=1,
-        normalize_actions=True,
     )
     assert result["episodes"][0]["path_length"] == 0.0
     assert result["episodes"][0]["reason"] == "time_limit"

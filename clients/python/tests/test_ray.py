@@ -1,4 +1,4 @@
-"""servoarena.ray on a real multi-node Ray cluster on this machine (``ray.cluster_utils.Cluster``:
+"""servoarena.cluster on a real multi-node Ray cluster on this machine (``ray.cluster_utils.Cluster``:
 a head with no CPUs and worker nodes of one CPU each, every one its own raylet process):
 rollouts and sweeps that ran on two nodes and equal the local run bit for bit, a worker node
 killed mid-run, a policy that raises, and two RLlib training iterations whose checkpoint acts
@@ -20,11 +20,11 @@ import ray
 from ray.cluster_utils import Cluster
 
 import servoarena
-import servoarena.ray as sr
+import servoarena.cluster as sr
 import servoarena.rl
-from servoarena.ray import RolloutError, rollouts, same_episodes, sweep
+from servoarena.cluster import RolloutError, rollouts, sweep
 
-from conftest import BINARY, ROOT
+from conftest import BINARY, ROOT, same_episodes
 
 AGENT = os.path.join(ROOT, "agents", "ThreePoints-FreeCamera-v1")
 HISTORY_AGENT = os.path.join(ROOT, "agents", "Sphere-FreeCamera-Perturbed-v1")
@@ -259,7 +259,7 @@ def test_rllib_trains_two_iterations_on_the_cluster_and_its_checkpoint_acts(clus
         subprocess.run([BINARY, "token", "create", "--name", "rllib", "--db", server_db], check=True, capture_output=True, text=True).stdout
     )["token"]
     run = servoarena.evaluate(
-        lambda obs, info: policy(obs),
+        policy,
         "ThreePoints-FreeCamera-v1",
         url=server_url,
         token=token,
@@ -274,7 +274,7 @@ def test_the_training_command_line_trains_on_the_cluster_and_saves_a_checkpoint(
     c, _ = cluster
     out = tmp_path / "cli-ppo"
     done = subprocess.run(
-        [sys.executable, "-m", "servoarena.ray.train", "--env", "Sphere-FreeCamera-v1", "--env-runners", "2",
+        [sys.executable, "-m", "servoarena.cluster.train", "--env", "Sphere-FreeCamera-v1", "--env-runners", "2",
          "--envs-per-runner", "2", "--iterations", "1", "--train-batch", "128", "--minibatch", "64", "--epochs", "1",
          "--address", c.address, "--out", str(out)],
         capture_output=True, text=True, timeout=300,

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import servoarena
 from conftest import same, serve
-from servoarena.http import RemoteStateError, RemoteValueError
+from servoarena.client import RemoteStateError, RemoteValueError
 
 IDS = servoarena.env_ids()
 

@@ -1,5 +1,5 @@
 """The learning-agent path end to end, on tiny budgets and with no claim on success: train (the
-API and ``python -m servoarena.rl.train``), save, load, and score the loaded agent through a
+API and ``python -m servoarena.rl``), save, load, and score the loaded agent through a
 server's evaluation session exactly as an outside agent is scored."""
 
 import json
@@ -11,12 +11,15 @@ import pytest
 
 import servoarena
 import servoarena.rl
-from servoarena.http import Client
+from servoarena.client import Client
+from servoarena.rl.wrappers import HISTORY, SCALE
 
 from conftest import BINARY
 
 ENV = "ThreePoints-FreeCamera-v1"
 TINY = {"n_envs": 2, "n_steps": 256, "batch_size": 64}
+SCALED = [{SCALE: {"scale": 0.1}}]
+KEEPS_TWO = [{SCALE: {"scale": 0.1}}, {HISTORY: {"k": 2}}]
 
 
 def assert_replays_in_process(agent, run):
@@ -55,7 +58,7 @@ def test_training_writes_the_model_its_normalisation_a_card_and_curves(agent_dir
     assert (agent_dir / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     card = json.loads((agent_dir / "card.json").read_text())
     assert (card["env_id"], card["algo"], card["seed"], card["steps"]) == (ENV, "ppo", 3, 1024)
-    assert card["hyperparams"]["n_envs"] == 2 and card["hyperparams"]["action_scale"] == 0.1
+    assert card["hyperparams"]["n_envs"] == 2 and card["hyperparams"]["env_wrapper"] == SCALED
     assert "--env ThreePoints-FreeCamera-v1" in card["command"] and card["wall_s"] > 0
     assert [p["steps"] for p in card["curve"]] == [512, 1024]
     for point in card["curve"]:
@@ -93,7 +96,7 @@ def test_the_loaded_agent_is_scored_through_a_session_as_it_runs_in_process(agen
     assert run["run"]["controller"] == "tiny ppo" and run["run"]["controller_kind"] == "external"
     # Marked on the board as a learning agent, with the card it declared.
     assert run["run"]["learned"] and run["controller_config"]["card"] == json.loads(json.dumps(agent.card))
-    assert run["controller_config"]["card"]["command"].startswith("python -m servoarena.rl.train")
+    assert run["controller_config"]["card"]["command"].startswith("python -m servoarena.rl --env")
     assert len(run["episodes"]) == 2
     assert_replays_in_process(agent, run)
     board = Client(server_url).request("GET", f"/v1/leaderboard?env_id={ENV}&limit=500")
@@ -136,12 +139,12 @@ def test_an_agent_with_history_acts_on_its_last_actions_as_in_training(agent_dir
     from servoarena.rl.training import _make
 
     out = servoarena.rl.train(ENV, "ppo", out=tmp_path / "history", steps=512, seed=5, eval_every=512,
-                              eval_episodes=1, progress_bar=False, overrides={**TINY, "history": 2})
+                              eval_episodes=1, progress_bar=False, overrides={**TINY, "env_wrapper": KEEPS_TWO})
     card = json.loads((out / "card.json").read_text())
-    assert card["hyperparams"]["history"] == 2 and "--hyper history=2" in card["command"]
+    assert card["hyperparams"]["env_wrapper"] == KEEPS_TWO and "--hyper 'env_wrapper=" in card["command"]
     agent = servoarena.rl.load(out)
     # The training side: the policy's clipped actions appended to the observation, newest first.
-    env = _make(ENV, 0.1, 2)
+    env = _make(ENV, KEEPS_TWO)
     obs, info = env.reset(seed=11)
     assert obs.shape == (12 + 12,) and not obs[12:].any()
     plain = servoarena.make(ENV)
@@ -167,15 +170,15 @@ def test_an_agent_with_history_acts_on_its_last_actions_as_in_training(agent_dir
                               episodes=2, normalize_actions=True, controller_card=agent.card)
     assert_replays_in_process(agent, run)
     # Another history changes the observation: training on from an agent without one is refused.
-    with pytest.raises(ValueError, match="history is 2 here but 0"):
+    with pytest.raises(ValueError, match="env_wrapper is .* here but"):
         servoarena.rl.train(ENV, "ppo", out=tmp_path / "x", steps=512, init=agent_dir, progress_bar=False,
-                            overrides={**TINY, "history": 2})
+                            overrides={**TINY, "env_wrapper": KEEPS_TWO})
 
 
 def test_the_command_line_trains_sac_and_the_agent_loads(tmp_path):
     out = tmp_path / "sac"
     done = subprocess.run(
-        [sys.executable, "-W", "error::RuntimeWarning", "-m", "servoarena.rl.train", "--env", "Sphere-FreeCamera-v1",
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "servoarena.rl", "--env", "Sphere-FreeCamera-v1",
          "--algo", "sac", "--steps", "200", "--eval-every", "200", "--eval-episodes", "1", "--no-progress",
          "--hyper", "learning_starts=100", "--hyper", "batch_size=32", "--out", str(out)],
         capture_output=True, text=True,
@@ -194,7 +197,7 @@ def test_training_refuses_to_write_over_an_agent_unless_forced(agent_dir, tmp_pa
     with pytest.raises(FileExistsError, match="holds an agent"):
         servoarena.rl.train(ENV, "ppo", out=agent_dir, steps=512, progress_bar=False, overrides=TINY)
     done = subprocess.run(
-        [sys.executable, "-m", "servoarena.rl.train", "--env", ENV, "--steps", "512", "--out", str(agent_dir)],
+        [sys.executable, "-m", "servoarena.rl", "--env", ENV, "--steps", "512", "--out", str(agent_dir)],
         capture_output=True, text=True,
     )
     assert done.returncode == 2 and "holds an agent" in done.stderr and "--force" in done.stderr, done.stderr
@@ -242,3 +245,41 @@ def test_every_shipped_reference_agent_loads_and_acts_on_its_env():
         obs, info = env.reset(seed=servoarena.rl.CURVE_SEED_BASE)
         action = agent(obs, info)
         assert action.shape == env.action_space.shape and np.all(np.isfinite(action))
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-FreeCamera-v1", "Sphere-FreeCamera-Perturbed-v1"])
+def test_a_stock_ppo_load_in_the_cards_wrappers_replays_a_shipped_agent_exactly(env_id):
+    """The card's wrappers and the saved VecNormalize are all an agent is: Stable-Baselines3's own
+    ``PPO.load`` stepping ``agent.wrap(env)`` gives the agent's episode, state hash for state hash
+    (on the Perturbed tier, through its action history)."""
+    from pathlib import Path
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from conftest import ROOT
+
+    d = Path(ROOT) / "agents" / env_id
+    agent = servoarena.rl.load(d)
+    seed = servoarena.rl.CURVE_SEED_BASE + 3
+    env = servoarena.make(env_id)
+    obs, info = env.reset(seed=seed)
+    theirs = []
+    for _ in range(60):
+        obs, _, terminated, truncated, info = env.step(agent(obs, info))
+        theirs.append(info["state_hash"])
+        if terminated or truncated:
+            break
+    model = PPO.load(d / "model.zip", device="cpu")
+    venv = VecNormalize.load(str(d / "vecnormalize.pkl"), DummyVecEnv([lambda: agent.wrap(servoarena.make(env_id))]))
+    venv.training, venv.norm_reward = False, False
+    venv.seed(seed)
+    obs = venv.reset()
+    stock = []
+    for _ in range(len(theirs)):
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, done, infos = venv.step(action)
+        stock.append(infos[0]["state_hash"])
+        if done[0]:
+            break
+    assert stock == theirs

@@ -16,7 +16,7 @@ pub(crate) use bounds::{observation_bounds, ranges};
 pub use config::{ConfigError, ServoConfig};
 pub use hash::Fnv1a;
 pub(crate) use hash::hex;
-pub use registry::{env_ids, family_of, make_spec, make_spec_with};
+pub use registry::{env_ids, family_of, id_parts, make_spec, make_spec_with};
 pub(crate) use reward::describe as describe_reward;
 pub use reward::reward;
 pub use spec::{

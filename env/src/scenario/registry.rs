@@ -80,8 +80,9 @@ pub fn env_ids() -> Vec<String> {
     base.chain(tiers).collect()
 }
 
-/// The target, plant and tier (None for the base scenario) of a registered id.
-fn parse(id: &str) -> Option<(&str, &str, Option<&str>)> {
+/// The target, plant and tier (None for the base scenario) of a registered id: what every reader
+/// of an id (the board's families, the Python package's hyperparameters) takes it apart by.
+pub fn id_parts(id: &str) -> Option<(&str, &str, Option<&str>)> {
     let registered = |target: &str, plant: &str| TARGETS.contains(&target) && PLANTS.contains(&plant);
     match id.split('-').collect::<Vec<_>>()[..] {
         [target, plant, "v1"] if registered(target, plant) => Some((target, plant, None)),
@@ -99,7 +100,7 @@ fn parse(id: &str) -> Option<(&str, &str, Option<&str>)> {
 /// The family (`<Target>-<Plant>`) and tier (`base` for the base scenario, else the tier's
 /// name) of a registered id.
 pub fn family_of(id: &str) -> Option<(String, String)> {
-    let (target, plant, tier) = parse(id)?;
+    let (target, plant, tier) = id_parts(id)?;
     Some((format!("{target}-{plant}"), tier.unwrap_or("base").to_string()))
 }
 
@@ -119,7 +120,7 @@ pub fn make_spec_with(
 /// The spec of a registered env id.
 pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let unknown = || SpecError::UnknownId(id.to_string());
-    let (target, plant, tier) = parse(id).ok_or_else(unknown)?;
+    let (target, plant, tier) = id_parts(id).ok_or_else(unknown)?;
     let (target_spec, feature, depth) = match target {
         // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
         "ThreePoints" => (

@@ -7,7 +7,7 @@ from ._native import NativeBaseline
 
 
 class Baseline:
-    """``policy(obs) -> action`` for ``env``: the law named ``name`` (``"default"``, the feature
+    """``policy(obs, info=None) -> action`` for ``env``: the law named ``name`` (``"default"``, the feature
     set's own law; a feature-set kind such as ``"s_sp"``, ``"s_pp"``, ``"s"``, ``"s_n"``,
     ``"s_cc"``, ``"pbvs"``, ``"pbvs_pnp"``; or ``"zero"``). A law needs the image and the depths, which the
     observation vector does not carry, so it reads them from the env: ``obs`` must be the env's
@@ -21,7 +21,8 @@ class Baseline:
         self.name = self._native.name()
         self._episode = None
 
-    def __call__(self, obs):
+    def __call__(self, obs, info=None):
+        """The law's action; ``info`` is not needed (the law keeps its own state per episode)."""
         native = self.env.native
         last = native.last_observation()
         if last is None:

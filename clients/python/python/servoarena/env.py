@@ -33,7 +33,7 @@ class _NativeBackend:
         self.native.close()
 
 
-def check_seed(seed, members=1):
+def _check_seed(seed, members=1):
     """``seed`` as both transports take it: None, or an int with ``seed + members - 1`` below
     2**64 (a vector env's member i gets ``seed + i``)."""
     if seed is None:
@@ -46,7 +46,7 @@ def check_seed(seed, members=1):
     return seed
 
 
-def closed():
+def _closed():
     """What a closed env answers, in-process (the native env) and remote alike."""
     return RuntimeError("the env is closed")
 
@@ -85,7 +85,7 @@ class ServoArenaEnv(gymnasium.Env):
         if url is None:
             self._backend = _NativeBackend(env_id, config)
         else:
-            from .http import HttpSession
+            from .client import HttpSession
 
             self._backend = HttpSession(url, env_id, config)
         try:
@@ -150,9 +150,9 @@ class ServoArenaEnv(gymnasium.Env):
 
     def reset(self, *, seed=None, options=None):
         """gymnasium's reset; a refused one changes nothing, ``np_random`` included."""
-        seed = check_seed(seed)
+        seed = _check_seed(seed)
         if self._closed:
-            raise closed()
+            raise _closed()
         obs, info = self._backend.reset(seed, options)
         super().reset(seed=seed)
         self._episodes += 1
@@ -161,12 +161,12 @@ class ServoArenaEnv(gymnasium.Env):
     def step(self, action):
         """The server's step (in-process, ``__init__`` binds the native step instead)."""
         if self._closed:
-            raise closed()
+            raise _closed()
         return self._backend.step(self.physical_action(action))
 
     def render(self):
         if self._closed:
-            raise closed()
+            raise _closed()
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; make the env with render_mode='rgb_array'")
             return None

@@ -3,7 +3,8 @@ score, the client only sends actions. The run lands on the server's leaderboard 
 episode ends; an evaluation abandoned half-way stores nothing."""
 
 from ._native import action_vector
-from .http import Client, RemoteError, _info, _obs
+from .client import Client, RemoteError, _info, _obs
+from .policy import as_policy
 
 
 def evaluate(
@@ -15,23 +16,25 @@ def evaluate(
     controller_name,
     suite="public",
     episodes=100,
-    normalize_actions=False,
+    normalize_actions=True,
     on_reset=None,
     controller_card=None,
 ):
-    """Runs ``policy(obs, info) -> action`` through ``episodes`` episodes of ``env_id``'s suite
-    (``"public"`` or ``"hidden"``) on the server at ``url``, with the bearer ``token`` that
-    ``servoarena token create`` printed, and returns the stored run as ``GET /v1/runs/{id}`` gives
-    it (``run``, ``controller_config``, ``episodes``).
+    """Runs ``policy(obs, info) -> action`` (or ``policy(obs)``: see ``as_policy``) through
+    ``episodes`` episodes of ``env_id``'s suite (``"public"`` or ``"hidden"``) on the server at
+    ``url``, with the bearer ``token`` that ``servoarena token create`` printed, and returns the
+    stored run as ``GET /v1/runs/{id}`` gives it (``run``, ``controller_config``, ``episodes``).
 
-    Actions are in the env's physical units, or in [-1, 1] with ``normalize_actions=True``, read as
-    the envs read them (a 1-D array or sequence of numbers; the server clips and flags them).
+    Actions are in [-1, 1], scaled by the action bounds as the envs scale them by default, or in the
+    env's physical units with ``normalize_actions=False``, read as the envs read them (a 1-D array
+    or sequence of numbers; the server clips and flags them).
     ``controller_card`` (a JSON-able dict of at most 16 KiB, e.g. a reference agent's
     ``agent.card``) is kept with the run as what the client declares of its controller; with
     ``"kind": "learned"`` the board marks the run as a learning agent's.
     ``on_reset(episode, seed, obs, info)`` is called when each episode starts (``seed`` is None on
     the hidden suite). An exception from the policy abandons the evaluation (nothing is stored).
     """
+    act = as_policy(policy)
     client = Client(url, token=token)
     try:
         created = client.request(
@@ -59,7 +62,7 @@ def evaluate(
                 on_reset(r["episode"], r["seed"], obs, info)
             while True:
                 # Read as the envs read actions, so that an evaluation takes what they take.
-                a = action_vector(policy(obs, info), scale)
+                a = action_vector(act(obs, info), scale)
                 s = client.request("POST", f"{path}/step", {"action": a})
                 obs, info = _obs(s["obs"]), _info(s["info"])
                 if s["terminated"] or s["truncated"]:

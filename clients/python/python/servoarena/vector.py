@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from ._native import MAX_MEMBERS, NativeVectorEnv, action_rows
-from .env import action_space, check_seed, closed, observation_space
+from .env import _check_seed, _closed, action_space, observation_space
 
 _MODES = {
     "next_step": AutoresetMode.NEXT_STEP,
@@ -72,7 +72,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         if url is None:
             self._backend = _NativeBackend(env_id, num_envs, mode, config)
         else:
-            from .http import HttpBatch
+            from .client import HttpBatch
 
             self._backend = HttpBatch(url, env_id, num_envs, mode, config)
         try:
@@ -116,7 +116,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         """``seed``: an int (member i gets seed + i) or a list of one int per member; without one
         each member continues its RNG. ``options["reset_mask"]`` resets only the selected members."""
         if self._closed:
-            raise closed()
+            raise _closed()
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is not None:
@@ -129,11 +129,11 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         if isinstance(seed, (list, tuple, np.ndarray)):
             if len(seed) != self.num_envs:
                 raise ValueError(f"a seed list needs {self.num_envs} integers")
-            seeds = [check_seed(s) for s in seed]
+            seeds = [_check_seed(s) for s in seed]
             if any(s is None for s in seeds):
                 raise ValueError(f"a seed list needs {self.num_envs} integers")
         else:
-            one = check_seed(seed, self.num_envs)
+            one = _check_seed(seed, self.num_envs)
         obs, infos = self._backend.reset(seeds, one, options, mask)
         if one is not None:
             super().reset(seed=one)
@@ -142,7 +142,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     def step(self, actions):
         """The server's batch step (in-process, ``__init__`` binds the native step instead)."""
         if self._closed:
-            raise closed()
+            raise _closed()
         a = action_rows(actions, self._bounds.tolist() if self.normalize_actions else None)
         obs, rewards, terminated, truncated, infos = self._backend.step(a)
         return (

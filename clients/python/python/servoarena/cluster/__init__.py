@@ -7,15 +7,15 @@ brings Ray with RLlib at the version it pins, and with it gymnasium 1.2.2).
 - ``sweep(env_ids, db=PATH)``: the built-in variants × ids × public suites as Ray tasks, scored
   in Rust by the runner ``servoarena eval`` uses, then stored by the driver as complete runs,
   all or none;
-- ``register_envs()`` and ``python -m servoarena.ray.train --env ID --env-runners N
+- ``register_envs()`` and ``python -m servoarena.cluster.train --env ID --env-runners N
   --envs-per-runner M``: RLlib's PPO with every env runner stepping a servoarena vector env;
   ``load(checkpoint)`` gives the trained policy back for rollouts and scored evaluations.
 
-Ray is imported on first use: ``import servoarena.ray`` needs only the package.
+Ray is imported on first use: ``import servoarena.cluster`` needs only the package.
 """
 
 from .rllib import RllibPolicy, load, register_envs
-from .rollouts import RolloutError, rollouts, run_episodes, same_episodes
+from .rollouts import RolloutError, rollouts, run_episodes
 from .sweeps import sweep
 
-__all__ = ["RllibPolicy", "RolloutError", "load", "register_envs", "rollouts", "run_episodes", "same_episodes", "sweep"]
+__all__ = ["RllibPolicy", "RolloutError", "load", "register_envs", "rollouts", "run_episodes", "sweep"]

@@ -11,6 +11,8 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..policy import as_policy
+
 # Tasks lost with their node are retried this many times on the nodes left; an exception the
 # policy raises is not retried (it would raise again).
 MAX_RETRIES = 3
@@ -21,18 +23,17 @@ class RolloutError(RuntimeError):
 
 
 def policy_for(policy, env):
-    """``policy`` as ``(obs, info) -> action`` on ``env``: a callable ``obs -> action``, a
-    directory that ``servoarena.rl.train`` wrote (its reference agent, which may keep its last
-    actions and so reads ``info``), or a built-in law's name."""
+    """``policy`` as ``(obs, info) -> action`` on ``env``: a callable (see ``as_policy``), a
+    directory that ``servoarena.rl.train`` wrote (its reference agent), or a built-in law's
+    name."""
     if callable(policy):
-        return lambda obs, info: policy(obs)
+        return as_policy(policy)
     if isinstance(policy, (str, Path)) and (Path(policy) / "card.json").is_file():
         return _agent(str(Path(policy).resolve()))
     if isinstance(policy, str):
         from ..baseline import baseline
 
-        law = baseline(policy, env)
-        return lambda obs, info: law(obs)
+        return baseline(policy, env)
     raise TypeError(f"a policy is a callable, a reference agent's directory or a built-in name, not {policy!r}")
 
 
@@ -147,10 +148,4 @@ def _remote_chunk(policy, env_id, jobs, config):
     return [dict(r, node_id=node) for r in run_episodes(policy, env_id, jobs, config)]
 
 
-def same_episodes(a, b):
-    """Whether two rollouts' results agree on everything but where they ran."""
-    strip = lambda rs: [{k: v for k, v in r.items() if k != "node_id"} for r in rs]  # noqa: E731
-    return strip(a) == strip(b)
-
-
-__all__ = ["MAX_RETRIES", "RolloutError", "policy_for", "rollouts", "run_episodes", "same_episodes"]
+__all__ = ["MAX_RETRIES", "RolloutError", "policy_for", "rollouts", "run_episodes"]

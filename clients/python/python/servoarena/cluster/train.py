@@ -1,4 +1,4 @@
-"""``python -m servoarena.ray.train --env ID --env-runners N --envs-per-runner M --iterations K
+"""``python -m servoarena.cluster.train --env ID --env-runners N --envs-per-runner M --iterations K
 --out DIR [--address ADDR]``: RLlib's PPO on a Ray cluster (``--address``, else a local Ray)."""
 
 import argparse
@@ -6,7 +6,7 @@ import json
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m servoarena.ray.train", description=__doc__.split(":")[1].strip())
+    p = argparse.ArgumentParser(prog="python -m servoarena.cluster.train", description=__doc__.split(":")[1].strip())
     p.add_argument("--env", required=True, help="a servoarena env id")
     p.add_argument("--env-runners", type=int, default=2, help="RLlib env runners, one CPU each")
     p.add_argument("--envs-per-runner", type=int, default=8, help="members of each runner's vector env")

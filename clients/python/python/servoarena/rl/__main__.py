@@ -1,4 +1,4 @@
-"""``python -m servoarena.rl.train --env ID --algo {ppo,sac} --steps N --out DIR``: see
+"""``python -m servoarena.rl --env ID --algo {ppo,sac} --steps N --out DIR``: see
 ``servoarena.rl.training.main``."""
 
 from servoarena.rl.training import main

@@ -6,15 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .history import History
+from .wrappers import HISTORY, SCALE, History, entries, kwargs_of, scaled, wrap
 
 
 class Agent:
-    """``agent(obs, info=None) -> action``: the deterministic policy, on observations normalised
-    with the statistics saved at the end of training, its [-1, 1] output shrunk by the card's
-    ``action_scale``, so the action is in the env's normalised action space. An agent trained
-    with ``history`` (its last actions in its observation) keeps them itself and needs ``info``:
-    ``info["step"] == 0`` (a reset) clears them."""
+    """``agent(obs, info) -> action``: the deterministic policy acting on the plain env, in its
+    normalised action space. It replays the wrappers its card names (``env_wrapper``: the action
+    scale, and the last actions kept beside the observation, which ``info["step"] == 0``, a
+    reset, clears) and the observation statistics saved at the end of training, so its actions
+    are those of a stock ``PPO.load`` acting in ``agent.wrap(env)`` behind the saved
+    ``VecNormalize``."""
 
     def __init__(self, path):
         from stable_baselines3 import PPO, SAC
@@ -23,14 +24,22 @@ class Agent:
         # What a scored evaluation declares of the agent (`controller_card`): a learning agent.
         self.card = {"kind": "learned", **json.loads((path / "card.json").read_text())}
         self.env_id = self.card["env_id"]
+        self.env_wrapper = self.card["hyperparams"].get("env_wrapper", [])
+        unknown = [name for name, _ in entries(self.env_wrapper) if name not in (SCALE, HISTORY)]
+        if unknown:
+            raise ValueError(f"the agent's wrappers {unknown} are not ones it can replay: use a stock model in wrap()")
         algo = {"ppo": PPO, "sac": SAC}[self.card["algo"]]
         self.model = algo.load(path / "model.zip", device="cpu")
-        self.scale = float(self.card["hyperparams"]["action_scale"])
-        self.history = int(self.card["hyperparams"].get("history", 0))
+        self.scale = float((kwargs_of(self.env_wrapper, SCALE) or {"scale": 1.0})["scale"])
+        self.history = int((kwargs_of(self.env_wrapper, HISTORY) or {"k": 0})["k"])
         self.past = History(self.history, self.model.action_space.shape[0])
         norm = path / "vecnormalize.pkl"
         # VecNormalize pickles without its env; its normalize_obs needs none.
         self.norm = pickle.loads(norm.read_bytes()) if norm.exists() else None
+
+    def wrap(self, env):
+        """``env`` in the wrappers the agent was trained in: what its model acts on."""
+        return wrap(env, self.env_wrapper)
 
     def __call__(self, obs, info=None):
         obs = np.asarray(obs, dtype=np.float32)
@@ -46,7 +55,7 @@ class Agent:
         action = np.clip(action, -1.0, 1.0)
         if self.history:
             self.past.push(action)
-        return action * self.scale
+        return scaled(action, self.scale)
 
 
 def load(path):

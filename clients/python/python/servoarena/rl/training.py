@@ -1,6 +1,6 @@
 """Training a Stable-Baselines3 agent on the in-process env, saved with its observation
 normalisation, a card and its learning curves (the command line: ``python -m
-servoarena.rl.train``)."""
+servoarena.rl``)."""
 
 import argparse
 import functools
@@ -12,80 +12,43 @@ import sys
 import time
 from pathlib import Path
 
-import gymnasium
 import numpy as np
 
 import servoarena
 
-from .history import History
+from .._native import PUBLIC_SEED_BASE, env_id_parts
+from .wrappers import wrap
 
 #: The curves' held-out seeds start here: above every training seed, below the public suites'.
 CURVE_SEED_BASE = 500_000
-#: The public suites' first seed (the env crate's PUBLIC_SEED_BASE).
-PUBLIC_SEED_BASE = 1_000_000
+assert CURVE_SEED_BASE < PUBLIC_SEED_BASE
 
-_OWN = ("n_envs", "steps", "action_scale", "normalize", "policy", "history")
-
-
-def family(env_id):
-    """The plant part of an id: ``ThreePoints-ArmDynamic-v1`` -> ``ArmDynamic``."""
-    return env_id.split("-")[1]
+# The keys train reads itself; the others go to the Stable-Baselines3 algorithm as they are.
+_OWN = ("n_envs", "steps", "normalize", "policy", "env_wrapper")
+_ALGOS = ("ppo", "sac")
 
 
 def hyperparams(algo, env_id):
-    """The hyperparameters for ``algo`` on ``env_id``: its family's, with the id's overrides."""
-    table = json.loads((Path(__file__).parent / "hyperparams.json").read_text())[algo]
-    if family(env_id) not in table:
-        raise ValueError(f"no {algo} hyperparameters for the family of {env_id!r}")
-    return {**table[family(env_id)], **table["ids"].get(env_id, {})}
+    """The hyperparameters for ``algo`` on ``env_id``, from ``hyperparams/<algo>.json``: those of
+    its plant (``FreeCamera``, ``Arm``, ``ArmDynamic``) with the id's own entry over them."""
+    if algo not in _ALGOS:
+        raise ValueError(f"algo is 'ppo' or 'sac', got {algo!r}")
+    table = json.loads((Path(__file__).parent / "hyperparams" / f"{algo}.json").read_text())
+    plant = env_id_parts(env_id)["plant"]
+    if plant not in table["plants"]:
+        raise ValueError(f"no {algo} hyperparameters for the plant of {env_id!r}")
+    return {**table["plants"][plant], **table["ids"].get(env_id, {})}
 
 
-class ScaleAction(gymnasium.ActionWrapper):
-    """The policy's [-1, 1] action times ``scale``, in the env's normalised action space."""
-
-    def __init__(self, env, scale):
-        super().__init__(env)
-        self.scale = scale
-
-    def action(self, action):
-        return np.clip(action, -1.0, 1.0) * self.scale
+def _make(env_id, env_wrapper):
+    """The env as the policy sees it: in the wrappers ``env_wrapper`` names."""
+    return wrap(servoarena.make(env_id), env_wrapper)
 
 
-class ActionHistory(gymnasium.Wrapper):
-    """The observation with the policy's last ``k`` actions appended (a ``History``)."""
-
-    def __init__(self, env, k):
-        super().__init__(env)
-        n = env.action_space.shape[0]
-        inner = env.observation_space
-        ones = np.ones(n * k, np.float32)
-        self.observation_space = gymnasium.spaces.Box(
-            np.concatenate([inner.low, -ones]), np.concatenate([inner.high, ones]), dtype=np.float32
-        )
-        self.history = History(k, n)
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self.history.clear()
-        return self.history.observe(obs), info
-
-    def step(self, action):
-        self.history.push(action)
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return self.history.observe(obs), reward, terminated, truncated, info
-
-
-def _make(env_id, scale, history=0):
-    """The env as the policy sees it: its actions scaled, with the last ``history`` of them in
-    the observation."""
-    env = ScaleAction(servoarena.make(env_id), scale)
-    return ActionHistory(env, history) if history else env
-
-
-def _curve_point(model, vec_env, env_id, scale, history, episodes):
+def _curve_point(model, vec_env, env_id, env_wrapper, episodes):
     """The deterministic policy on the held-out seeds: success rate, median final ||e|| and
     mean episode length."""
-    env = _make(env_id, scale, history)
+    env = _make(env_id, env_wrapper)
     successes, errors, lengths = 0, [], []
     try:
         for j in range(episodes):
@@ -151,7 +114,7 @@ def train(
     force=False,
 ):
     """Trains ``algo`` (``"ppo"`` or ``"sac"``) on ``env_id`` for ``steps`` env steps (the
-    family's default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
+    hyperparameters' default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
     ``card.json`` (command, seed, hyperparameters, wall time, machine, versions, the curve) and
     ``curves.png``. ``overrides`` replaces hyperparameters. ``init``, an agent's directory,
     starts from that agent's model and its normalisation, frozen, instead of a fresh policy (a
@@ -167,12 +130,10 @@ def train(
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    if algo not in ("ppo", "sac"):
-        raise ValueError(f"algo is 'ppo' or 'sac', got {algo!r}")
     hp = {**hyperparams(algo, env_id), **(overrides or {})}
     steps = int(steps or hp["steps"])
     hp["steps"] = steps
-    n_envs, scale, history = int(hp["n_envs"]), float(hp["action_scale"]), int(hp.get("history", 0))
+    n_envs, env_wrapper = int(hp["n_envs"]), hp.get("env_wrapper", [])
     if not 0 <= seed <= CURVE_SEED_BASE - n_envs:
         raise ValueError(f"the training seeds must stay below {CURVE_SEED_BASE}, the curves' seeds")
     eval_every = int(eval_every or max(steps // 20, 1))
@@ -187,7 +148,7 @@ def train(
               f"{steps:,} steps round up to {taken:,}", file=sys.stderr, flush=True)
     out.mkdir(parents=True, exist_ok=True)
 
-    vec_env = DummyVecEnv([functools.partial(_make, env_id, scale, history) for _ in range(n_envs)])
+    vec_env = DummyVecEnv([functools.partial(_make, env_id, env_wrapper) for _ in range(n_envs)])
     kwargs = {k: v for k, v in hp.items() if k not in _OWN}
     cls = {"ppo": PPO, "sac": SAC}[algo]
     start = None
@@ -199,11 +160,11 @@ def train(
         init = Path(init)
         start = json.loads((init / "card.json").read_text())
         pairs = {"algo": (algo, start["algo"])}
-        pairs.update({k: (hp.get(k, 0), start["hyperparams"].get(k, 0)) for k in ("action_scale", "normalize", "history")})
+        pairs.update({k: (hp.get(k), start["hyperparams"].get(k)) for k in ("env_wrapper", "normalize")})
         for key, (mine, theirs) in pairs.items():
             if mine != theirs:
                 raise ValueError(f"{key} is {mine!r} here but {theirs!r} for the agent in {init}")
-        first = _make(start["env_id"], scale, history)
+        first = _make(start["env_id"], env_wrapper)
         # The bounds may differ (a miscalibrated camera's wider image); the layout may not.
         shapes = [(x.shape, x.dtype) for x in (first.observation_space, first.action_space)]
         first.close()
@@ -232,7 +193,7 @@ def train(
         def _on_step(self):
             if self.num_timesteps >= self.next:
                 self.next += eval_every
-                curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, scale, history, eval_episodes)})
+                curve.append({"steps": self.num_timesteps, **_curve_point(model, vec_env, env_id, env_wrapper, eval_episodes)})
                 if not progress_bar:  # a log line per point instead of the bar
                     p = curve[-1]
                     print(f"{p['steps']} steps: success {p['success_rate']:.2f}, median final ||e|| "
@@ -243,7 +204,7 @@ def train(
     model.learn(total_timesteps=steps, callback=Curve(), progress_bar=progress_bar)
     wall = time.time() - started
     if not curve or curve[-1]["steps"] != model.num_timesteps:
-        curve.append({"steps": model.num_timesteps, **_curve_point(model, vec_env, env_id, scale, history, eval_episodes)})
+        curve.append({"steps": model.num_timesteps, **_curve_point(model, vec_env, env_id, env_wrapper, eval_episodes)})
 
     model.save(out / "model.zip")
     if hp["normalize"]:
@@ -257,7 +218,7 @@ def train(
         "seed": seed,
         "steps": model.num_timesteps,
         "hyperparams": hp,
-        "command": "python -m servoarena.rl.train "
+        "command": "python -m servoarena.rl "
         + shlex.join(
             ["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed)]
             + (["--init", str(init)] if init is not None else [])
@@ -305,10 +266,10 @@ def _value(text):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m servoarena.rl.train", description="Trains a Stable-Baselines3 agent on a servoarena env.")
+    p = argparse.ArgumentParser(prog="python -m servoarena.rl", description="Trains a Stable-Baselines3 agent on a servoarena env.")
     p.add_argument("--env", required=True, choices=servoarena.env_ids(), metavar="ID")
     p.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
-    p.add_argument("--steps", type=int, help="env steps (the family's default in hyperparams.json)")
+    p.add_argument("--steps", type=int, help="env steps (the default in hyperparams/ALGO.json)")
     p.add_argument("--out", required=True, help="the agent's directory (created; one holding an agent needs --force)")
     p.add_argument("--force", action="store_true", help="write over the agent already in --out")
     p.add_argument("--seed", type=int, default=0)
