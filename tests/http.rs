@@ -136,12 +136,15 @@ fn every_envs_description_over_http_is_the_env_crates() {
         assert_eq!(d["observation_elements"], local["observation"]["elements"], "{id}");
         assert_eq!(d["action_elements"], local["action"]["elements"], "{id}");
         assert_eq!(d["spec_hash"], local["spec_hash"], "{id}");
-        assert_eq!(
-            d["reward"],
+        let reward = if id.ends_with("-v1") {
             "negative_error_v1: r = -||e|| each step (e = s - s*, after the step); a failure that ends the \
-             episode costs the steps it leaves, each at max(||e||, 1)",
-            "{id}"
-        );
+             episode costs the steps it leaves, each at max(||e||, 1)"
+        } else {
+            "settle_v2: r = -||e|| + 1 if the true pose is in the settle tolerance after the step, else \
+             -||e||; the step that completes the dwell also earns the steps it leaves, 1 each; a failure \
+             that ends the episode costs the steps it leaves, each at max(||e||, 1)"
+        };
+        assert_eq!(d["reward"], reward, "{id}");
     }
 }
 

@@ -23,15 +23,18 @@ fn none() -> ResetOptions {
 #[test]
 fn every_env_id_resets_and_steps() {
     let ids = env_ids();
-    // 5 targets x 3 plants, then the wide tier on the free camera, the roll family, the
-    // perturbed tier, the arm's two joints tiers and its wrist tier.
-    assert_eq!(ids.len(), 33);
-    assert!(ids[15..20].iter().all(|id| id.ends_with("-FreeCamera-Wide-v1")));
-    assert!(ids[20..22].iter().all(|id| id.ends_with("-FreeCamera-Roll-v1")));
-    assert!(ids[22..27].iter().all(|id| id.ends_with("-FreeCamera-Perturbed-v1")));
-    assert!(ids[27..29].iter().all(|id| id.ends_with("-Arm-Joints-v1")));
-    assert!(ids[29..31].iter().all(|id| id.ends_with("-Arm-JointsPerturbed-v1")));
-    assert!(ids[31..].iter().all(|id| id.ends_with("-Arm-Wrist-v1")));
+    // At each version: 5 targets x 3 plants, then the wide tier on the free camera, the roll
+    // family, the perturbed tier, the arm's two joints tiers and its wrist tier.
+    assert_eq!(ids.len(), 66);
+    for (v, ids) in ids.chunks(33).enumerate() {
+        let v = format!("-v{}", v + 1);
+        let tier =
+            |range: std::ops::Range<usize>, name: &str| ids[range].iter().all(|id| id.ends_with(&format!("{name}{v}")));
+        assert!(tier(0..15, ""));
+        assert!(tier(15..20, "-FreeCamera-Wide") && tier(20..22, "-FreeCamera-Roll"));
+        assert!(tier(22..27, "-FreeCamera-Perturbed") && tier(27..29, "-Arm-Joints"));
+        assert!(tier(29..31, "-Arm-JointsPerturbed") && tier(31..33, "-Arm-Wrist"));
+    }
     for id in &ids {
         let mut e = env(id);
         let (obs, info) = e.reset(Some(7), &none()).unwrap();

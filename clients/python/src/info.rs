@@ -13,7 +13,10 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
 use pyo3::{IntoPyObjectExt, intern};
 use servoarena_env::plant::ArmReport;
-use servoarena_env::{episode::Info, vector::MemberStep};
+use servoarena_env::{
+    episode::{Info, SettleReport},
+    vector::MemberStep,
+};
 
 /// 16 hex digits, as on the wire.
 pub fn hex<'py>(py: Python<'py>, x: u64) -> Bound<'py, PyString> {
@@ -51,7 +54,7 @@ fn keyed<'py>(py: Python<'py>, made: &'static PyOnceLock<Py<PyDict>>, keys: &[&s
 }
 
 /// The info's keys (the wire's), in the order they are set.
-const KEYS: [&str; 9] = Info::KEYS;
+const KEYS: [&str; 10] = Info::KEYS;
 
 /// One env's info; `spec_hash` is the env's (constant) hash string.
 pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyString>) -> PyResult<Bound<'py, PyDict>> {
@@ -73,6 +76,23 @@ pub fn info_dict<'py>(py: Python<'py>, info: &Info, spec_hash: &Bound<'py, PyStr
     }
     d.set_item(intern!(py, "state_hash"), hex(py, info.state_hash))?;
     d.set_item(intern!(py, "spec_hash"), spec_hash)?;
+    if let Some(s) = &info.settle {
+        d.set_item(intern!(py, "settle"), settle_dict(py, s)?)?;
+    }
+    Ok(d)
+}
+
+/// A v2 episode's settle report, with the wire's keys (`SettleReport`'s fields).
+fn settle_dict<'py>(py: Python<'py>, s: &SettleReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item(intern!(py, "first_entry_s"), s.first_entry_s)?;
+    d.set_item(intern!(py, "stabilization_time_s"), s.stabilization_time_s)?;
+    d.set_item(intern!(py, "steady_position_error"), s.steady_position_error)?;
+    d.set_item(intern!(py, "steady_rotation_error"), s.steady_rotation_error)?;
+    d.set_item(intern!(py, "overshoot_position"), s.overshoot_position)?;
+    d.set_item(intern!(py, "overshoot_rotation"), s.overshoot_rotation)?;
+    d.set_item(intern!(py, "stay_steps"), s.stay_steps)?;
+    d.set_item(intern!(py, "dwell_steps"), s.dwell_steps)?;
     Ok(d)
 }
 
@@ -433,6 +453,12 @@ impl BlankInfos {
             infos.optional(py, members, |i| i.reason.as_ref().and_then(|r| r.detail()))?,
             m
         );
+        let settles: Vec<Option<&SettleReport>> = members.iter().map(|i| i.and_then(|i| i.settle.as_ref())).collect();
+        let settle = match settles.iter().all(Option::is_none) {
+            true => infos.nones.bind(py).clone().into_any(),
+            false => objects(py, &settles, |s| Ok(settle_dict(py, s)?.into_any().unbind()))?.into_any(),
+        };
+        put!(d, "settle", settle, m);
         if let Some(arm) = self.arm {
             let arms: Vec<Option<&ArmReport>> = members.iter().map(|m| m.and_then(|i| i.arm.as_ref())).collect();
             let rows = |f: fn(&ArmReport) -> &[f64]| arms.iter().map(|a| a.map(f)).collect::<Vec<_>>();

@@ -441,15 +441,16 @@ fn env_ids() -> Vec<String> {
 }
 
 /// The largest seed a reset of `members` envs takes (member i gets seed + i).
-/// `{"target", "plant", "tier"}` of a registered id (`tier` None for the base scenario).
+/// `{"target", "plant", "tier", "version"}` of a registered id (`tier` None for the base
+/// scenario).
 #[pyfunction]
 fn env_id_parts<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDict>> {
-    let (target, plant, tier) =
-        id_parts(env_id).ok_or_else(|| PyValueError::new_err(format!("unknown env id {env_id:?}")))?;
+    let p = id_parts(env_id).ok_or_else(|| PyValueError::new_err(format!("unknown env id {env_id:?}")))?;
     let d = PyDict::new(py);
-    d.set_item("target", target)?;
-    d.set_item("plant", plant)?;
-    d.set_item("tier", tier)?;
+    d.set_item("target", p.target)?;
+    d.set_item("plant", p.plant)?;
+    d.set_item("tier", p.tier)?;
+    d.set_item("version", p.version)?;
     Ok(d)
 }
 

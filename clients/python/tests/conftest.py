@@ -59,3 +59,13 @@ def same_episodes(a, b):
     """Whether two rollouts' results agree on everything but where they ran."""
     strip = lambda rs: [{k: v for k, v in r.items() if k != "node_id"} for r in rs]  # noqa: E731
     return strip(a) == strip(b)
+
+
+def out_of_date(env_id):
+    """What gymnasium.make of ``env_id`` warns: that a v1 id is out of date (v2 is registered), and
+    nothing for the newest version."""
+    import contextlib
+
+    if env_id.endswith("-v1"):
+        return pytest.warns(DeprecationWarning, match="out of date")
+    return contextlib.nullcontext()

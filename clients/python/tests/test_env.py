@@ -13,18 +13,20 @@ from gymnasium.utils.env_checker import check_env
 import servoarena
 
 IDS = servoarena.env_ids()
-from conftest import BINARY
+from conftest import BINARY, out_of_date
 
 
 def test_every_env_id_is_registered():
-    # 5 targets x 3 plants, then the wide tier on the free camera, the roll family, the
-    # perturbed tier, the arm's two joints tiers and its wrist tier.
-    assert len(IDS) == 33 and all(i.endswith("-FreeCamera-Wide-v1") for i in IDS[15:20])
-    assert all(i.endswith("-FreeCamera-Roll-v1") for i in IDS[20:22])
-    assert all(i.endswith("-FreeCamera-Perturbed-v1") for i in IDS[22:27])
-    assert all(i.endswith("-Arm-Joints-v1") for i in IDS[27:29])
-    assert all(i.endswith("-Arm-JointsPerturbed-v1") for i in IDS[29:31])
-    assert all(i.endswith("-Arm-Wrist-v1") for i in IDS[31:])
+    # At each version: 5 targets x 3 plants, then the wide tier on the free camera, the roll
+    # family, the perturbed tier, the arm's two joints tiers and its wrist tier.
+    assert len(IDS) == 66
+    for v, ids in (("v1", IDS[:33]), ("v2", IDS[33:])):
+        assert all(i.endswith(f"-FreeCamera-Wide-{v}") for i in ids[15:20])
+        assert all(i.endswith(f"-FreeCamera-Roll-{v}") for i in ids[20:22])
+        assert all(i.endswith(f"-FreeCamera-Perturbed-{v}") for i in ids[22:27])
+        assert all(i.endswith(f"-Arm-Joints-{v}") for i in ids[27:29])
+        assert all(i.endswith(f"-Arm-JointsPerturbed-{v}") for i in ids[29:31])
+        assert all(i.endswith(f"-Arm-Wrist-{v}") for i in ids[31:])
     for env_id in IDS:
         assert f"servoarena/{env_id}" in gymnasium.registry
 
@@ -34,7 +36,8 @@ def test_gymnasium_check_env_passes_with_warnings_as_errors(env_id):
     """gymnasium's checker on every env id, in-process, render included: any warning fails."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gymnasium.make(f"servoarena/{env_id}", render_mode="rgb_array")
+        with out_of_date(env_id):
+            env = gymnasium.make(f"servoarena/{env_id}", render_mode="rgb_array")
         check_env(env.unwrapped)
         env.close()
 
@@ -95,7 +98,8 @@ def test_trajectory_equals_the_rust_binary(env_id):
 def test_info_has_the_keys_and_shapes_of_the_http_api():
     env = servoarena.make("Sphere-Arm-v1")
     _, info = env.reset(seed=1)
-    keys = {"step", "e2", "reason", "reason_detail", "is_success", "action_clipped", "arm", "state_hash", "spec_hash"}
+    keys = {"step", "e2", "reason", "reason_detail", "is_success", "action_clipped", "arm", "state_hash", "spec_hash",
+            "settle"}
     assert set(info) == keys and info["reason"] is None and set(info["arm"]) >= {"q", "cond_j"}
     assert info["spec_hash"] == env.spec_hash and info["is_success"] is False
     types = {k: type(v) for k, v in info.items() if v is not None}

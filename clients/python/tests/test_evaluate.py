@@ -27,7 +27,10 @@ def runs(url):
     return Client(url).request("GET", "/v1/info")["leaderboard_runs"]
 
 
-@pytest.mark.parametrize("env_id, law", [("ThreePoints-Arm-v1", "s_pp/mean"), ("CCTarget-FreeCamera-v1", "default")])
+@pytest.mark.parametrize(
+    "env_id, law",
+    [("ThreePoints-Arm-v1", "s_pp/mean"), ("CCTarget-FreeCamera-v1", "default"), ("FourPoints-FreeCamera-v2", "default")],
+)
 def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, server_db, token, env_id, law):
     # The policy steps a local env beside the server's, on the public seeds the server announces,
     # and sends the built-in law's actions: the server must see the same episodes.
@@ -61,6 +64,8 @@ def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, ser
         got = dict(got)
         assert got.pop("seed") == 1_000_000 + got["episode"]
         assert got == want
+        # v2 scores how the pose settled, on both sides alike; v1 does not.
+        assert ("settle" in got) == env_id.endswith("-v2")
     assert result["run"]["aggregate"]["successes"] >= 4
 
 

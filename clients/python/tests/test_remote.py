@@ -12,7 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import servoarena
-from conftest import same, serve
+from conftest import out_of_date, same, serve
 from servoarena.client import RemoteStateError, RemoteValueError
 
 IDS = servoarena.env_ids()
@@ -28,7 +28,8 @@ def test_gymnasium_check_env_passes_remotely_with_warnings_as_errors(server_url,
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         # Through gymnasium.make, so that the checker can remake it in its other render modes.
-        env = gymnasium.make(f"servoarena/{env_id}", url=server_url, render_mode="rgb_array")
+        with out_of_date(env_id):
+            env = gymnasium.make(f"servoarena/{env_id}", url=server_url, render_mode="rgb_array")
         check_env(env.unwrapped)
         env.close()
 
@@ -207,5 +208,31 @@ def test_the_info_has_one_schema_on_every_transport(server_url, env_id):
             break
     assert steps > 1
     call("DELETE", f"/v1/sessions/{sid}")
+    local.close()
+    far.close()
+
+
+@pytest.mark.parametrize("env_id", ["ThreePoints-FreeCamera-v2", "Sphere-Arm-v2"])
+def test_a_v2_episode_reports_how_it_settled_alike_in_process_and_remote(server_url, env_id):
+    """The built-in law to the end of a v2 episode: the same settle report (stabilization time,
+    steady-state error, overshoot) in the in-process and the remote env, bit for bit, and none
+    before the end."""
+    local, far = servoarena.make(env_id), servoarena.remote(server_url, env_id)
+    law = servoarena.baseline("default", local)
+    obs, info = local.reset(seed=5)
+    far.reset(seed=5)
+    while True:
+        action = law(obs, info)
+        (obs, _, term, trunc, info), remote = local.step(action), far.step(action)
+        assert same(info, remote[4])
+        if term or trunc:
+            break
+        assert info["settle"] is None
+    assert info["is_success"] and info["reason"] == "success"
+    report = info["settle"]
+    assert report["stay_steps"] == report["dwell_steps"] == 25
+    assert 0 < report["first_entry_s"] <= report["stabilization_time_s"] < info["step"] * 0.04
+    assert report["steady_position_error"] <= 1e-3
+    assert (report["steady_rotation_error"] is None) == env_id.startswith("Sphere-")
     local.close()
     far.close()

@@ -9,7 +9,9 @@ use super::env::Env;
 use super::observation::Reason;
 use crate::plant::Dynamics;
 use crate::scenario::describe_reward as reward_text;
-use crate::scenario::{ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, Rotations};
+use crate::scenario::{
+    ActionSpec, DepthInfo, EnvSpec, InitialPoses, OutOfBounds, PlantSpec, Rotations, SettleSpec, fixes_orientation,
+};
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -176,8 +178,39 @@ pub(crate) fn reasons() -> Vec<Reason> {
     std::iter::successors(Some(Reason::Collision(String::new())), next_reason).collect()
 }
 
-/// When `step` ends an episode for `r`, and whether it terminates or truncates it.
-fn ending(r: &Reason) -> (&'static str, &'static str) {
+/// When `step` ends an episode for `r`, and whether it terminates or truncates it; success as
+/// the spec judges it (v1's threshold, or v2's `settle`, on a target that `fixes` the whole pose
+/// or not).
+fn ending(r: &Reason, settle: Option<&SettleSpec>, fixes: bool) -> (&'static str, String) {
+    if let (Reason::Success, Some(s)) = (r, settle) {
+        let what = if fixes {
+            format!(
+                "the true camera pose within spec.settle.position = {} m and spec.settle.rotation = {} rad of the \
+                 desired pose",
+                number(s.position),
+                number(s.rotation)
+            )
+        } else {
+            format!(
+                "the ball's true centre, in the camera frame, within spec.settle.position = {} m of where it is at \
+                 the desired pose (a plain ball fixes no orientation)",
+                number(s.position)
+            )
+        };
+        return (
+            "terminated",
+            format!(
+                "{what}, held for spec.settle.dwell = {} s; leaving restarts the dwell. Judged on the true pose, \
+                 which neither the observation nor info shows while the episode runs",
+                number(s.dwell)
+            ),
+        );
+    }
+    let (kind, when) = plain_ending(r);
+    (kind, when.to_string())
+}
+
+fn plain_ending(r: &Reason) -> (&'static str, &'static str) {
     match r {
         Reason::Collision(_) => ("terminated", "a moving link of the arm touches the table or the target"),
         Reason::TargetLost(_) => (
@@ -391,11 +424,11 @@ impl Description {
             termination: reasons()
                 .iter()
                 .map(|r| {
-                    let (kind, when) = ending(r);
+                    let (kind, when) = ending(r, spec.settle.as_ref(), fixes_orientation(&spec.target));
                     Termination {
                         code: r.code().into(),
                         kind: kind.into(),
-                        when: when.into(),
+                        when,
                     }
                 })
                 .collect(),
@@ -535,11 +568,15 @@ impl Description {
             writeln!(t, "- `{}` ({}): {}", e.code, e.kind, e.when)?;
         }
         let l = &self.time_limit;
+        let success = if self.arguments.iter().any(|a| a.name == "settle") {
+            format!("settle = {} (threshold, v1's, is not read)", argument("settle"))
+        } else {
+            format!("threshold = {}", argument("threshold"))
+        };
         writeln!(
             t,
-            "\nHere threshold = {}, max_cond_j = {}, and max_steps = {} steps of {} s ({} s); a target \
+            "\nHere {success}, max_cond_j = {}, and max_steps = {} steps of {} s ({} s); a target \
              farther than max_range = {} m is lost too.\n",
-            argument("threshold"),
             argument("max_cond_j"),
             l.max_steps,
             l.dt,
@@ -556,7 +593,20 @@ impl Description {
         }
         writeln!(t, "\n## Version History\n")?;
         match self.version {
-            Some(1) => writeln!(t, "- v1: the first version."),
+            Some(1) => writeln!(
+                t,
+                "- v1: the first version: success at the first step with ||e||^2 below spec.threshold."
+            ),
+            Some(2) => writeln!(
+                t,
+                "- v1: success at the first step with ||e||^2 below spec.threshold: a touch, judged in the \
+                 feature's own space, which a policy can make while passing through (it stays registered \
+                 unchanged).\n- v2: success when the true pose has settled at the desired pose (spec.settle), \
+                 the settle_v2 reward. The tolerance is 1 mm and 0.5 deg: the laws and ground-truth PBVS \
+                 come far inside it on the ideal loop (||e||^2 falls to 1e-9 and below), while v1's band \
+                 lets a camera stop 2 to 49 mm away; the dwell of 1 s outlasts the oscillation a high gain \
+                 starts under latency."
+            ),
             Some(v) => writeln!(
                 t,
                 "- v{v}: the current version; v1 to v{} stay registered unchanged.",

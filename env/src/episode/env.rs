@@ -4,7 +4,8 @@
 //! Termination reasons, in the order they are checked after a step: `collision` (a moving link
 //! touches the table or the target), `target_lost` (a point behind the camera, outside the
 //! image or hidden, or the feature not computable), `singular` (cond of the arm's camera
-//! Jacobian above the spec's bound), `success` (||e||^2 below the threshold); then
+//! Jacobian above the spec's bound), `success` (v1: ||e||^2 below the threshold; v2: the true
+//! pose held in the settle tolerance for the dwell); then
 //! `time_limit` truncates. A joint at a position limit is *reported* (info.arm.joint_limits) and
 //! does not end the episode: the joint stops there, as on a real arm, and the controller may
 //! still succeed.
@@ -15,14 +16,17 @@ use super::observation::{Info, Observation, Reason, Step};
 use super::oracle::Oracle;
 use super::reset::home_of;
 use super::reset::options::{PreparedReset, ResetOptions};
+use super::settle::PoseError;
 use super::state::{Episode, Plant, state_hash};
 use crate::camera::{Camera, View};
 use crate::features::{Estimates, Feature, Ranges};
 use crate::geometry::Pose;
 use crate::object::Target;
 use crate::plant::{Arm, ArmCommand, ArmModel, ArmReport};
-use crate::scenario::{ActionSpec, DepthInfo, EnvSpec, PlantSpec, observation_bounds, ranges, reward};
-use nalgebra::{DVector, Vector2, Vector6};
+use crate::scenario::{
+    ActionSpec, DepthInfo, EnvSpec, PlantSpec, StepOutcome, fixes_orientation, observation_bounds, ranges, reward,
+};
+use nalgebra::{DVector, Point3, Vector2, Vector3, Vector6};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::sync::Arc;
@@ -364,6 +368,10 @@ impl Env {
         };
         ep.k += 1;
         let observed = self.observe(&ep, &mut rng);
+        // v2 judges the true pose, whatever the controller's image says.
+        let centre = self.ball_centre(&ep);
+        let error = PoseError::of(&ep.plant.camera_pose(), &self.w_t_desired, centre);
+        let in_tolerance = ep.settling.as_mut().is_some_and(|s| s.observe(ep.k, error));
         let reason = if let Some(c) = report.as_ref().and_then(|r| r.collision.clone()) {
             Some(Reason::Collision(c))
         } else if let Err(e) = &observed {
@@ -373,7 +381,10 @@ impl Env {
             .is_some_and(|r| r.cond_j.is_nan() || r.cond_j > self.spec.max_cond_j)
         {
             Some(Reason::Singular)
-        } else if observed.as_ref().is_ok_and(|(_, e)| e * e < self.spec.threshold) {
+        } else if match &ep.settling {
+            Some(s) => s.settled(),
+            None => observed.as_ref().is_ok_and(|(_, e)| e * e < self.spec.threshold),
+        } {
             Some(Reason::Success)
         } else {
             None
@@ -394,9 +405,13 @@ impl Env {
         ep.done = terminated || truncated;
         let r = reward(
             self.spec.reward,
-            ep.e_norm,
-            failed,
-            self.spec.max_steps.saturating_sub(ep.k - 1),
+            StepOutcome {
+                e_norm: ep.e_norm,
+                failed,
+                succeeded: reason == Some(Reason::Success),
+                steps_left: self.spec.max_steps.saturating_sub(ep.k - 1),
+                settled: in_tolerance,
+            },
         );
         let info = self.info(&ep, reason, action_clipped, report);
         let obs = ep.last.clone();
@@ -412,7 +427,13 @@ impl Env {
     }
 
     fn info(&self, ep: &Episode, reason: Option<Reason>, action_clipped: bool, arm: Option<ArmReport>) -> Info {
+        let fixes = fixes_orientation(&self.spec.target);
         Info {
+            settle: ep
+                .settling
+                .as_ref()
+                .filter(|_| ep.done)
+                .map(|s| s.report(ep.k, self.spec.dt(), fixes)),
             step: ep.k,
             e2: ep.e_norm * ep.e_norm,
             is_success: reason == Some(Reason::Success),
@@ -422,6 +443,19 @@ impl Env {
             state_hash: state_hash(ep),
             spec_hash: self.spec_hash,
         }
+    }
+}
+
+impl Env {
+    /// The plain ball's centre in the world (None where the target fixes the whole pose): the
+    /// point whose place in the camera frame v2 judges on a ball.
+    fn ball_centre(&self, ep: &Episode) -> Option<Point3<f64>> {
+        let ball = self
+            .target
+            .ball
+            .as_ref()
+            .filter(|_| !fixes_orientation(&self.spec.target))?;
+        Some(ep.w_t_o * Point3::from(Vector3::from(ball.centre)))
     }
 }
 

@@ -2,6 +2,7 @@
 //! ended. `Info` is the info schema of every transport: the in-process Python dict, the HTTP
 //! JSON and the remote Python dict are all made from its `Serialize`.
 
+use super::settle::SettleReport;
 use crate::camera::View;
 use crate::plant::ArmReport;
 use serde::Serialize;
@@ -86,11 +87,13 @@ pub struct Info {
     /// FNV-1a of the plant state and the observation (16 hex digits on the wire).
     pub state_hash: u64,
     pub spec_hash: u64,
+    /// v2, once the episode has ended: how the true pose settled (null while it runs, and at v1).
+    pub settle: Option<SettleReport>,
 }
 
 impl Info {
     /// The keys of the info on every transport, in order.
-    pub const KEYS: [&'static str; 9] = [
+    pub const KEYS: [&'static str; 10] = [
         "step",
         "e2",
         "reason",
@@ -100,13 +103,14 @@ impl Info {
         "arm",
         "state_hash",
         "spec_hash",
+        "settle",
     ];
 }
 
 impl Serialize for Info {
     fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let [step, e2, reason, detail, success, clipped, arm, state, spec] = Self::KEYS;
+        let [step, e2, reason, detail, success, clipped, arm, state, spec, settle] = Self::KEYS;
         let mut m = ser.serialize_struct("Info", Self::KEYS.len())?;
         m.serialize_field(step, &self.step)?;
         m.serialize_field(e2, &self.e2)?;
@@ -117,6 +121,7 @@ impl Serialize for Info {
         m.serialize_field(arm, &self.arm)?;
         m.serialize_field(state, &format!("{:016x}", self.state_hash))?;
         m.serialize_field(spec, &format!("{:016x}", self.spec_hash))?;
+        m.serialize_field(settle, &self.settle)?;
         m.end()
     }
 }
@@ -158,6 +163,7 @@ mod tests {
             arm: Some(arm.clone()),
             state_hash: 0,
             spec_hash: 0,
+            settle: None,
         };
         let sorted = |k: &[&str]| {
             let mut k: Vec<String> = k.iter().map(|s| s.to_string()).collect();

@@ -2,6 +2,7 @@
 //! the last observation, and its hash. `Env` owns one; a reset replaces it whole.
 
 use super::observation::Observation;
+use super::settle::Settling;
 use crate::camera::{Camera, View};
 use crate::geometry::Pose;
 use crate::object::Target;
@@ -56,6 +57,8 @@ pub(super) struct Episode {
     pub(super) image_latency: usize,
     /// Commands sent but not yet applied (`command_latency` of them, oldest first).
     pub(super) pending_commands: VecDeque<Vec<f64>>,
+    /// The true pose's approach to the settle tolerance (v2; None at v1).
+    pub(super) settling: Option<Settling>,
 }
 
 /// The observation an episode holds until its first image is read.
@@ -75,8 +78,8 @@ pub(super) fn empty_observation() -> Observation {
 }
 
 /// FNV-1a over the bits of the step count, the camera pose, the joint state and s, then of the
-/// images and commands still in flight (none without latency): equal hashes mean the same
-/// episode state, across runs, processes and transports.
+/// images and commands still in flight (none without latency), then (v2) of the settle state:
+/// equal hashes mean the same episode state, across runs, processes and transports.
 pub(super) fn state_hash(ep: &Episode) -> u64 {
     let mut h = Fnv1a::default();
     h.write(&(ep.k as u64).to_le_bytes());
@@ -95,6 +98,9 @@ pub(super) fn state_hash(ep: &Episode) -> u64 {
         .chain(commands)
     {
         h.write(&x.to_bits().to_le_bytes());
+    }
+    if let Some(s) = &ep.settling {
+        s.hash_into(&mut h);
     }
     h.0
 }

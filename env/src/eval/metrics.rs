@@ -1,7 +1,7 @@
 //! What one episode scored. One `Recorder` follows every scored episode, whoever acts: the
 //! built-in runner and the server's evaluation sessions feed it the same events.
 
-use crate::episode::{Env, Info, Reason, Step};
+use crate::episode::{Env, Info, Reason, SettleReport, Step};
 use crate::geometry::Pose;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -38,6 +38,10 @@ pub struct EpisodeMetrics {
     pub max_cond_j: Option<f64>,
     /// Set when the controller failed to produce an action.
     pub controller_error: Option<String>,
+    /// v2: how the true pose settled (stabilization time, steady-state error, overshoot), as the
+    /// env reported it at the episode's end; absent at v1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle: Option<SettleReport>,
 }
 
 /// Follows one episode from its reset.
@@ -55,6 +59,7 @@ pub struct Recorder {
     keep_actions: bool,
     reason: Option<Reason>,
     e2: f64,
+    settle: Option<SettleReport>,
 }
 
 impl Recorder {
@@ -76,6 +81,7 @@ impl Recorder {
             keep_actions,
             reason: None,
             e2: info.e2,
+            settle: None,
         }
     }
 
@@ -96,6 +102,7 @@ impl Recorder {
             self.actions.extend_from_slice(action);
         }
         (self.reason, self.e2) = (step.info.reason.clone(), step.info.e2);
+        self.settle.clone_from(&step.info.settle);
     }
 
     /// The metrics, with the actions when they were kept. `env` is still at the episode's end.
@@ -120,6 +127,7 @@ impl Recorder {
             max_cond_l: finite(self.max_cond_l),
             max_cond_j: self.max_cond_j.and_then(finite),
             controller_error,
+            settle: self.settle,
         };
         (metrics, self.actions)
     }

@@ -163,6 +163,7 @@ impl ServoConfig {
             twist_bounds,
             out_of_bounds: OutOfBounds::Clip,
             threshold: f64::MIN_POSITIVE,
+            settle: None,
             max_steps: self.max_iterations - 1,
             max_cond_j: 1e4,
             max_range: 1e9,

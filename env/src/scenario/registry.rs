@@ -8,6 +8,7 @@
 //! success, 20 s before truncation (500 steps of 0.04 s; the dynamic arm is servoed at 50 Hz,
 //! 1000 steps of 0.02 s, each one 20 ms Rapier step), reward `negative_error_v1`.
 
+use super::settle::SettleSpec;
 use super::spec::{
     ActionSpec, DepthInfo, EnvSpec, InitialPoses, JointStarts, NearBoundary, OutOfBounds, Perturbations, PlantSpec,
     RewardSpec, Rotations, SpecError,
@@ -67,41 +68,78 @@ const TIERS: [Tier; 6] = [
     },
 ];
 
-/// Every registered env id, in a fixed order: the v1 base scenarios, then each tier's.
+/// The versions every scenario is registered at: v1, success at the first step with ||e||^2
+/// below a threshold (frozen: the papers' reproduction); v2, success when the camera has settled
+/// at the desired pose (`settle`).
+pub const VERSIONS: [u32; 2] = [1, 2];
+
+/// Every registered env id, in a fixed order: for each version, the base scenarios, then each
+/// tier's.
 pub fn env_ids() -> Vec<String> {
-    let base = TARGETS
+    VERSIONS
         .iter()
-        .flat_map(|t| PLANTS.iter().map(move |p| format!("{t}-{p}-v1")));
-    let tiers = TIERS.iter().flat_map(|tier| {
-        tier.targets
-            .iter()
-            .flat_map(move |t| tier.plants.iter().map(move |p| format!("{t}-{p}-{}-v1", tier.name)))
-    });
-    base.chain(tiers).collect()
+        .flat_map(|v| {
+            let base = TARGETS
+                .iter()
+                .flat_map(move |t| PLANTS.iter().map(move |p| format!("{t}-{p}-v{v}")));
+            let tiers = TIERS.iter().flat_map(move |tier| {
+                tier.targets
+                    .iter()
+                    .flat_map(move |t| tier.plants.iter().map(move |p| format!("{t}-{p}-{}-v{v}", tier.name)))
+            });
+            base.chain(tiers)
+        })
+        .collect()
 }
 
-/// The target, plant and tier (None for the base scenario) of a registered id: what every reader
-/// of an id (the board's families, the Python package's hyperparameters) takes it apart by.
-pub fn id_parts(id: &str) -> Option<(&str, &str, Option<&str>)> {
+/// A registered id taken apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IdParts<'a> {
+    pub target: &'a str,
+    pub plant: &'a str,
+    /// None for the base scenario.
+    pub tier: Option<&'a str>,
+    pub version: u32,
+}
+
+/// The parts of a registered id: what every reader of an id (the board's families, the Python
+/// package's hyperparameters) takes it apart by.
+pub fn id_parts(id: &str) -> Option<IdParts<'_>> {
     let registered = |target: &str, plant: &str| TARGETS.contains(&target) && PLANTS.contains(&plant);
-    match id.split('-').collect::<Vec<_>>()[..] {
-        [target, plant, "v1"] if registered(target, plant) => Some((target, plant, None)),
-        [target, plant, tier, "v1"]
+    let (rest, version) = id.rsplit_once("-v")?;
+    let version: u32 = version
+        .parse()
+        .ok()
+        .filter(|v| VERSIONS.contains(v) && version == v.to_string())?;
+    let (target, plant, tier) = match rest.split('-').collect::<Vec<_>>()[..] {
+        [target, plant] if registered(target, plant) => (target, plant, None),
+        [target, plant, tier]
             if TIERS
                 .iter()
                 .any(|t| t.name == tier && t.targets.contains(&target) && t.plants.contains(&plant)) =>
         {
-            Some((target, plant, Some(tier)))
+            (target, plant, Some(tier))
         }
-        _ => None,
-    }
+        _ => return None,
+    };
+    Some(IdParts {
+        target,
+        plant,
+        tier,
+        version,
+    })
 }
 
-/// The family (`<Target>-<Plant>`) and tier (`base` for the base scenario, else the tier's
-/// name) of a registered id.
+/// The family and tier (`base` for the base scenario, else the tier's name) of a registered id.
+/// A family is `<Target>-<Plant>` at v1 and `<Target>-<Plant>-v<N>` after it: its tiers are
+/// ranked together, and runs judged by different criteria never are.
 pub fn family_of(id: &str) -> Option<(String, String)> {
-    let (target, plant, tier) = id_parts(id)?;
-    Some((format!("{target}-{plant}"), tier.unwrap_or("base").to_string()))
+    let p = id_parts(id)?;
+    let family = match p.version {
+        1 => format!("{}-{}", p.target, p.plant),
+        v => format!("{}-{}-v{v}", p.target, p.plant),
+    };
+    Some((family, p.tier.unwrap_or("base").to_string()))
 }
 
 /// The spec of a registered env id with the top-level fields of `config` replaced (the HTTP
@@ -120,7 +158,12 @@ pub fn make_spec_with(
 /// The spec of a registered env id.
 pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
     let unknown = || SpecError::UnknownId(id.to_string());
-    let (target, plant, tier) = id_parts(id).ok_or_else(unknown)?;
+    let IdParts {
+        target,
+        plant,
+        tier,
+        version,
+    } = id_parts(id).ok_or_else(unknown)?;
     let (target_spec, feature, depth) = match target {
         // The T-RO 2011 triangle scaled by 1/5: r = 0.1 m, points 0.5 m from the desired camera.
         "ThreePoints" => (
@@ -195,10 +238,15 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
         out_of_bounds: OutOfBounds::Clip,
         threshold: 1e-4,
+        settle: (version >= 2).then_some(SettleSpec::V2),
         max_steps: (20.0 / plant_dt).round() as usize,
         max_cond_j: 1e4,
         max_range: 2.0,
-        reward: RewardSpec::NegativeErrorV1,
+        reward: if version >= 2 {
+            RewardSpec::SettleV2
+        } else {
+            RewardSpec::NegativeErrorV1
+        },
     })
 }
 
@@ -296,11 +344,19 @@ mod tests {
     fn the_registered_ids_are_exactly_the_ids_with_a_family() {
         let ids = env_ids();
         // Every target, plant and tier combined, registered or not, and a few that are no id.
-        let mut candidates: Vec<String> = vec!["Nope-FreeCamera-v1".into(), "ThreePoints-FreeCamera-v2".into()];
-        for t in TARGETS {
-            for p in PLANTS {
-                candidates.push(format!("{t}-{p}-v1"));
-                candidates.extend(TIERS.iter().map(|tier| format!("{t}-{p}-{}-v1", tier.name)));
+        let mut candidates: Vec<String> = [
+            "Nope-FreeCamera-v1",
+            "ThreePoints-FreeCamera-v3",
+            "ThreePoints-FreeCamera-v02",
+        ]
+        .map(String::from)
+        .to_vec();
+        for v in 1..=3 {
+            for t in TARGETS {
+                for p in PLANTS {
+                    candidates.push(format!("{t}-{p}-v{v}"));
+                    candidates.extend(TIERS.iter().map(|tier| format!("{t}-{p}-{}-v{v}", tier.name)));
+                }
             }
         }
         for id in &candidates {
@@ -314,5 +370,16 @@ mod tests {
             family_of("Sphere-Arm-v1"),
             Some(("Sphere-Arm".to_string(), "base".to_string()))
         );
+        // A v2 family is its own: runs judged by other criteria are not ranked with v1's.
+        assert_eq!(
+            family_of("Sphere-Arm-Wide-v2"),
+            None,
+            "no such tier: Wide is the free camera's"
+        );
+        assert_eq!(
+            family_of("ThreePoints-Arm-Joints-v2"),
+            Some(("ThreePoints-Arm-v2".to_string(), "Joints".to_string()))
+        );
+        assert_eq!(ids.len(), 2 * ids.iter().filter(|id| id.ends_with("-v1")).count());
     }
 }

@@ -5,6 +5,7 @@
 //! the spec's canonical JSON goes into every result so that runs of different specs never mix.
 
 use super::hash::Fnv1a;
+use super::settle::SettleSpec;
 use crate::camera::{Camera, Intrinsics};
 use crate::features::FeatureSet;
 use crate::geometry::PoseVector;
@@ -191,6 +192,9 @@ pub enum OutOfBounds {
 pub enum RewardSpec {
     /// r = -||e|| each step; a failure that ends the episode costs the steps it leaves, at 1 each.
     NegativeErrorV1,
+    /// v1's, plus 1 for each step in the settle tolerance, and the steps a success leaves
+    /// counted as held (see `reward.rs`).
+    SettleV2,
 }
 
 /// A scenario.
@@ -229,8 +233,12 @@ pub struct EnvSpec {
     /// What an action outside its bounds gets: clipped (and flagged in info), or refused.
     #[serde(default)]
     pub out_of_bounds: OutOfBounds,
-    /// Success when ||e||^2 falls below this.
+    /// v1's success: ||e||^2 below this. Not read where `settle` is given.
     pub threshold: f64,
+    /// v2's success: the true pose within a tolerance of the desired pose for a dwell (absent
+    /// at v1, whose specs and hashes it leaves as they were).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle: Option<SettleSpec>,
     /// Steps before the episode is truncated.
     pub max_steps: usize,
     /// The episode ends as `singular` when cond(J) of the arm exceeds this.
@@ -261,6 +269,7 @@ impl EnvSpec {
         "twist_bounds",
         "out_of_bounds",
         "threshold",
+        "settle",
         "max_steps",
         "max_cond_j",
         "max_range",
@@ -336,6 +345,13 @@ impl EnvSpec {
         }
         if self.max_steps == 0 || self.max_steps > 1_000_000 {
             return bad("max_steps must be in 1..=1000000");
+        }
+        if let Some(s) = &self.settle {
+            s.validate(self.dt(), self.max_steps).map_err(SpecError::Invalid)?;
+        }
+        // The settle reward pays for the tolerance, which only `settle` defines.
+        if (self.reward == RewardSpec::SettleV2) != self.settle.is_some() {
+            return bad("the settle_v2 reward goes with a settle criterion, and a settle criterion with it");
         }
         if !(self.max_range > 0.0 && self.max_range.is_finite()) {
             return bad("max_range must be positive");
@@ -433,9 +449,10 @@ mod tests {
 
     #[test]
     fn overridable_names_every_field_but_the_id() {
-        // A tier with perturbations serialises every field (`perturbations` is skipped when none).
-        let spec = make_spec("ThreePoints-FreeCamera-Perturbed-v1").unwrap();
-        assert!(spec.perturbations.is_some());
+        // A v2 tier with perturbations serialises every field (`perturbations` and `settle` are
+        // skipped when none).
+        let spec = make_spec("ThreePoints-FreeCamera-Perturbed-v2").unwrap();
+        assert!(spec.perturbations.is_some() && spec.settle.is_some());
         let serde_json::Value::Object(fields) = serde_json::to_value(&spec).unwrap() else {
             panic!()
         };

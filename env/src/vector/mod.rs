@@ -429,6 +429,7 @@ impl MemberStep {
                 arm: None,
                 state_hash: 0,
                 spec_hash: 0,
+                settle: None,
             },
             final_obs: None,
             final_info: None,

@@ -252,7 +252,8 @@ pub struct StepResponse {
     pub terminated: bool,
     pub truncated: bool,
     /// step, e2, reason (code or null), reason_detail, is_success, action_clipped, arm (q, q_dot, joint_limits,
-    /// saturation, manipulability, cond_j, collision), state_hash, spec_hash.
+    /// saturation, manipulability, cond_j, collision), state_hash, spec_hash, settle (v2, at the episode's end:
+    /// stabilization time, steady-state error, overshoot).
     #[schema(value_type = Object)]
     pub info: Info,
 }

@@ -12,6 +12,7 @@ pub(super) use place::home_of;
 use super::env::Env;
 use super::error::EnvError;
 use super::oracle::Oracle;
+use super::settle::Settling;
 use super::state::{Episode, Plant, empty_observation};
 use crate::camera::{Camera, View};
 use crate::geometry::{Pose, PoseVector};
@@ -185,6 +186,7 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
                     image_latency: drawn.image_latency,
                     pending_commands: std::iter::repeat_n(vec![0.0; env.action_bounds().len()], command_latency)
                         .collect(),
+                    settling: spec.settle.map(|s| Settling::new(s, spec.dt())),
                 };
                 // The controller's camera and radius may be wrong: a start whose image it cannot
                 // read (a mark seen on the ball's rim) is rejected like one out of view.
