@@ -368,10 +368,11 @@ impl Env {
         };
         ep.k += 1;
         let observed = self.observe(&ep, &mut rng);
-        // v2 judges the true pose, whatever the controller's image says.
-        let centre = self.ball_centre(&ep);
-        let error = PoseError::of(&ep.plant.camera_pose(), &self.w_t_desired, centre);
-        let in_tolerance = ep.settling.as_mut().is_some_and(|s| s.observe(ep.k, error));
+        // v2 judges the true pose, whatever the controller's image says (v1 skips the work).
+        let in_tolerance = ep.settling.is_some() && {
+            let error = PoseError::of(&ep.plant.camera_pose(), &self.w_t_desired, self.ball_centre(&ep));
+            ep.settling.as_mut().is_some_and(|s| s.observe(ep.k, error))
+        };
         let reason = if let Some(c) = report.as_ref().and_then(|r| r.collision.clone()) {
             Some(Reason::Collision(c))
         } else if let Err(e) = &observed {
