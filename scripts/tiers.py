@@ -81,7 +81,7 @@ def main():
     goal = [[env_id, controller, f"{k / n:.2f}",
              "met" if 0.30 <= k / n <= 0.90 else ("too easy" if k / n > 0.90 else "too hard")]
             for env_id, (k, controller, n) in best.items()]
-    bench_report.write(args.out, TITLE, ABOUT, f"scripts/tiers.py --episodes {args.episodes} --version {args.version}", load,
+    bench_report.write(args.out, f"{TITLE} at v{args.version}", ABOUT, f"scripts/tiers.py --episodes {args.episodes} --version {args.version}", load,
                        [("The design goal", GOAL + bench_report.table(
                            ["env", "best variant (oracle aside)", "success", "goal"], goal)),
                         ("Public suites", bench_report.table(header, rows))])
