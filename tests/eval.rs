@@ -346,6 +346,19 @@ fn an_evaluation_refuses_misuse_and_changes_nothing() {
         (json!({ "episodes": 101 }), 422, "bad_episodes"),
         (json!({ "env_id": "Nope-v1" }), 404, "unknown_env"),
         (json!({ "controller_name": "" }), 422, "bad_controller_name"),
+        // A built-in's name, in any case and with its options, is not an external run's.
+        (json!({ "controller_name": "pbvs" }), 422, "reserved_controller_name"),
+        (json!({ "controller_name": "Zero" }), 422, "reserved_controller_name"),
+        (
+            json!({ "controller_name": "s_sp/lambda=16" }),
+            422,
+            "reserved_controller_name",
+        ),
+        (
+            json!({ "controller_name": " default " }),
+            422,
+            "reserved_controller_name",
+        ),
         (json!({ "suite": "secret" }), 400, "invalid_body"),
         (json!({ "results": [1.0] }), 400, "invalid_body"),
         (json!({ "controller_card": ["learned"] }), 400, "invalid_body"),

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 
+/// An answer as ureq gives it.
+type Response = ureq::http::Response<ureq::Body>;
+
 /// The `servoarena` binary under test: `SERVOARENA_BIN` if set, else the one cargo builds from
 /// this workspace in this test's profile. Cargo is asked each time a test binary starts (a
 /// no-op when `cargo test --workspace` has just built it), so that a test never runs a stale
@@ -205,6 +208,24 @@ impl Client {
         }
     }
 
+    /// Sends an idempotent request built by `make`, again on another connection where the one
+    /// taken from the pool turns out closed by the server (a keep-alive connection idle past the
+    /// server's timeout while the test waited elsewhere), as HTTP clients do.
+    fn idempotent(make: impl Fn() -> Result<Response, ureq::Error>) -> Response {
+        use std::io::ErrorKind::*;
+        for _ in 0..4 {
+            match make() {
+                Err(ureq::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        ConnectionReset | ConnectionAborted | BrokenPipe | UnexpectedEof
+                    ) => {}
+                r => return r.unwrap(),
+            }
+        }
+        make().unwrap()
+    }
+
     /// The status and JSON body of an answer. No request a test sends may make the server fail:
     /// any 5xx fails the test here (a test that expects one reads the raw answer instead).
     fn read(mut r: ureq::http::Response<ureq::Body>) -> (u16, Value) {
@@ -221,28 +242,22 @@ impl Client {
 
     /// A response header of a GET.
     pub fn header(&self, path: &str, name: &str) -> Option<String> {
-        let r = self
-            .authorized(self.agent.get(format!("{}{path}", self.base)))
-            .call()
-            .unwrap();
+        let r = Self::idempotent(|| self.authorized(self.agent.get(format!("{}{path}", self.base))).call());
         assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         r.headers().get(name).map(|v| v.to_str().unwrap().to_string())
     }
 
     pub fn get(&self, path: &str) -> (u16, Value) {
-        Self::read(
-            self.authorized(self.agent.get(format!("{}{path}", self.base)))
-                .call()
-                .unwrap(),
-        )
+        Self::read(Self::idempotent(|| {
+            self.authorized(self.agent.get(format!("{}{path}", self.base))).call()
+        }))
     }
 
     pub fn delete(&self, path: &str) -> (u16, Value) {
-        Self::read(
+        Self::read(Self::idempotent(|| {
             self.authorized(self.agent.delete(format!("{}{path}", self.base)))
                 .call()
-                .unwrap(),
-        )
+        }))
     }
 
     pub fn post(&self, path: &str, body: &Value) -> (u16, Value) {
@@ -280,24 +295,23 @@ impl Client {
     /// A GET or DELETE with `Authorization: <auth>` (None: no header), whatever `with_auth` said.
     pub fn call_auth(&self, method: &str, path: &str, auth: Option<&str>) -> (u16, Value) {
         let url = format!("{}{path}", self.base);
-        let r = match method {
-            "GET" => self.agent.get(url),
-            "DELETE" => self.agent.delete(url),
-            _ => panic!("call_auth takes GET or DELETE, not {method}"),
-        };
-        let r = match auth {
-            Some(a) => r.header("authorization", a),
-            None => r,
-        };
-        Self::read(r.call().unwrap())
+        Self::read(Self::idempotent(|| {
+            let r = match method {
+                "GET" => self.agent.get(&url),
+                "DELETE" => self.agent.delete(&url),
+                _ => panic!("call_auth takes GET or DELETE, not {method}"),
+            };
+            match auth {
+                Some(a) => r.header("authorization", a),
+                None => r,
+            }
+            .call()
+        }))
     }
 
     /// The status, content type and raw body of a GET.
     pub fn get_bytes(&self, path: &str) -> (u16, String, Vec<u8>) {
-        let mut r = self
-            .authorized(self.agent.get(format!("{}{path}", self.base)))
-            .call()
-            .unwrap();
+        let mut r = Self::idempotent(|| self.authorized(self.agent.get(format!("{}{path}", self.base))).call());
         assert!(r.status().as_u16() < 500, "the server failed with {}", r.status());
         let kind = r
             .headers()

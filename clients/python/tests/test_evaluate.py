@@ -72,7 +72,7 @@ def test_a_builtin_driven_over_http_scores_as_it_does_in_process(server_url, ser
 def test_actions_are_normalised_by_default_as_on_the_envs(server_url, token):
     zero = lambda obs: np.zeros(6, dtype=np.float32)  # noqa: E731  (obs-only: adapted)
     result = servoarena.evaluate(
-        zero, "Sphere-FreeCamera-v1", url=server_url, token=token, controller_name="zero", episodes=1,
+        zero, "Sphere-FreeCamera-v1", url=server_url, token=token, controller_name="python zeros", episodes=1,
     )
     assert result["episodes"][0]["path_length"] == 0.0
     assert result["episodes"][0]["reason"] == "time_limit"

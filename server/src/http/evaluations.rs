@@ -18,7 +18,9 @@ use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode};
 use serde::{Deserialize, Serialize};
 use servoarena_env::episode::Info;
-use servoarena_env::eval::{Aggregate, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind};
+use servoarena_env::eval::{
+    Aggregate, Builtin, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind,
+};
 use std::sync::Arc;
 use utoipa::ToSchema;
 
@@ -32,7 +34,8 @@ pub struct CreateEvaluation {
     /// `public` (default) or `hidden`.
     #[serde(default = "public")]
     pub suite: SuiteKind,
-    /// The name the leaderboard shows: 1 to 80 characters once trimmed.
+    /// The name the leaderboard shows: 1 to 80 characters once trimmed, and not a built-in
+    /// controller's (`pbvs`, `zero`, `default`, `s_sp/lambda=16`, ...: 422 `reserved_controller_name`).
     #[schema(min_length = 1, max_length = 80, pattern = r"\S")]
     pub controller_name: String,
     /// The first N episodes of the suite (default and at most 100).
@@ -171,6 +174,14 @@ pub async fn create_evaluation(
         }
     }
     let spec = spec_with(&req.env_id, None)?;
+    // A board row named `pbvs` or `s_sp/lambda=16` would read as the built-in's, whatever its kind.
+    if Builtin::parse(&name.to_ascii_lowercase(), &spec).is_ok() {
+        return Err(ApiError::unprocessable(
+            "reserved_controller_name",
+            format!("{name:?} is the name of a built-in controller: an external run may not wear it"),
+        )
+        .field("controller_name"));
+    }
     let (env_id, kind, episodes) = (req.env_id.clone(), req.suite, req.episodes);
     let (evaluation, row, name, s) = blocking(move || {
         let suite = Suite::of(&env_id, kind, &s.secret, episodes);
