@@ -22,7 +22,7 @@ install() { # venv, extras, more packages: the wheel just built, replacing what 
     "$1/bin/pip" install -q --force-reinstall --no-deps "$wheel"
     "$1/bin/pip" install -q --no-cache-dir "$wheel$2" pytest "${@:3}"
 }
-install "$VENV" "[rl,ray]"
+install "$VENV" "[rl,ray]" openapi-spec-validator
 install "$NEWEST_VENV" "" "gymnasium>=1.1,<2"
 install "$FLOOR_VENV" "" "gymnasium==1.1.0"
 # The web page's test drives Debian's Chromium, headless.

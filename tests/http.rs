@@ -104,6 +104,15 @@ fn info_envs_and_openapi_describe_the_api() {
     let (status, api) = c.get("/v1/openapi.json");
     assert_eq!(status, 200);
     assert!(api["openapi"].as_str().unwrap().starts_with("3.1"));
+    // OpenAPI requires a description on every response (client generators refuse it without).
+    for (path, item) in api["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            for (status, r) in op["responses"].as_object().unwrap() {
+                let d = r["description"].as_str().unwrap_or_default();
+                assert!(!d.is_empty(), "{method} {path} {status}: no description");
+            }
+        }
+    }
     for path in [
         "/v1/sessions",
         "/v1/sessions/{session_id}/step",

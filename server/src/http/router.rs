@@ -241,18 +241,51 @@ fn document_body_errors(mut doc: serde_json::Value) -> serde_json::Value {
     if let Some(paths) = doc["paths"].as_object_mut() {
         for item in paths.values_mut() {
             for op in item.as_object_mut().into_iter().flat_map(|m| m.values_mut()) {
-                if op.get("requestBody").is_none() {
+                let has_body = op.get("requestBody").is_some();
+                let Some(responses) = op["responses"].as_object_mut() else {
                     continue;
-                }
-                if let Some(responses) = op["responses"].as_object_mut() {
+                };
+                if has_body {
                     for status in ["400", "408", "413", "415"] {
                         responses.entry(status).or_insert_with(|| error.clone());
+                    }
+                }
+                // OpenAPI requires a description on every response; client generators refuse
+                // a document without.
+                for (status, response) in responses.iter_mut() {
+                    if response
+                        .get("description")
+                        .and_then(|d| d.as_str())
+                        .is_none_or(str::is_empty)
+                    {
+                        response["description"] = response_description(status).into();
                     }
                 }
             }
         }
     }
     doc
+}
+
+/// What a response of `status` means on this API, where a route says no more.
+fn response_description(status: &str) -> &'static str {
+    match status {
+        "200" => "the result",
+        "201" => "created",
+        "204" => "done; no body",
+        "400" => "refused: the body or query does not fit the schema",
+        "401" => "refused: no valid bearer token",
+        "403" => "refused: not shown to anyone",
+        "404" => "refused: no such env, session, evaluation, run or route",
+        "409" => "refused: the session's state does not allow it (not reset, or an episode running or over)",
+        "410" => "gone: the session or evaluation ended or expired",
+        "413" => "refused: the body is over the route's limit",
+        "415" => "refused: the body is not application/json",
+        "422" => "refused: a value is out of its bounds or not allowed",
+        "429" => "refused: over a limit; Retry-After says when to try again",
+        "503" => "the leaderboard's store is unavailable; retry",
+        _ => "see code and message",
+    }
 }
 
 static NEXT_REQUEST: AtomicU64 = AtomicU64::new(1);
