@@ -3,8 +3,9 @@
 //! thread that runs the route, so the token check adds no second hop to a step.
 
 use super::AppState;
-use super::error::{ApiError, PathParam};
-use super::store::{Kind, ScoredEvaluation, Session, SessionId, format_id, lock_kind, parse_id};
+use super::error::ApiError;
+use super::lookup::path_id;
+use super::store::{Kind, ScoredEvaluation, Session, SessionId, format_id, lock_kind};
 use crate::db::{EvaluationEnd, TokenCheck};
 use axum::extract::FromRequestParts;
 use axum::http::request::Parts;
@@ -99,8 +100,7 @@ impl FromRequestParts<Arc<AppState>> for Scored {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, s: &Arc<AppState>) -> Result<Self, Self::Rejection> {
-        let PathParam(text) = PathParam::<String>::from_request_parts(parts, s).await?;
-        let id = parse_id(&text)?;
+        let id = path_id(parts, s).await?;
         Ok(Self {
             id,
             token: bearer(&parts.headers)?,

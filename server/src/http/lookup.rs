@@ -20,11 +20,16 @@ impl FromRequestParts<Arc<AppState>> for Found {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, s: &Arc<AppState>) -> Result<Self, Self::Rejection> {
-        let PathParam(text) = PathParam::<String>::from_request_parts(parts, s).await?;
-        let id = parse_id(&text)?;
+        let id = path_id(parts, s).await?;
         Ok(Self {
             id,
             session: s.sessions.get(id)?,
         })
     }
+}
+
+/// The id in a `/{id}` route's path: 404 `unknown_session` when it is not one.
+pub async fn path_id<S: Send + Sync>(parts: &mut Parts, s: &S) -> Result<SessionId, ApiError> {
+    let PathParam(text) = PathParam::<String>::from_request_parts(parts, s).await?;
+    parse_id(&text)
 }
