@@ -23,10 +23,12 @@ token="$("$bin" token create --name schemathesis --db "$db/servoarena.db" |
     python3 -c 'import json, sys; print(json.load(sys.stdin)["token"])')"
 # Every request comes from this one address: it may hold the whole anonymous capacity (full, it
 # answers 429), and a TTL longer than the run keeps the stateful phase's sessions from expiring
-# under it (a 410 there is not an answer to its request). The one token may start as many
-# evaluations as the generated requests ask for (the rate limit has its own tests).
+# under it (a 410 there is not an answer to its request). The one token may start and run as
+# many evaluations as the generated requests ask for, with plain sessions beside them (the rate
+# limit, the token's share and the fairness rule have their own tests).
 "$bin" serve --bind 127.0.0.1:0 --db "$db/servoarena.db" --session-ttl 600 \
-    --max-sessions-per-client 1024 --max-envs-per-client 8192 --evaluations-per-hour 1000000 > "$out" 2> /dev/null &
+    --max-sessions-per-client 1024 --max-envs-per-client 8192 --evaluations-per-hour 1000000 \
+    --max-evaluations-per-token 256 --allow-simulators-during-evaluations > "$out" 2> /dev/null &
 server=$!
 trap 'kill $server 2> /dev/null || true; rm -rf "$out" "$db"' EXIT
 for _ in $(seq 100); do grep -q listening "$out" && break; sleep 0.1; done

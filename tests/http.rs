@@ -687,10 +687,14 @@ fn connections_that_stall_are_closed_after_their_timeouts() {
 }
 
 #[test]
-fn connections_past_the_limit_wait_until_one_closes() {
+fn connections_past_the_limit_wait_while_every_one_is_busy() {
     use std::io::{ErrorKind, Read};
-    let server = Server::start(&["--max-connections", "2"]);
-    let held: Vec<_> = (0..2).map(|_| raw(&server, b"")).collect();
+    let server = Server::start(&["--max-connections", "2", "--max-connections-per-client", "3"]);
+    // Two requests whose bodies have not come: busy, so neither is closed to make room.
+    let busy =
+        b"POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n";
+    let held: Vec<_> = (0..2).map(|_| raw(&server, busy)).collect();
+    std::thread::sleep(std::time::Duration::from_millis(100));
     let mut third = raw(
         &server,
         b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",

@@ -1,7 +1,8 @@
 //! A leaderboard that cannot be gamed, end to end against the real binary: hidden suites drawn
 //! afresh for every evaluation, every evaluation recorded however it ended, a per-token rate
-//! limit, attempts on a paginated board, evaluations bound to their token, ids out of the logs,
-//! and a database only its owner can read, holding no hidden seed.
+//! limit, attempts on a paginated board, evaluations bound to their token, places that only
+//! running evaluations hold (a share per token), no plain session beside a scored episode as its
+//! simulator, ids out of the logs, and a database only its owner can read, holding no hidden seed.
 
 use rusqlite::Connection;
 use serde_json::{Value, json};
@@ -336,6 +337,143 @@ fn an_evaluation_left_idle_is_recorded_as_expired() {
     let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
     assert_eq!((s, r["code"].as_str()), (410, Some("evaluation_expired")), "{r}");
     assert_eq!(recorded(&db), [("expired".to_string(), "t".to_string())]);
+}
+
+#[test]
+fn evaluations_hold_their_places_only_while_they_run_and_a_token_holds_a_share() {
+    let db = temp_db("integrity-places");
+    let (x, y, z) = (bearer(&db, "x"), bearer(&db, "y"), bearer(&db, "z"));
+    let server = Server::start(&[
+        "--db",
+        db.to_str().unwrap(),
+        "--max-evaluations",
+        "4",
+        "--max-evaluations-per-token",
+        "2",
+    ]);
+    let c = Client::new(&server);
+    let body = evaluation("Sphere-FreeCamera-v1", "public", "me", 1);
+    let refused = |auth: &str| {
+        let (s, r) = c.post_auth("/v1/evaluations", Some(auth), &body);
+        assert_eq!(s, 429, "{r}");
+        assert!(r["message"].is_string(), "{r}");
+        r["code"].as_str().unwrap().to_string()
+    };
+    // X takes its share of two; Y starts two more, and the server is full.
+    let (x1, x2) = (start(&c, &x, &body), start(&c, &x, &body));
+    assert_eq!(refused(&x), "too_many_token_evaluations");
+    start(&c, &y, &body);
+    start(&c, &y, &body);
+    assert_eq!(refused(&z), "too_many_evaluations");
+    // X completes x1: its place is free at once, and it still answers with its run.
+    let xc = Client::with_auth(&server, &x);
+    assert!(play_zero(&xc, &x1)["run_id"].is_i64());
+    let (s, status) = xc.get(&format!("/v1/evaluations/{x1}"));
+    assert_eq!((s, status["status"].as_str()), (200, Some("complete")), "{status}");
+    start(&c, &z, &body);
+    assert_eq!(refused(&z), "too_many_evaluations");
+    // X abandons x2: free at once.
+    assert_eq!(xc.delete(&format!("/v1/evaluations/{x2}")).0, 204);
+    start(&c, &z, &body);
+    // Every release is the end its row records.
+    let of = |name: &str| {
+        recorded(&db)
+            .into_iter()
+            .filter(|(_, t)| t == name)
+            .map(|(s, _)| s)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(of("x"), ["complete", "abandoned"]);
+    assert_eq!(of("z"), ["running", "running"]);
+}
+
+#[test]
+fn an_evaluation_never_reset_expires_after_the_start_timeout() {
+    let db = temp_db("integrity-start-timeout");
+    let t = bearer(&db, "t");
+    let timeout = std::time::Duration::from_secs(1);
+    let server = Server::start(&[
+        "--db",
+        db.to_str().unwrap(),
+        "--max-evaluations",
+        "1",
+        "--evaluation-start-timeout",
+        "1",
+    ]);
+    let c = Client::with_auth(&server, &t);
+    let body = evaluation("Sphere-FreeCamera-v1", "public", "me", 1);
+    let id = start(&c, &t, &body);
+    // It holds the server's one place until it expires; the wait derives from the configured
+    // timeout, with margin for a loaded machine.
+    let (s, r) = c.post_auth("/v1/evaluations", Some(&t), &body);
+    assert_eq!((s, r["code"].as_str()), (429, Some("too_many_evaluations")), "{r}");
+    let began = std::time::Instant::now();
+    let expired = loop {
+        let (s, r) = c.get(&format!("/v1/evaluations/{id}"));
+        if s != 200 || began.elapsed() > timeout * 10 {
+            break (s, r);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(began.elapsed() >= timeout.mul_f64(0.9), "not before its timeout");
+    assert_eq!(
+        (expired.0, expired.1["code"].as_str()),
+        (410, Some("evaluation_expired")),
+        "{}",
+        expired.1
+    );
+    assert!(
+        expired.1["message"].as_str().unwrap().contains("start timeout"),
+        "{}",
+        expired.1
+    );
+    start(&c, &t, &body);
+    // The reaper records the end within its period (half a second).
+    let began = std::time::Instant::now();
+    while recorded(&db)[0].0 == "running" && began.elapsed() < timeout * 10 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(recorded(&db)[0].0, "expired");
+}
+
+#[test]
+fn a_plain_session_is_refused_beside_a_running_evaluation_of_its_plant() {
+    let db = temp_db("integrity-exclusive");
+    let t = bearer(&db, "t");
+    let server = Server::start(&["--db", db.to_str().unwrap()]);
+    let c = Client::with_auth(&server, &t);
+    let before = c.session("Sphere-FreeCamera-v1");
+    let id = start(&c, &t, &evaluation("Sphere-FreeCamera-Perturbed-v1", "hidden", "me", 2));
+    let (s, r) = c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"");
+    assert_eq!(s, 200, "{r}");
+    let conflict = |r: (u16, Value)| {
+        assert_eq!(
+            (r.0, r.1["code"].as_str()),
+            (409, Some("evaluation_running")),
+            "{}",
+            r.1
+        );
+    };
+    // Any tier and version of its target and plant, opened or reset, as a session or a batch.
+    for env in ["Sphere-FreeCamera-v1", "Sphere-FreeCamera-Perturbed-v2"] {
+        conflict(c.post("/v1/sessions", &json!({ "env_id": env })));
+        conflict(c.post("/v1/batches", &json!({ "env_id": env, "n": 2 })));
+    }
+    conflict(c.post(&format!("/v1/sessions/{before}/reset"), &json!({ "seed": 1 })));
+    // Another target or plant is no simulator of it.
+    c.session("FourPoints-FreeCamera-v1");
+    c.session("Sphere-Arm-v1");
+    // Once it ends, the plant is free again.
+    assert_eq!(c.delete(&format!("/v1/evaluations/{id}")).0, 204);
+    let (s, r) = c.post(&format!("/v1/sessions/{before}/reset"), &json!({ "seed": 1 }));
+    assert_eq!(s, 200, "{r}");
+    c.session("Sphere-FreeCamera-v1");
+    // A server started to allow it lets them run side by side.
+    let server = Server::start(&["--db", db.to_str().unwrap(), "--allow-simulators-during-evaluations"]);
+    let c = Client::with_auth(&server, &t);
+    let id = start(&c, &t, &evaluation("Sphere-FreeCamera-v1", "public", "me", 1));
+    assert_eq!(c.post_raw(&format!("/v1/evaluations/{id}/reset"), None, b"").0, 200);
+    c.session("Sphere-FreeCamera-v1");
 }
 
 #[test]

@@ -125,18 +125,107 @@ fn one_answer(s: &mut TcpStream) -> String {
     head + &String::from_utf8(body).unwrap()
 }
 
+/// A connection to the server from the loopback address 127.0.0.`last` (Linux routes all of
+/// 127/8 to the loopback device), so that one test can be two client addresses.
+fn from(server: &Server, last: u8) -> TcpStream {
+    use socket2::{Domain, Socket, Type};
+    let to: std::net::SocketAddr = server.base.trim_start_matches("http://").parse().unwrap();
+    let s = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
+    s.bind(&std::net::SocketAddr::from(([127, 0, 0, last], 0)).into())
+        .unwrap();
+    s.connect(&to.into()).unwrap();
+    s.into()
+}
+
+/// GET /healthz on `s`; the answer and how long it took.
+fn healthz(s: &mut TcpStream) -> (String, Duration) {
+    let start = Instant::now();
+    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let answer = one_answer(s);
+    (answer, start.elapsed())
+}
+
+/// What a client under its share may wait while another holds the cap: far below the idle
+/// timeout (30 s here) that would otherwise free a place, with room for a loaded machine.
+const SERVED_WITHIN: Duration = Duration::from_secs(2);
+
 #[test]
-fn a_flood_of_idle_connections_holds_the_cap_only_for_the_idle_timeout() {
-    let idle = 1.0;
-    let server = Server::start(&["--max-connections", "64", "--idle-timeout", "1"]);
-    // 80 connections that send nothing: 64 take the cap, 16 wait in the backlog.
-    let flood: Vec<_> = (0..80).map(|_| raw(&server, b"")).collect();
+fn one_address_over_its_connection_share_is_refused_and_delays_no_other() {
+    let server = Server::start(&[
+        "--max-connections",
+        "32",
+        "--max-connections-per-client",
+        "8",
+        "--idle-timeout",
+        "30",
+    ]);
+    // 127.0.0.1 holds its share of keep-alive connections, each having been served once.
+    let mut held: Vec<TcpStream> = (0..8).map(|_| from(&server, 1)).collect();
+    for s in &mut held {
+        assert!(healthz(s).0.starts_with("http/1.1 200"));
+    }
+    // Its next one is answered at once with a clear refusal, and closed.
+    let mut over = from(&server, 1);
+    over.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let refusal = answer(&mut over, Duration::from_secs(10)).to_ascii_lowercase();
+    assert!(refusal.starts_with("http/1.1 429"), "{refusal}");
+    assert!(
+        refusal.contains("connection: close") && refusal.contains("retry-after"),
+        "{refusal}"
+    );
+    assert!(refusal.contains("\"too_many_connections\""), "{refusal}");
+    // Another address is served as usual meanwhile.
+    let (ok, took) = healthz(&mut from(&server, 2));
+    assert!(ok.starts_with("http/1.1 200") && took < SERVED_WITHIN, "{took:?}: {ok}");
+    // The holder's connections still work, and closing one gives its address a place back.
+    assert!(healthz(&mut held[0]).0.starts_with("http/1.1 200"));
+    drop(held.pop());
+    let again = (0..50).any(|_| {
+        std::thread::sleep(Duration::from_millis(20));
+        healthz(&mut from(&server, 1)).0.starts_with("http/1.1 200")
+    });
+    assert!(again, "a closed connection frees its place");
+}
+
+#[test]
+fn at_the_connection_cap_the_one_idle_longest_makes_room() {
+    let server = Server::start(&[
+        "--max-connections",
+        "8",
+        "--max-connections-per-client",
+        "8",
+        "--idle-timeout",
+        "30",
+    ]);
+    let mut held: Vec<TcpStream> = (0..8).map(|_| from(&server, 1)).collect();
+    for s in &mut held {
+        assert!(healthz(s).0.starts_with("http/1.1 200"));
+    }
+    // held[1..] were used last: held[0] is idle longest.
+    for s in &mut held[1..] {
+        healthz(s);
+    }
+    let (ok, took) = healthz(&mut from(&server, 2));
+    assert!(ok.starts_with("http/1.1 200") && took < SERVED_WITHIN, "{took:?}: {ok}");
+    // The idlest was closed: it reads the end of the stream.
+    held[0].set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    assert_eq!(held[0].read(&mut [0; 1]).unwrap(), 0, "the idlest connection is closed");
+    // A flood of connections that send half a request head gives way too, one by one.
+    let flood: Vec<_> = (0..20)
+        .map(|_| {
+            let mut s = from(&server, 3);
+            s.write_all(b"GET /healthz HTTP/1.1\r\n").unwrap();
+            s
+        })
+        .collect();
     let c = Client::new(&server);
     let start = Instant::now();
     assert_eq!(c.get("/healthz").0, 200);
-    let waited = start.elapsed().as_secs_f64();
-    // Served once the first 64 time out, well before the 30 s the request timeout would give.
-    assert!(waited < idle + 2.0, "a new client waited {waited:.1} s");
+    assert!(
+        start.elapsed() < SERVED_WITHIN,
+        "a new client waited {:?}",
+        start.elapsed()
+    );
     drop(flood);
 }
 

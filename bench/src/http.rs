@@ -63,6 +63,10 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
             max_sessions_per_client: 2000,
             max_envs_per_client: MAX_ENVS,
             max_evaluations: 16,
+            max_evaluations_per_token: 16,
+            evaluation_start_timeout: Duration::from_secs(30),
+            // The benchmark's plain session and its evaluation share one address.
+            exclusive_evaluations: false,
         },
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
@@ -71,6 +75,7 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
             idle_timeout: Duration::from_secs(30),
             request_timeout: Duration::from_secs(30),
             max_connections: std::num::NonZeroUsize::new(1024).expect("not zero"),
+            max_connections_per_client: std::num::NonZeroUsize::new(1024).expect("not zero"),
         },
         evaluations_per_hour: 30,
     };

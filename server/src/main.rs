@@ -50,9 +50,23 @@ enum Command {
         /// 8,192 [default: a quarter of them].
         #[arg(long)]
         max_envs_per_client: Option<usize>,
-        /// Scored evaluations held at once: a capacity of their own, apart from --max-sessions.
+        /// Scored evaluations running at once: a capacity of their own, apart from
+        /// --max-sessions. An evaluation holds its place from its start to its last step or
+        /// its DELETE.
         #[arg(long, default_value_t = 256)]
         max_evaluations: usize,
+        /// Scored evaluations one token may run at once [default: a sixteenth of
+        /// --max-evaluations].
+        #[arg(long)]
+        max_evaluations_per_token: Option<usize>,
+        /// Seconds an evaluation may wait for its first reset before it expires.
+        #[arg(long, default_value = "30", value_parser = seconds)]
+        evaluation_start_timeout: Duration,
+        /// Let a client address that runs a scored evaluation open and reset plain sessions
+        /// and batches of the evaluation's target and plant (refused by default: such a session
+        /// is an exact simulator of the scored episode).
+        #[arg(long)]
+        allow_simulators_during_evaluations: bool,
         /// Largest request body (bytes).
         #[arg(long, default_value_t = http::BODY_LIMIT)]
         body_limit: usize,
@@ -69,9 +83,14 @@ enum Command {
         /// Seconds a request's body may take to arrive after its head (then 408).
         #[arg(long, default_value = "30", value_parser = seconds)]
         request_timeout: Duration,
-        /// Connections served at once; more wait until one closes.
+        /// Connections served at once. At the cap a new connection closes the one idle
+        /// longest; when every one is busy it waits until one closes.
         #[arg(long, default_value = "1024")]
         max_connections: std::num::NonZeroUsize,
+        /// Connections one client address (an IPv6 /64) may hold; more are answered 429
+        /// `too_many_connections` [default: a quarter of --max-connections].
+        #[arg(long)]
+        max_connections_per_client: Option<std::num::NonZeroUsize>,
         /// Scored evaluations one token may start in any hour (counted from the database, so
         /// across restarts and including abandoned ones); more get 429 with Retry-After.
         #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..))]
@@ -226,12 +245,16 @@ fn main() -> ExitCode {
             max_sessions_per_client,
             max_envs_per_client,
             max_evaluations,
+            max_evaluations_per_token,
+            evaluation_start_timeout,
+            allow_simulators_during_evaluations,
             body_limit,
             batch_body_limit,
             db,
             idle_timeout,
             request_timeout,
             max_connections,
+            max_connections_per_client,
             evaluations_per_hour,
         } => serve(http::ServeConfig {
             bind,
@@ -244,6 +267,10 @@ fn main() -> ExitCode {
                 max_envs_per_client: max_envs_per_client
                     .unwrap_or_else(|| http::SessionLimits::default_share(http::MAX_ENVS)),
                 max_evaluations,
+                max_evaluations_per_token: max_evaluations_per_token
+                    .unwrap_or_else(|| http::SessionLimits::default_token_share(max_evaluations)),
+                evaluation_start_timeout,
+                exclusive_evaluations: !allow_simulators_during_evaluations,
             },
             body_limit,
             batch_body_limit,
@@ -252,6 +279,8 @@ fn main() -> ExitCode {
                 idle_timeout,
                 request_timeout,
                 max_connections,
+                max_connections_per_client: max_connections_per_client
+                    .unwrap_or_else(|| http::ConnectionLimits::default_share(max_connections)),
             },
             evaluations_per_hour,
         }),

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// Pixel intrinsics: focal lengths in pixels per metre of the normalised plane and the principal point.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Intrinsics {
     pub px: f64,
     pub py: f64,
@@ -28,6 +29,7 @@ impl Default for Intrinsics {
 /// a centre at distance `xi` behind the sphere centre (T-RO 2009 eq. (10)), then to pixels with
 /// focal `p (phi - xi)` (eq. (20)). Perspective: xi = 0, phi = 1; paracatadioptric: xi = 1.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct Camera {
     #[serde(flatten)]
     pub intrinsics: Intrinsics,

@@ -45,6 +45,9 @@ pub enum Reason {
 }
 
 impl Reason {
+    /// Every code, as `code` gives them.
+    pub const CODES: [&'static str; 5] = ["success", "target_lost", "collision", "singular", "time_limit"];
+
     /// The code on the wire (`success`, `target_lost`, ...).
     pub fn code(&self) -> &'static str {
         match self {
@@ -126,6 +129,82 @@ impl Serialize for Info {
     }
 }
 
+/// The info's OpenAPI schema, from `KEYS` as `Serialize` writes them: what a generated client
+/// types its `info` with.
+#[cfg(feature = "schema")]
+impl utoipa::PartialSchema for Info {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::ToSchema;
+        use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+        use utoipa::openapi::{Ref, RefOr, Schema};
+        let [step, e2, reason, detail, success, clipped, arm, state, spec, settle] = Self::KEYS;
+        let of = |t: Type, about: &str| ObjectBuilder::new().schema_type(t).description(Some(about));
+        let or_null = |inner: RefOr<Schema>, about: &str| -> RefOr<Schema> {
+            Schema::OneOf(
+                OneOfBuilder::new()
+                    .item(ObjectBuilder::new().schema_type(Type::Null))
+                    .item(inner)
+                    .description(Some(about))
+                    .build(),
+            )
+            .into()
+        };
+        let hash = |about: &str| of(Type::String, about).pattern(Some("^[0-9a-f]{16}$"));
+        let codes = ObjectBuilder::new()
+            .schema_type(Type::String)
+            .enum_values(Some(Reason::CODES));
+        let object = ObjectBuilder::new()
+            .property(step, of(Type::Integer, "steps since the reset").minimum(Some(0)))
+            .property(e2, of(Type::Number, "||e||^2 of the spec's feature"))
+            .property(
+                reason,
+                or_null(codes.build().into(), "why the episode ended (null while it runs)"),
+            )
+            .property(
+                detail,
+                or_null(of(Type::String, "").build().into(), "what was lost or hit"),
+            )
+            .property(success, of(Type::Boolean, "whether the episode ended in success"))
+            .property(
+                clipped,
+                of(Type::Boolean, "whether the action was outside its bounds and clipped"),
+            )
+            .property(
+                arm,
+                or_null(
+                    Ref::from_schema_name(ArmReport::name()).into(),
+                    "the arm's period (null for a free camera)",
+                ),
+            )
+            .property(state, hash("FNV-1a of the plant state and the observation"))
+            .property(spec, hash("the spec's hash"))
+            .property(
+                settle,
+                or_null(
+                    Ref::from_schema_name(SettleReport::name()).into(),
+                    "v2, at the episode's end: how the true pose settled (null while it runs, and at v1)",
+                ),
+            );
+        Self::KEYS
+            .iter()
+            .fold(object, |o, k| o.required(*k))
+            .additional_properties(Some(utoipa::openapi::schema::AdditionalProperties::FreeForm(false)))
+            .build()
+            .into()
+    }
+}
+
+#[cfg(feature = "schema")]
+impl utoipa::ToSchema for Info {
+    fn schemas(schemas: &mut Vec<(String, utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>)>) {
+        use utoipa::{PartialSchema, ToSchema};
+        schemas.push((ArmReport::name().into(), ArmReport::schema()));
+        schemas.push((SettleReport::name().into(), SettleReport::schema()));
+        <ArmReport as ToSchema>::schemas(schemas);
+        <SettleReport as ToSchema>::schemas(schemas);
+    }
+}
+
 /// One step's result.
 #[derive(Clone, Debug)]
 pub struct Step {
@@ -172,5 +251,14 @@ mod tests {
         };
         assert_eq!(keys(serde_json::to_value(&info).unwrap()), sorted(&Info::KEYS));
         assert_eq!(keys(serde_json::to_value(&arm).unwrap()), sorted(&ArmReport::KEYS));
+        let codes = [
+            Reason::Success,
+            Reason::TargetLost(String::new()),
+            Reason::Collision(String::new()),
+            Reason::Singular,
+            Reason::TimeLimit,
+        ]
+        .map(|r| r.code());
+        assert_eq!(codes, Reason::CODES);
     }
 }

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// A feature set as written in a config (`"feature": {"kind": "s_sp"}`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(tag = "kind", deny_unknown_fields)]
 pub enum FeatureSet {
     /// Perspective coordinates of the first `n` points (T-RO 2011 eq. (21)); n defaults to all.

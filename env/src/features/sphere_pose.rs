@@ -12,6 +12,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
 /// Where the second mark lies (the first, P1, is always on the sphere's surface).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Marks {
     /// CC target (T-RO 2009 §V-A): P3 ends the tangent vector P1P3 at P1.

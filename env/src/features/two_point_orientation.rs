@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// Which of the two equivalent parameterisations of the relative rotation to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Orientation {
     /// xi = theta-u(cR_p p*R_c*) with L_w of eq. (15).

@@ -47,6 +47,7 @@ impl Target {
 
 /// A target as written in a config file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TargetSpec {
     /// The equilateral triangle of T-RO 2011 §IV-A (circumradius `r`, default 0.5 m), its points

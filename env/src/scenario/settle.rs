@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// The tolerance and the dwell of v2's success.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SettleSpec {
     /// Position tolerance (m): of the camera from its desired pose (||c*t_c||), or, where the

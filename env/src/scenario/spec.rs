@@ -31,8 +31,54 @@ fn period() -> f64 {
     0.04
 }
 
+/// `PlantSpec`'s schema, written out because the derived one composes the arm's variant as
+/// `allOf` of `ArmConfig` and its tag, which `ArmConfig`'s closed property list then refuses:
+/// here the tag joins the arm's properties in one closed object.
+#[cfg(feature = "schema")]
+impl utoipa::PartialSchema for PlantSpec {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use crate::plant::ArmConfig;
+        use utoipa::openapi::RefOr;
+        use utoipa::openapi::schema::{
+            AdditionalProperties, KnownFormat, ObjectBuilder, OneOfBuilder, Schema, SchemaFormat, Type,
+        };
+        let kind = |k: &str| ObjectBuilder::new().schema_type(Type::String).enum_values(Some([k]));
+        let free = ObjectBuilder::new()
+            .description(Some("The camera is the robot, wTc <- wTc exp(v dt)."))
+            .property("kind", kind("free_camera"))
+            .required("kind")
+            .property(
+                "dt",
+                ObjectBuilder::new()
+                    .schema_type(Type::Number)
+                    .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double))),
+            )
+            .additional_properties(Some(AdditionalProperties::FreeForm(false)));
+        let RefOr::T(Schema::Object(mut arm)) = ArmConfig::schema() else {
+            unreachable!("a struct's schema is an object")
+        };
+        arm.properties.insert("kind".into(), kind("arm").into());
+        arm.required.push("kind".into());
+        arm.description = Some("The arm, with the camera on its flange.".into());
+        OneOfBuilder::new()
+            .description(Some("What moves the camera."))
+            .item(free)
+            .item(arm)
+            .into()
+    }
+}
+
+#[cfg(feature = "schema")]
+impl utoipa::ToSchema for PlantSpec {
+    fn schemas(schemas: &mut Vec<(String, utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>)>) {
+        use utoipa::ToSchema;
+        <crate::plant::ArmConfig as ToSchema>::schemas(schemas);
+    }
+}
+
 /// What an action is.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ActionSpec {
     /// (v, w) of the camera in the camera frame, bounded per axis (m/s, rad/s).
@@ -53,6 +99,7 @@ pub enum ActionSpec {
 /// from which the privileged reference does not reach the desired pose (`certified`). An arm
 /// may draw its joints instead of the camera pose (`joints`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct InitialPoses {
     /// m, per axis of the desired camera frame.
@@ -80,6 +127,7 @@ pub struct InitialPoses {
 /// its limits; a share of them with a joint near one of its limits. It reaches configurations
 /// that a camera pose solved by IK from home does not (IK keeps to the branch nearest home).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct JointStarts {
     /// rad, one per joint.
@@ -108,6 +156,7 @@ impl InitialPoses {
 
 /// How the rotation of a start is drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Rotations {
     /// A uniformly random axis, an angle uniform in [0, rotation] (v1).
@@ -128,6 +177,7 @@ impl Rotations {
 /// A share of starts drawn near the visibility boundary: each such start sees the target inside
 /// the `margin` border but not inside a border `within` pixels wider.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct NearBoundary {
     /// The share of starts, in [0, 1].
@@ -146,6 +196,7 @@ fn margin() -> f64 {
 
 /// The depths the controllers are given with each observation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum DepthInfo {
     /// The true depth of every point at the current pose (the papers' simulations).
@@ -161,6 +212,7 @@ pub enum DepthInfo {
 /// image processing and of the command's transmission. Latency is what makes a gain costly: with
 /// the image late, a gain high enough to converge in a few steps overshoots and oscillates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Perturbations {
     /// Bounds of the relative intrinsic errors: each of p^_x, p^_y, u^_0, v^_0 is off by a
@@ -179,6 +231,7 @@ pub const MAX_LATENCY: usize = 25;
 
 /// The policy for actions outside their bounds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum OutOfBounds {
     #[default]
@@ -188,6 +241,7 @@ pub enum OutOfBounds {
 
 /// The reward, versioned with the spec (see `reward.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RewardSpec {
     /// r = -||e|| each step; a failure that ends the episode costs the steps it leaves, at 1 each.
@@ -199,6 +253,7 @@ pub enum RewardSpec {
 
 /// A scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct EnvSpec {
     /// `<Target>-<Plant>-v<N>`.

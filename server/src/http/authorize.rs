@@ -3,6 +3,7 @@
 //! thread that runs the route, so the token check adds no second hop to a step.
 
 use super::AppState;
+use super::connections::Peer;
 use super::error::ApiError;
 use super::lookup::path_id;
 use super::store::{Kind, ScoredEvaluation, Session, SessionId, format_id, lock_kind};
@@ -93,6 +94,8 @@ pub fn revoked_error() -> ApiError {
 /// token (401 when missing), read from the request before its body.
 pub struct Scored {
     pub id: SessionId,
+    /// The address the request came from (the fairness rule binds it to the evaluation).
+    pub peer: Peer,
     token: String,
 }
 
@@ -101,8 +104,10 @@ impl FromRequestParts<Arc<AppState>> for Scored {
 
     async fn from_request_parts(parts: &mut Parts, s: &Arc<AppState>) -> Result<Self, Self::Rejection> {
         let id = path_id(parts, s).await?;
+        let Ok(peer) = Peer::from_request_parts(parts, s).await;
         Ok(Self {
             id,
+            peer,
             token: bearer(&parts.headers)?,
         })
     }

@@ -77,13 +77,12 @@ pub struct BatchReset {
 pub struct BatchResetResponse {
     pub obs: Vec<Vec<f32>>,
     /// Per member; null for a member outside the mask.
-    #[schema(value_type = Vec<Option<Object>>)]
     pub infos: Vec<Option<Info>>,
 }
 
 /// A member's info; with `same_step`, a member reset in this step also carries the final obs and
 /// info of the episode that ended.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct MemberInfo {
     #[serde(flatten)]
     pub info: Info,
@@ -97,7 +96,7 @@ pub struct MemberInfo {
 #[serde(deny_unknown_fields)]
 pub struct BatchStep {
     /// n actions.
-    #[schema(max_items = 1024, value_type = Vec<Action>)]
+    #[schema(min_items = 1, max_items = 1024, value_type = Vec<Action>)]
     pub actions: Vec<Vec<LosslessFloat>>,
 }
 
@@ -108,7 +107,6 @@ pub struct BatchStepResponse {
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
     /// Per member; with `same_step`, a member reset in this step carries `final_obs` and `final_info`.
-    #[schema(value_type = Vec<Object>)]
     pub infos: Vec<MemberInfo>,
 }
 
@@ -129,8 +127,8 @@ type Shared = State<Arc<AppState>>;
 
 /// Opens a batch of n envs of one id.
 #[utoipa::path(post, path = "/v1/batches", request_body = CreateBatch,
-    responses((status = 201, body = BatchCreated), (status = 404, body = ApiError), (status = 422, body = ApiError),
-        (status = 429, body = ApiError)))]
+    responses((status = 201, body = BatchCreated), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 422, body = ApiError), (status = 429, body = ApiError)))]
 pub async fn create_batch(
     State(s): Shared,
     peer: Peer,
@@ -144,6 +142,7 @@ pub async fn create_batch(
         );
     }
     let spec = spec_with(&req.env_id, req.config)?;
+    s.sessions.check_exclusive(&req.env_id, peer.0)?;
     let (n, mode) = (req.n, req.autoreset_mode);
     let batch = blocking(move || VectorEnv::new(spec, n, mode).map_err(ApiError::from)).await?;
     let first = &batch.envs()[0];
@@ -219,14 +218,17 @@ pub async fn delete_batch(State(s): Shared, PathParam(batch_id): PathParam<Strin
 
 /// Resets the batch (or the masked members): gymnasium's vector reset.
 #[utoipa::path(post, path = "/v1/batches/{batch_id}/reset", params(("batch_id" = String, Path)), request_body = BatchReset,
-    responses((status = 200, body = BatchResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
-        (status = 422, body = ApiError)))]
+    responses((status = 200, body = BatchResetResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError), (status = 422, body = ApiError)))]
 pub async fn reset_batch(
+    State(s): Shared,
+    peer: Peer,
     found: Found,
     JsonBody(req): JsonBody<BatchReset>,
 ) -> Result<Json<BatchResetResponse>, ApiError> {
     blocking(move || {
         let mut g = lock_kind(&found.session, Kind::Batch)?;
+        s.sessions.check_exclusive(&g.env_id, peer.0)?;
         let batch = g.batch();
         let seeds = batch.seeds(req.seeds.as_deref(), req.seed).map_err(vector_error)?;
         let options = req.options.unwrap_or_default();

@@ -8,6 +8,7 @@
 use super::AppState;
 use super::authorize::{Caller, Scored, bearer, revoked_error};
 use super::blocking::blocking;
+use super::connections::Peer;
 use super::envs::spec_with;
 use super::error::{ApiError, JsonBody};
 use super::store::{Holder, Kind, ScoredEvaluation, Session, SessionEnv, SessionId, format_id};
@@ -47,7 +48,7 @@ pub struct CreateEvaluation {
     /// unchecked: a JSON object of at most 16 KiB. `"kind": "learned"` marks the run on the board
     /// as a learning agent's.
     #[serde(default, deserialize_with = "super::wire::optional_object")]
-    #[schema(value_type = Object)]
+    #[schema(value_type = Option<Object>)]
     pub controller_card: Option<serde_json::Map<String, serde_json::Value>>,
 }
 
@@ -76,7 +77,6 @@ pub struct EvaluationCreated {
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct EvaluationReset {
     pub obs: Vec<f32>,
-    #[schema(value_type = Object)]
     pub info: Info,
     /// The episode's index in the suite.
     pub episode: usize,
@@ -140,6 +140,7 @@ fn evaluation_error(e: EvaluationError) -> ApiError {
     security(("bearer" = [])))]
 pub async fn create_evaluation(
     State(s): Shared,
+    peer: Peer,
     headers: HeaderMap,
     JsonBody(req): JsonBody<CreateEvaluation>,
 ) -> Result<(StatusCode, Json<EvaluationCreated>), ApiError> {
@@ -240,7 +241,10 @@ pub async fn create_evaluation(
             env_id: req.env_id,
             steps: 0,
         },
-        Holder::Evaluation,
+        Holder::Evaluation {
+            token: token_id,
+            client: peer.0,
+        },
     );
     // A start the store has no room for did not happen.
     let id = match inserted {
@@ -328,10 +332,12 @@ pub async fn delete_evaluation(State(s): Shared, route: Scored) -> Result<Status
         (status = 409, body = ApiError), (status = 410, body = ApiError), (status = 503, body = ApiError)),
     security(("bearer" = [])))]
 pub async fn reset_evaluation(State(s): Shared, route: Scored) -> Result<Json<EvaluationReset>, ApiError> {
+    let (id, peer) = (route.id, route.peer);
     blocking(move || {
         route.open(&s, |g| {
             let e = &mut g.evaluation().evaluation;
             let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
+            s.sessions.evaluation_reset(id, peer.0);
             let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
             Ok(Json(EvaluationReset {
                 obs: obs.vector(),
@@ -369,6 +375,9 @@ pub async fn step_evaluation(
             let step = e.step(&action).map_err(evaluation_error)?;
             let ended = step.terminated || step.truncated;
             let metrics = ended.then(|| e.results().last().map(|(m, _)| m.clone())).flatten();
+            if e.is_complete() {
+                s.sessions.evaluation_complete(id);
+            }
             if e.is_complete() && scored.run_id.is_none() {
                 // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
                 // An evaluation whose token was revoked meanwhile is not stored.

@@ -32,7 +32,9 @@ use utoipa_axum::routes;
     title = "servoarena",
     description = "Visual-servoing episodes over HTTP with gymnasium's reset/step semantics. Errors are JSON {code, message, field?, expected?, got?}."
 ),
-    modifiers(&BearerAuth)
+    modifiers(&BearerAuth),
+    // A `config`'s fields are typed as the spec's (`wire::spec_overrides`), which refers to these.
+    components(schemas(servoarena_env::scenario::EnvSpec))
 )]
 struct ApiDoc;
 
@@ -277,7 +279,9 @@ fn response_description(status: &str) -> &'static str {
         "401" => "refused: no valid bearer token",
         "403" => "refused: not shown to anyone",
         "404" => "refused: no such env, session, evaluation, run or route",
-        "409" => "refused: the session's state does not allow it (not reset, or an episode running or over)",
+        "409" => {
+            "refused: the session's state does not allow it (not reset, or an episode running or over), or a scored evaluation of its plant runs from this address"
+        }
         "410" => "gone: the session or evaluation ended or expired",
         "413" => "refused: the body is over the route's limit",
         "415" => "refused: the body is not application/json",

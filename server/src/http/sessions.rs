@@ -19,14 +19,15 @@ type Shared = State<Arc<AppState>>;
 
 /// Opens a session on an env: its own world, stepped only by this session's requests.
 #[utoipa::path(post, path = "/v1/sessions", request_body = CreateSession,
-    responses((status = 201, body = SessionCreated), (status = 404, body = ApiError), (status = 422, body = ApiError),
-        (status = 429, body = ApiError)))]
+    responses((status = 201, body = SessionCreated), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 422, body = ApiError), (status = 429, body = ApiError)))]
 pub async fn create_session(
     State(s): Shared,
     peer: Peer,
     JsonBody(req): JsonBody<CreateSession>,
 ) -> Result<(StatusCode, Json<SessionCreated>), ApiError> {
     let spec = spec_with(&req.env_id, req.config)?;
+    s.sessions.check_exclusive(&req.env_id, peer.0)?;
     let env_id = req.env_id.clone();
     let env = blocking(move || Env::new(spec).map_err(ApiError::from)).await?;
     let created = SessionCreated {
@@ -83,11 +84,17 @@ pub async fn delete_session(
 /// gymnasium's reset(seed, options) -> (obs, info).
 #[utoipa::path(post, path = "/v1/sessions/{session_id}/reset", params(("session_id" = String, Path)),
     request_body = ResetRequest,
-    responses((status = 200, body = ResetResponse), (status = 404, body = ApiError), (status = 410, body = ApiError),
-        (status = 422, body = ApiError)))]
-pub async fn reset(found: Found, JsonBody(req): JsonBody<ResetRequest>) -> Result<Json<ResetResponse>, ApiError> {
+    responses((status = 200, body = ResetResponse), (status = 404, body = ApiError), (status = 409, body = ApiError),
+        (status = 410, body = ApiError), (status = 422, body = ApiError)))]
+pub async fn reset(
+    State(s): Shared,
+    peer: Peer,
+    found: Found,
+    JsonBody(req): JsonBody<ResetRequest>,
+) -> Result<Json<ResetResponse>, ApiError> {
     blocking(move || {
         let mut g = lock_kind(&found.session, Kind::Single)?;
+        s.sessions.check_exclusive(&g.env_id, peer.0)?;
         let (obs, info) = g.single_env().reset(req.seed, &req.options.unwrap_or_default())?;
         Ok(Json(ResetResponse {
             obs: obs.vector(),

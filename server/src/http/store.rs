@@ -3,7 +3,9 @@
 //! Idle sessions expire after a TTL (renewed by every request), every session after an absolute
 //! age. Capacity is split so that no kind of client can starve another: anonymous sessions and
 //! batches share one cap (sessions and envs), of which each client address may hold only a
-//! share; scored evaluations have a cap of their own.
+//! share; scored evaluations have a cap of their own, of which each token may hold only a share,
+//! and an evaluation holds its place only while it runs: from its start, if its first reset comes
+//! within the start timeout, to its last step or its DELETE.
 
 use super::error::ApiError;
 use crate::db::RunController;
@@ -47,12 +49,25 @@ pub struct Limits {
     /// Scored evaluations held at once: a capacity of their own, which anonymous clients
     /// cannot fill.
     pub max_evaluations: usize,
+    /// Running evaluations one token may hold, of `max_evaluations`.
+    pub max_evaluations_per_token: usize,
+    /// How long an evaluation may wait for its first reset before it expires.
+    pub evaluation_start_timeout: Duration,
+    /// Whether a client address with a running evaluation is refused plain sessions and batches
+    /// of its target and plant (`exclusive_evaluation`).
+    pub exclusive_evaluations: bool,
 }
 
 impl Limits {
     /// A client's default share of a cap: a quarter, at least one.
     pub fn default_share(cap: usize) -> usize {
         (cap / 4).max(1)
+    }
+
+    /// A token's default share of the evaluations: a sixteenth, at least one, so that sixteen
+    /// tokens at their full share fit at once (and a 16-worker sweep fits in one).
+    pub fn default_token_share(cap: usize) -> usize {
+        (cap / 16).max(1)
     }
 }
 
@@ -61,8 +76,25 @@ impl Limits {
 pub enum Holder {
     /// An anonymous session or batch, by the address of the client that opened it.
     Client(IpAddr),
-    /// A scored evaluation (its token is checked before it is opened).
-    Evaluation,
+    /// A scored evaluation, by the token that started it (checked before it is opened) and the
+    /// address it was opened from.
+    Evaluation { token: i64, client: IpAddr },
+}
+
+/// The simulator a session runs, as the fairness rule compares them: its target and plant, of
+/// any tier and version (a config turns a base id into any of its tiers).
+pub fn plant_of(env_id: &str) -> Option<String> {
+    servoarena_env::scenario::id_parts(env_id).map(|p| format!("{}-{}", p.target, p.plant))
+}
+
+/// Where a scored evaluation stands, as its capacity counts it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// Opened, never reset: it expires after the start timeout.
+    Waiting,
+    Running,
+    /// Its last episode ended: it answers GET until its idle TTL but holds no place.
+    Complete,
 }
 
 /// The most envs the sessions may hold together: a batch holds n, each with its own world
@@ -188,8 +220,21 @@ struct Slot {
     /// Its envs (a batch's members).
     envs: usize,
     holder: Holder,
+    /// Its target and plant (the fairness rule's key).
+    plant: Option<String>,
+    /// An evaluation's phase (`Running` for the other kinds).
+    phase: Phase,
+    /// The addresses that opened or reset an evaluation (a few at most).
+    clients: Vec<IpAddr>,
     created: Instant,
     last_used: Instant,
+}
+
+impl Slot {
+    /// Whether it takes one of the evaluations' places.
+    fn holds_evaluation_place(&self) -> bool {
+        matches!(self.holder, Holder::Evaluation { .. }) && self.phase != Phase::Complete
+    }
 }
 
 /// Why a session is gone (410).
@@ -197,6 +242,8 @@ struct Slot {
 pub enum Gone {
     Idle,
     MaxAge,
+    /// An evaluation not reset within the start timeout.
+    NotStarted,
     Deleted,
     /// An evaluation whose token was revoked.
     Revoked,
@@ -207,6 +254,7 @@ impl Gone {
         match self {
             Gone::Idle => "the session expired: no request within its idle TTL",
             Gone::MaxAge => "the session expired: it reached the maximum session age",
+            Gone::NotStarted => "the session expired: its first reset did not come within the start timeout",
             Gone::Deleted => "the session was deleted",
             Gone::Revoked => "the evaluation ended: its token was revoked",
         }
@@ -300,20 +348,31 @@ impl Store {
             Err(e)
         };
         match holder {
-            Holder::Evaluation => {
-                let open = slots.values().filter(|s| s.holder == Holder::Evaluation).count();
+            Holder::Evaluation { token, .. } => {
+                let running = slots.values().filter(|s| s.holds_evaluation_place());
+                let ours = |s: &Slot| matches!(s.holder, Holder::Evaluation { token: t, .. } if t == token);
+                let (open, mine) = running.fold((0, 0), |(n, m), s| (n + 1, m + usize::from(ours(s))));
                 if open >= self.limits.max_evaluations {
                     return full(
                         "too_many_evaluations",
                         format!(
-                            "the server holds its maximum of {} evaluations; finish or delete one, or retry later",
+                            "the server runs its maximum of {} evaluations; finish or delete one, or retry later",
                             self.limits.max_evaluations
+                        ),
+                    );
+                }
+                if mine >= self.limits.max_evaluations_per_token {
+                    return full(
+                        "too_many_token_evaluations",
+                        format!(
+                            "token {token} runs its maximum of {} evaluations at once; finish or delete one",
+                            self.limits.max_evaluations_per_token
                         ),
                     );
                 }
             }
             Holder::Client(_) => {
-                let anonymous = slots.values().filter(|s| s.holder != Holder::Evaluation);
+                let anonymous = slots.values().filter(|s| matches!(s.holder, Holder::Client(_)));
                 let (held, open) = anonymous.fold((0, 0), |(e, n), s| (e + s.envs, n + 1));
                 let mine = slots.values().filter(|s| s.holder == holder);
                 let (my_envs, my_open) = mine.fold((0, 0), |(e, n), s| (e + s.envs, n + 1));
@@ -359,12 +418,21 @@ impl Store {
             }
         };
         let now = Instant::now();
+        let kind = Kind::of(&session.env);
         slots.insert(
             id,
             Slot {
-                kind: Kind::of(&session.env),
+                kind,
                 envs,
                 holder,
+                plant: plant_of(&session.env_id),
+                phase: match holder {
+                    Holder::Evaluation { .. } => Phase::Waiting,
+                    Holder::Client(_) => Phase::Running,
+                },
+                clients: vec![match holder {
+                    Holder::Client(ip) | Holder::Evaluation { client: ip, .. } => ip,
+                }],
                 session: Arc::new(Mutex::new(session)),
                 created: now,
                 last_used: now,
@@ -376,6 +444,10 @@ impl Store {
     fn expired(&self, slot: &Slot, now: Instant) -> Option<Gone> {
         if now.duration_since(slot.created) > self.limits.max_age {
             Some(Gone::MaxAge)
+        } else if slot.phase == Phase::Waiting
+            && now.duration_since(slot.created) > self.limits.evaluation_start_timeout
+        {
+            Some(Gone::NotStarted)
         } else if now.duration_since(slot.last_used) > self.limits.idle_ttl {
             Some(Gone::Idle)
         } else {
@@ -466,6 +538,52 @@ impl Store {
         }
     }
 
+    /// Records that `client` reset the evaluation `id`: it runs, and the fairness rule now also
+    /// binds that address.
+    pub fn evaluation_reset(&self, id: SessionId, client: IpAddr) {
+        if let Some(slot) = self.lock_slots().get_mut(&id) {
+            if slot.phase == Phase::Waiting {
+                slot.phase = Phase::Running;
+            }
+            // A few addresses are enough to bind a client; more would only grow the slot.
+            if !slot.clients.contains(&client) && slot.clients.len() < 8 {
+                slot.clients.push(client);
+            }
+        }
+    }
+
+    /// Releases a complete evaluation's place at once; it still answers GET until its idle TTL.
+    pub fn evaluation_complete(&self, id: SessionId) {
+        if let Some(slot) = self.lock_slots().get_mut(&id) {
+            slot.phase = Phase::Complete;
+        }
+    }
+
+    /// 409 `evaluation_running` when the fairness rule is on and `client` opened or reset an
+    /// evaluation of `env_id`'s target and plant that still runs: a plain session beside it
+    /// would be the scored episode's exact simulator.
+    pub fn check_exclusive(&self, env_id: &str, client: IpAddr) -> Result<(), ApiError> {
+        if !self.limits.exclusive_evaluations {
+            return Ok(());
+        }
+        let Some(plant) = plant_of(env_id) else { return Ok(()) };
+        let slots = self.lock_slots();
+        let running = slots.values().any(|s| {
+            s.holds_evaluation_place() && s.plant.as_deref() == Some(plant.as_str()) && s.clients.contains(&client)
+        });
+        if running {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                "evaluation_running",
+                format!(
+                    "this client address runs a scored evaluation of {plant}: no plain session or batch of that \
+                     target and plant may be opened or reset from it until the evaluation ends"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Ends an evaluation whose token was revoked: it answers 410 `token_revoked` from now on.
     pub fn revoke(&self, id: SessionId) {
         if self.lock_slots().remove(&id).is_some() {
@@ -500,7 +618,7 @@ fn gone_error(kind: Kind, why: Gone) -> ApiError {
     if why == Gone::Revoked {
         return ApiError::new(StatusCode::GONE, "token_revoked", why.message());
     }
-    let expired = matches!(why, Gone::Idle | Gone::MaxAge);
+    let expired = matches!(why, Gone::Idle | Gone::MaxAge | Gone::NotStarted);
     let code = match (kind, expired) {
         (Kind::Single, true) => "session_expired",
         (Kind::Single, false) => "session_deleted",
@@ -522,15 +640,31 @@ mod tests {
     use super::*;
     use servoarena_env::scenario::make_spec;
 
-    fn store(max_sessions: usize, per_client: usize, max_evaluations: usize) -> Store {
-        Store::new(Limits {
+    fn limits(max_sessions: usize, per_client: usize, max_evaluations: usize) -> Limits {
+        Limits {
             idle_ttl: Duration::from_secs(60),
             max_age: Duration::from_secs(600),
             max_sessions,
             max_sessions_per_client: per_client,
             max_envs_per_client: MAX_ENVS,
             max_evaluations,
-        })
+            max_evaluations_per_token: max_evaluations,
+            evaluation_start_timeout: Duration::from_secs(60),
+            exclusive_evaluations: true,
+        }
+    }
+
+    fn store(max_sessions: usize, per_client: usize, max_evaluations: usize) -> Store {
+        Store::new(limits(max_sessions, per_client, max_evaluations))
+    }
+
+    /// An evaluation by `token` from 127.0.0.`last` (a session stands in for its env: the
+    /// accounting reads only the holder).
+    fn evaluation(token: i64, last: u8) -> Holder {
+        Holder::Evaluation {
+            token,
+            client: IpAddr::from([127, 0, 0, last]),
+        }
     }
 
     fn session() -> Session {
@@ -581,11 +715,10 @@ mod tests {
         s.insert(session(), client(1)).unwrap();
         s.insert(session(), client(1)).unwrap();
         assert_eq!(code(s.insert(session(), client(2))), "too_many_sessions");
-        // An evaluation still gets its place (a session stands in for its env here: the
-        // accounting reads only the holder)...
-        s.insert(session(), Holder::Evaluation).unwrap();
+        // An evaluation still gets its place...
+        s.insert(session(), evaluation(1, 3)).unwrap();
         // ...and evaluations have a cap of their own, which does not take anonymous places.
-        assert_eq!(code(s.insert(session(), Holder::Evaluation)), "too_many_evaluations");
+        assert_eq!(code(s.insert(session(), evaluation(2, 3))), "too_many_evaluations");
         let c = s.counts();
         assert_eq!((c.sessions, c.evaluations), (3, 0));
     }
@@ -601,5 +734,74 @@ mod tests {
         assert_eq!(gone_error(Kind::Batch, Gone::Idle).code, "batch_expired");
         assert_eq!(gone_error(Kind::Evaluation, Gone::MaxAge).code, "evaluation_expired");
         assert!(gone_error(Kind::Batch, Gone::Deleted).message.contains("batch"));
+    }
+
+    #[test]
+    fn a_token_holds_its_share_of_the_evaluations_and_a_complete_one_holds_none() {
+        let s = Store::new(Limits {
+            max_evaluations_per_token: 2,
+            ..limits(4, 4, 3)
+        });
+        let a = s.insert(session(), evaluation(1, 1)).unwrap();
+        s.insert(session(), evaluation(1, 1)).unwrap();
+        assert_eq!(
+            code(s.insert(session(), evaluation(1, 2))),
+            "too_many_token_evaluations"
+        );
+        s.insert(session(), evaluation(2, 2)).unwrap();
+        assert_eq!(code(s.insert(session(), evaluation(3, 3))), "too_many_evaluations");
+        // Its last step released `a`'s place; the evaluation still answers.
+        s.evaluation_complete(a);
+        s.insert(session(), evaluation(1, 1)).unwrap();
+        assert!(s.get(a).is_ok());
+    }
+
+    #[test]
+    fn an_evaluation_never_reset_expires_after_the_start_timeout() {
+        let s = Store::new(Limits {
+            evaluation_start_timeout: Duration::from_millis(20),
+            ..limits(4, 4, 4)
+        });
+        let waiting = s.insert(session(), evaluation(1, 1)).unwrap();
+        let reset = s.insert(session(), evaluation(1, 1)).unwrap();
+        let plain = s.insert(session(), client(1)).unwrap();
+        s.evaluation_reset(reset, IpAddr::from([127, 0, 0, 1]));
+        std::thread::sleep(Duration::from_millis(40));
+        // (A single session stands in for it: the code names that kind.)
+        let e = s.get(waiting).err().expect("expired");
+        assert_eq!((e.status, e.code), (StatusCode::GONE, "session_expired"));
+        assert!(e.message.contains("start timeout"), "{}", e.message);
+        assert!(s.get(reset).is_ok() && s.get(plain).is_ok());
+    }
+
+    #[test]
+    fn a_running_evaluation_binds_the_addresses_that_opened_and_reset_it() {
+        let s = store(4, 4, 4);
+        let id = s.insert(session(), evaluation(1, 1)).unwrap();
+        s.evaluation_reset(id, IpAddr::from([127, 0, 0, 2]));
+        let at = |last: u8| IpAddr::from([127, 0, 0, last]);
+        for env in ["Sphere-FreeCamera-v1", "Sphere-FreeCamera-Perturbed-v2"] {
+            for last in [1, 2] {
+                let e = s.check_exclusive(env, at(last)).expect_err("refused");
+                assert_eq!((e.status, e.code), (StatusCode::CONFLICT, "evaluation_running"));
+            }
+            assert!(s.check_exclusive(env, at(3)).is_ok(), "another address");
+        }
+        assert!(s.check_exclusive("Sphere-Arm-v1", at(1)).is_ok(), "another plant");
+        assert!(
+            s.check_exclusive("FourPoints-FreeCamera-v1", at(1)).is_ok(),
+            "another target"
+        );
+        s.evaluation_complete(id);
+        assert!(s.check_exclusive("Sphere-FreeCamera-v1", at(1)).is_ok(), "it ended");
+        let off = Store::new(Limits {
+            exclusive_evaluations: false,
+            ..limits(4, 4, 4)
+        });
+        off.insert(session(), evaluation(1, 1)).unwrap();
+        assert!(
+            off.check_exclusive("Sphere-FreeCamera-v1", at(1)).is_ok(),
+            "the rule is off"
+        );
     }
 }

@@ -137,7 +137,7 @@ pub struct EnvDescription {
     pub id: String,
     pub spec_hash: String,
     /// The full spec (the JSON `servoarena envs --json` prints).
-    #[schema(value_type = Object)]
+    #[schema(value_type = servoarena_env::scenario::EnvSpec)]
     pub spec: serde_json::Value,
     pub observation_space: Space,
     pub action_space: Space,
@@ -184,15 +184,21 @@ pub struct CreateSession {
 }
 
 /// The schema of a `config`: an object of the spec's top-level fields (`EnvSpec::OVERRIDABLE`),
-/// each any JSON value. Which values an env accepts depends on the env (GET /v1/envs/{id}
-/// lists its fields and values), so the schema bounds only the names.
+/// each typed as `EnvSpec`'s own field (its schema is derived from the Rust types) and none
+/// required. Which values an env accepts beyond their types depends on the env (GET
+/// /v1/envs/{id} lists its fields and values): those are the 422 `bad_config`s.
 pub fn spec_overrides() -> utoipa::openapi::schema::Object {
-    use utoipa::openapi::schema::{AdditionalProperties, Object, ObjectBuilder, SchemaType, Type};
-    let any = || Object::with_type(SchemaType::AnyValue);
-    servoarena_env::scenario::EnvSpec::OVERRIDABLE
+    use servoarena_env::scenario::EnvSpec;
+    use utoipa::PartialSchema;
+    use utoipa::openapi::RefOr;
+    use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema, Type};
+    let RefOr::T(Schema::Object(spec)) = EnvSpec::schema() else {
+        unreachable!("a struct's schema is an object")
+    };
+    EnvSpec::OVERRIDABLE
         .iter()
         .fold(ObjectBuilder::new().schema_type(Type::Object), |o, name| {
-            o.property(*name, any())
+            o.property(*name, spec.properties[*name].clone())
         })
         .additional_properties(Some(AdditionalProperties::FreeForm(false)))
         .description(Some(
@@ -208,7 +214,7 @@ pub struct SessionCreated {
     pub env_id: String,
     pub spec_hash: String,
     /// The spec the session runs (the registered one with the config applied).
-    #[schema(value_type = Object)]
+    #[schema(value_type = servoarena_env::scenario::EnvSpec)]
     pub spec: serde_json::Value,
     pub observation_space: Space,
     pub action_space: Space,
@@ -232,7 +238,6 @@ pub struct ResetRequest {
 #[derive(Clone, Debug, Serialize, ToSchema)]
 pub struct ResetResponse {
     pub obs: Vec<f32>,
-    #[schema(value_type = Object)]
     pub info: Info,
 }
 
@@ -251,10 +256,6 @@ pub struct StepResponse {
     pub reward: f64,
     pub terminated: bool,
     pub truncated: bool,
-    /// step, e2, reason (code or null), reason_detail, is_success, action_clipped, arm (q, q_dot, joint_limits,
-    /// saturation, manipulability, cond_j, collision), state_hash, spec_hash, settle (v2, at the episode's end:
-    /// stabilization time, steady-state error, overshoot).
-    #[schema(value_type = Object)]
     pub info: Info,
 }
 

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// How joints follow their commands.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Dynamics {
     /// Joints track the commanded velocities exactly; limits are enforced here.
@@ -18,6 +19,7 @@ pub enum Dynamics {
 
 /// Everything that defines an arm plant, as written in an env spec.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ArmConfig {
     #[serde(default)]

@@ -39,6 +39,7 @@ pub enum ArmCommand {
 
 /// What one control period did, reported in the env's info.
 #[derive(Clone, Debug, PartialEq, Serialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 pub struct ArmReport {
     pub q: Vec<f64>,
     pub q_dot: Vec<f64>,

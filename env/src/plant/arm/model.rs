@@ -19,6 +19,7 @@ pub const MAX_DOF: usize = 12;
 
 /// Where an arm's URDF comes from.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum UrdfSource {
     /// The built-in UR5e-class arm.
