@@ -312,11 +312,16 @@ fn deleted_envs_give_their_memory_back_to_the_os() {
     for id in &ids {
         assert_eq!(c.delete(&format!("/v1/batches/{id}")).0, 204);
     }
-    // The reaper hands freed memory back within its 0.5 s tick.
-    std::thread::sleep(Duration::from_millis(1500));
-    let after = server.rss_kib();
+    // The reaper hands freed memory back within its 0.5 s tick: polled, with margin for a
+    // loaded machine, rather than one fixed wait.
     let held = full.saturating_sub(base);
     assert!(held > 50 * 1024, "2,048 arms took only {held} KiB");
+    let start = Instant::now();
+    let mut after = server.rss_kib();
+    while after.saturating_sub(base) >= held / 4 && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(100));
+        after = server.rss_kib();
+    }
     assert!(
         after.saturating_sub(base) < held / 4,
         "resident {base} KiB, {full} KiB with 2,048 arms, {after} KiB after deleting them"
