@@ -31,6 +31,7 @@ FLAGS = [
 SHOTS = os.path.join(ROOT, "target", "web-screenshots")
 ROOT_PATH = pathlib.Path(ROOT)
 ENV = "ThreePoints-FreeCamera-v1"
+V2 = "ThreePoints-FreeCamera-v2"
 TIERS = ("Wide", "Roll", "Perturbed")
 RUN_ROW = r'<tr class="run" data-run-id="(\d+)" data-controller="([^"]+)"[^>]*>'
 
@@ -45,6 +46,7 @@ def board(tmp_path_factory):
     for env_id in [ENV] + [f"ThreePoints-FreeCamera-{tier}-v1" for tier in TIERS]:
         gain = ",".join(f"{x:g}" for x in tuned[env_id]["s_sp"]["adaptive"]["gain"])
         runs += [(env_id, f"s_sp/adaptive={gain}")] + ([(env_id, "s_sp")] if env_id != ENV else [])
+    runs += [(V2, "s_sp"), (V2, "zero")]
     for env_id, law in runs:
         subprocess.run([BINARY, "eval", "--env", env_id, "--controller", law, "--episodes", "6", "--db", db],
                        check=True, capture_output=True)
@@ -106,6 +108,22 @@ def test_the_family_table_scores_a_controller_with_a_run_on_every_tier(board, tm
     for e in public["entries"]:
         shown = f"<td>{e['score']:.2f} [{e['score_ci']['low']:.2f}, {e['score_ci']['high']:.2f}]</td>"
         assert shown in family, (shown, family[:2000])
+
+
+def test_a_v2_board_shows_the_stabilization_time_and_steady_state_error(board, tmp_path):
+    dom = browse(f"{board}/#env={V2}", tmp_path, "leaderboard-v2.png")
+    assert 'id="error"></p>' in dom, "no error shown"
+    table = dom[dom.index('id="leaderboard"'):dom.index('id="oracle-view"')]
+    assert "stabilization (s) [95% CI]" in table and "steady-state error" in table
+    assert "IQM steps" not in table, "v2 states its ordering in time"
+    with urllib.request.urlopen(f"{board}/v1/leaderboard?env_id={V2}") as r:
+        runs = {run["controller"]: run["aggregate"] for run in json.load(r)["runs"]}
+    law = runs["s_sp"]
+    i = law["iqm_stabilization_s_ci"]
+    assert f"{law['iqm_stabilization_s']:.2f} [{i['low']:.2f}, {i['high']:.2f}]" in table
+    assert f"{law['mean_steady_position_error'] * 1000:.2f} mm" in table
+    # zero never settles: it has no stabilization time to show.
+    assert "iqm_stabilization_s" not in runs["zero"]
 
 
 def test_the_leaderboard_sorts_by_a_column(board, tmp_path):

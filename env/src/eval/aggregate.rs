@@ -42,6 +42,20 @@ pub struct Aggregate {
     pub collisions: usize,
     pub joint_limit_steps: usize,
     pub controller_errors: usize,
+    /// v2 (absent at v1, whose runs stay as they were): the interquartile mean of the
+    /// stabilization time (s) over the successful episodes, and its bootstrap interval. It
+    /// ranks v2's successes, where the steps add the fixed dwell to it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iqm_stabilization_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iqm_stabilization_s_ci: Option<Interval>,
+    /// v2: the steady-state position error (m), the mean over each successful episode's dwell,
+    /// averaged over the successful episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_steady_position_error: Option<f64>,
+    /// v2: the same of the rotation error (rad), where the target fixes the orientation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_steady_rotation_error: Option<f64>,
 }
 
 /// z of the two-sided 95% normal interval.
@@ -60,6 +74,15 @@ impl Aggregate {
                 episodes.iter().map(f).sum::<f64>() / n as f64
             }
         };
+        // v2's settle reports of the successful episodes: none at v1.
+        let settled: Vec<_> = episodes
+            .iter()
+            .filter(|e| e.success)
+            .filter_map(|e| e.settle.as_ref())
+            .collect();
+        let v2 = episodes.iter().any(|e| e.settle.is_some());
+        let stabilization: Vec<f64> = settled.iter().filter_map(|s| s.stabilization_time_s).collect();
+        let average = |xs: Vec<f64>| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
         Self {
             episodes: n,
             successes,
@@ -75,6 +98,10 @@ impl Aggregate {
             collisions: episodes.iter().filter(|e| e.collision).count(),
             joint_limit_steps: episodes.iter().map(|e| e.joint_limit_steps).sum(),
             controller_errors: episodes.iter().filter(|e| e.controller_error.is_some()).count(),
+            iqm_stabilization_s: iqm(&stabilization).filter(|_| v2),
+            iqm_stabilization_s_ci: bootstrap_iqm(&stabilization, RESAMPLES, 0).filter(|_| v2),
+            mean_steady_position_error: average(settled.iter().filter_map(|s| s.steady_position_error).collect()),
+            mean_steady_rotation_error: average(settled.iter().filter_map(|s| s.steady_rotation_error).collect()),
         }
     }
 }
