@@ -70,6 +70,7 @@ fn measure(steps: usize, db: &std::path::Path, token: &str) -> Result<(), Box<dy
         },
         body_limit: 64 * 1024,
         batch_body_limit: 4 << 20,
+        batch_threads: 0,
         db: db.to_path_buf(),
         connections: ConnectionLimits {
             idle_timeout: Duration::from_secs(30),

@@ -178,11 +178,18 @@ fn metrics_of_episodes_whose_answer_is_known() {
 
 #[test]
 fn a_v2_aggregate_ranks_by_stabilization_time_and_a_v1_one_is_as_it_was() {
-    let keys = ["iqm_stabilization_s", "iqm_stabilization_s_ci", "mean_steady_position_error"];
+    let keys = [
+        "iqm_stabilization_s",
+        "iqm_stabilization_s_ci",
+        "mean_steady_position_error",
+    ];
     for (id, v2) in [("FourPoints-FreeCamera-v1", false), ("FourPoints-FreeCamera-v2", true)] {
         let spec = make_spec(id).unwrap();
         let b = Builtin::parse("default", &spec).unwrap();
-        let metrics: Vec<_> = run(&spec, &Suite::public(id, 8), &b, true).into_iter().map(|(m, _)| m).collect();
+        let metrics: Vec<_> = run(&spec, &Suite::public(id, 8), &b, true)
+            .into_iter()
+            .map(|(m, _)| m)
+            .collect();
         let agg = Aggregate::of(&metrics);
         let json = serde_json::to_value(&agg).unwrap();
         // v1's stored aggregates keep their keys: nothing of v2's is written.
@@ -196,10 +203,15 @@ fn a_v2_aggregate_ranks_by_stabilization_time_and_a_v1_one_is_as_it_was() {
             .filter(|m| m.success)
             .map(|m| m.settle.as_ref().unwrap().stabilization_time_s.unwrap())
             .collect();
-        let (lo, hi) = times.iter().fold((f64::MAX, f64::MIN), |(l, h), t| (l.min(*t), h.max(*t)));
+        let (lo, hi) = times
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), t| (l.min(*t), h.max(*t)));
         let iqm = agg.iqm_stabilization_s.unwrap();
         let ci = agg.iqm_stabilization_s_ci.unwrap();
-        assert!(lo <= iqm && iqm <= hi && ci.low <= iqm && iqm <= ci.high, "{times:?} {agg:?}");
+        assert!(
+            lo <= iqm && iqm <= hi && ci.low <= iqm && iqm <= ci.high,
+            "{times:?} {agg:?}"
+        );
         // A success's steps are its stabilization steps and the rest of the dwell (1 s, 25
         // periods here; the step that arrived is its first): one ordering, stated in time.
         let dt = spec.dt();

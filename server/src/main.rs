@@ -73,6 +73,10 @@ enum Command {
         /// Largest request body on /v1/batches (bytes).
         #[arg(long, default_value_t = 4 * 1024 * 1024)]
         batch_body_limit: usize,
+        /// Threads one batch step uses at most, the request's own included; a part a busy core
+        /// has not started, the request's thread steps itself [default: one per core].
+        #[arg(long, default_value_t = 0, hide_default_value = true)]
+        batch_threads: usize,
         /// The leaderboard database (SQLite; created if missing), shared with `eval` and `token`.
         #[arg(long, env = "SERVOARENA_DB", default_value_os_t = servoarena_server::db::default_path())]
         db: PathBuf,
@@ -250,6 +254,7 @@ fn main() -> ExitCode {
             allow_simulators_during_evaluations,
             body_limit,
             batch_body_limit,
+            batch_threads,
             db,
             idle_timeout,
             request_timeout,
@@ -274,6 +279,7 @@ fn main() -> ExitCode {
             },
             body_limit,
             batch_body_limit,
+            batch_threads,
             db,
             connections: http::ConnectionLimits {
                 idle_timeout,

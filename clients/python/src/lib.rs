@@ -367,11 +367,21 @@ impl NativeVectorEnv {
         Ok(())
     }
 
-    /// Whether a worker spins for 0.3 ms after each step, ready for the next one (on by
-    /// default: the warm crew); off, the members step on rayon's global pool, whose idle
-    /// threads sleep.
+    /// Whether the crew's workers stay awake for 0.3 ms after each step, ready for the next one
+    /// (on by default); off, they park after each step.
     fn set_keep_warm(&mut self, on: bool) {
         self.envs.keep_warm(on);
+    }
+
+    /// The most threads a step uses, the caller's included (0: every core's).
+    fn set_num_threads(&mut self, n: usize) {
+        self.envs.set_threads(n);
+    }
+
+    /// The threads a step uses.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.envs.threads()
     }
 
     /// One step of every member; actions n x k (a float32 or float64 array, or anything numpy

@@ -3,6 +3,8 @@ step for step against gymnasium's own SyncVectorEnv over the single env: the ref
 gymnasium documents (the reset step in next_step, final_obs / final_info in same_step,
 reset_mask in disabled)."""
 
+import os
+
 import gymnasium
 import numpy as np
 import pytest
@@ -73,12 +75,14 @@ def test_each_autoreset_mode_matches_gymnasiums_sync_vector_env(server_url, mode
     ref.close()
 
 
-def test_keep_warm_off_steps_the_same():
-    # The two schedules (a spinning worker, rayon's sleeping pool) change timing, not results.
+@pytest.mark.parametrize("other", [{"keep_warm": False}, {"num_threads": 1}, {"num_threads": 64}])
+def test_keep_warm_and_num_threads_step_the_same(other):
+    # The schedules (workers kept awake or parked, one thread or all) change timing, not results.
     warm = servoarena.make_vec("Sphere-ArmDynamic-v1", 4, autoreset_mode="same_step", max_steps=7)
-    cold = servoarena.make_vec(
-        "Sphere-ArmDynamic-v1", 4, autoreset_mode="same_step", max_steps=7, keep_warm=False
-    )
+    cold = servoarena.make_vec("Sphere-ArmDynamic-v1", 4, autoreset_mode="same_step", max_steps=7, **other)
+    if "num_threads" in other:
+        # Capped at the cores (and the caller's own thread at least).
+        assert cold.num_threads == min(other["num_threads"], os.cpu_count()) and warm.num_threads == os.cpu_count()
     a, ia = warm.reset(seed=3)
     b, ib = cold.reset(seed=3)
     assert a.tobytes() == b.tobytes() and same(ia, ib)
@@ -118,6 +122,9 @@ def test_gymnasium_make_vec_uses_the_vector_entry_point():
 
 
 def test_bad_vector_input_is_refused():
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="num_threads"):
+            servoarena.make_vec("Sphere-FreeCamera-v1", 2, num_threads=bad)
     v = servoarena.make_vec("Sphere-FreeCamera-v1", 2)
     with pytest.raises(RuntimeError):
         v.step(np.zeros((2, 6)))

@@ -1,15 +1,22 @@
-//! The warm crew: one thread per extra core, kept awake beside a caller that steps a vector env
+//! The crew: one thread per extra core, kept awake beside a caller that steps a vector env
 //! back to back (an in-process training loop), so that each step hands its parts to threads
-//! that are already running.
+//! that are already running; and a caller that never waits on a thread that has not started.
 //!
 //! Why not a rayon scope: a scope entered from outside the pool waits on a mutex and condvar,
 //! and the worker signals them with a futex syscall at every step, on the step's critical path.
-//! Here a step is a counter bumped by the caller and a counter bumped back by the worker, both
-//! spun on; a worker only sleeps (and costs a wake-up) after `AWAKE` without work.
+//! Here a step posts each worker a part and bumps a counter it spins on; whoever runs a part
+//! (the worker, or the caller) counts it done. The cores are shared with other work (a learner,
+//! other processes), so nothing spins for long:
+//! - the caller, its own part done, takes back every posted part no worker has started and runs
+//!   it itself (a worker that the scheduler has put off is never waited for), and only then
+//!   waits for the parts being run, spinning briefly and then yielding its core;
+//! - a worker waits for the next step spinning for `SPIN`, then yielding until `AWAKE`, then
+//!   parked (a warm step after `AWAKE` costs one wake-up), and parks at once after a step whose
+//!   caller does not keep it warm.
 //!
-//! Its `unsafe` has one purpose: a posted job's lifetime is erased to `'static` so that a worker thread
-//! (which outlives any step) can hold a pointer to it. `run` does not return, nor unwind, before
-//! every worker has counted its part finished, so the job outlives every use of the pointer.
+//! Its `unsafe` has one purpose: a posted job's lifetime is erased to `'static` so that a worker
+//! thread (which outlives any step) can hold a pointer to it. `run` does not return, nor unwind,
+//! before every posted part is done or taken back, so the job outlives every use of the pointer.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -18,27 +25,36 @@ use std::sync::{Mutex, OnceLock, PoisonError};
 use std::thread::{self, Thread};
 use std::time::{Duration, Instant};
 
-/// How long a worker spins for the next step before it sleeps: longer than the gap between two
-/// steps of a Python loop (a few microseconds), short enough that an idle process costs nothing.
+/// How long a waiting thread spins before it yields its core: about one step of a few envs.
+const SPIN: Duration = Duration::from_micros(20);
+
+/// How long a worker stays awake (spinning, then yielding) for the next step before it parks:
+/// longer than the gap between two steps of a Python loop (a few microseconds), short enough
+/// that an idle process costs nothing.
 const AWAKE: Duration = Duration::from_micros(300);
 
 /// The work of one step, called once per part index.
 pub type Job<'a> = dyn Fn(usize) + Sync + 'a;
 
-/// A part posted to a worker: the job, its lifetime erased, and which part to run.
+/// A part posted to a worker: the job, its lifetime erased, which part to run, and whether the
+/// worker stays awake after it.
 struct Posted {
     job: *const Job<'static>,
     part: usize,
+    warm: bool,
 }
 
-// SAFETY: the job is `Sync`, and `run` keeps it alive until the worker has finished with it.
+// SAFETY: the job is `Sync`, and `run` keeps it alive until the part is done or taken back.
 unsafe impl Send for Posted {}
 
 struct Worker {
     /// Parts posted so far; bumped by the caller once `slot` holds the part.
     posted: AtomicU64,
-    /// Parts finished so far; the caller waits until it equals `posted`.
-    finished: AtomicU64,
+    /// Parts run to their end so far, by the worker or by the caller that took one back; the
+    /// caller waits until it equals `posted`.
+    done: AtomicU64,
+    /// The posted part until someone takes it: the worker to run it, or the caller to run it
+    /// itself. Whoever takes it counts it done.
     slot: Mutex<Option<Posted>>,
     /// A panic of the last part, for the caller to raise.
     panic: Mutex<Option<Box<dyn Any + Send>>>,
@@ -60,7 +76,7 @@ fn crew() -> &'static Crew {
             (1..cores)
                 .map(|_| Worker {
                     posted: AtomicU64::new(0),
-                    finished: AtomicU64::new(0),
+                    done: AtomicU64::new(0),
                     slot: Mutex::new(None),
                     panic: Mutex::new(None),
                     thread: OnceLock::new(),
@@ -87,40 +103,58 @@ fn crew() -> &'static Crew {
     })
 }
 
+/// Waits until `ready()`: spinning for `SPIN`, then yielding the core (another thread, or the
+/// one this waits for, may need it), then, past `park_after`, parked until unparked.
+fn wait_until(ready: impl Fn() -> bool, park_after: Option<Duration>) {
+    let start = Instant::now();
+    while !ready() {
+        let waited = start.elapsed();
+        if waited < SPIN {
+            std::hint::spin_loop();
+        } else if park_after.is_some_and(|p| waited >= p) {
+            // Wakes on the caller's unpark (or spuriously: the loop checks again).
+            thread::park();
+        } else {
+            thread::yield_now();
+        }
+    }
+}
+
 impl Worker {
     fn work(&self) {
         let mut seen = 0;
+        let mut warm = true;
         loop {
-            let mut idle = Instant::now();
-            loop {
-                let now = self.posted.load(Ordering::Acquire);
-                if now != seen {
-                    seen = now;
-                    break;
-                }
-                if idle.elapsed() < AWAKE {
-                    std::hint::spin_loop();
-                } else {
-                    // Wakes on the caller's unpark (or spuriously: the loop checks again).
-                    thread::park();
-                    idle = Instant::now();
-                }
-            }
-            let posted = self.slot.lock().unwrap_or_else(PoisonError::into_inner).take();
-            if let Some(p) = posted {
-                // SAFETY: `run` does not return (nor unwind past `Wait`) before `finished`
-                // says this part is done, so the job is alive while it runs.
+            wait_until(
+                || self.posted.load(Ordering::Acquire) != seen,
+                Some(if warm { AWAKE } else { Duration::ZERO }),
+            );
+            seen = self.posted.load(Ordering::Acquire);
+            // None when the caller took the part back before this thread got to it.
+            if let Some(p) = self.take() {
+                warm = p.warm;
+                // SAFETY: `run` does not return (nor unwind past `Wait`) before `done` counts
+                // this part, so the job is alive while it runs.
                 let job = unsafe { &*p.job };
-                if let Err(e) = catch_unwind(AssertUnwindSafe(|| job(p.part))) {
-                    *self.panic.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
-                }
+                self.run(|| job(p.part));
             }
-            self.finished.store(seen, Ordering::Release);
         }
     }
 
-    fn post(&self, job: *const Job<'static>, part: usize) {
-        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(Posted { job, part });
+    fn take(&self) -> Option<Posted> {
+        self.slot.lock().unwrap_or_else(PoisonError::into_inner).take()
+    }
+
+    /// Runs a part taken from the slot, keeps its panic for the caller, and counts it done.
+    fn run(&self, part: impl FnOnce()) {
+        if let Err(e) = catch_unwind(AssertUnwindSafe(part)) {
+            *self.panic.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
+        }
+        self.done.fetch_add(1, Ordering::Release);
+    }
+
+    fn post(&self, job: *const Job<'static>, part: usize, warm: bool) {
+        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(Posted { job, part, warm });
         self.posted.fetch_add(1, Ordering::Release);
         // An atomic swap, with a syscall only when the worker sleeps.
         if let Some(t) = self.thread.get() {
@@ -129,8 +163,10 @@ impl Worker {
     }
 }
 
-/// Waits for the posted parts, then frees the crew and raises a worker's panic. In a drop, so
-/// that it also runs when the caller's own part panics: no worker outlives the job it borrows.
+/// Takes back the parts no worker has started and runs them here, waits for the others, then
+/// frees the crew and raises a part's panic. In a drop, so that it also runs when the caller's
+/// own part panics (the parts taken back are then dropped unrun): no worker outlives the job it
+/// borrows.
 struct Wait {
     crew: &'static Crew,
     used: &'static [Worker],
@@ -138,17 +174,30 @@ struct Wait {
 
 impl Drop for Wait {
     fn drop(&mut self) {
+        let unwinding = thread::panicking();
         for w in self.used {
-            while w.finished.load(Ordering::Acquire) != w.posted.load(Ordering::Relaxed) {
-                std::hint::spin_loop();
+            if let Some(p) = w.take() {
+                // SAFETY: the job is the caller's, alive for this whole call.
+                let job = unsafe { &*p.job };
+                w.run(|| {
+                    if !unwinding {
+                        job(p.part)
+                    }
+                });
             }
+        }
+        for w in self.used {
+            wait_until(
+                || w.done.load(Ordering::Acquire) == w.posted.load(Ordering::Relaxed),
+                None,
+            );
         }
         let panic = self
             .used
             .iter()
             .find_map(|w| w.panic.lock().unwrap_or_else(PoisonError::into_inner).take());
         self.crew.busy.store(false, Ordering::Release);
-        if let Some(e) = panic.filter(|_| !thread::panicking()) {
+        if let Some(e) = panic.filter(|_| !unwinding) {
             resume_unwind(e);
         }
     }
@@ -160,13 +209,16 @@ pub fn workers() -> usize {
 }
 
 /// Runs `job(0)..job(parts - 1)` and returns when all have returned: part 0 on the calling
-/// thread, parts 1.. on the crew's workers at the same time (a part each; parts beyond the
-/// workers after part 0, here). `meanwhile` runs on the calling thread once the workers have
-/// their parts, before part 0. With the crew busy (another caller's step), everything runs
-/// here, in order. A panic in any part is raised here, after every part has ended.
-pub fn run(parts: usize, job: &Job<'_>, meanwhile: impl FnOnce()) {
+/// thread, parts 1.. on up to `threads - 1` of the crew's workers at the same time (a part
+/// each; parts beyond them after part 0, here; a part no worker has started by then, here too).
+/// `meanwhile` runs on the calling thread once the workers have their parts, before part 0.
+/// `warm` keeps the workers awake for a next step soon. With the crew busy (another caller's
+/// step), everything runs here, in order. A panic in any part is raised here, after every part
+/// has ended.
+pub fn run(parts: usize, threads: usize, warm: bool, job: &Job<'_>, meanwhile: impl FnOnce()) {
     let crew = crew();
     let claimed = parts > 1
+        && threads > 1
         && !crew.workers.is_empty()
         && crew
             .busy
@@ -177,13 +229,13 @@ pub fn run(parts: usize, job: &Job<'_>, meanwhile: impl FnOnce()) {
         (0..parts).for_each(job);
         return;
     }
-    let used = &crew.workers[..(parts - 1).min(crew.workers.len())];
+    let used = &crew.workers[..(parts - 1).min(threads - 1).min(crew.workers.len())];
     // SAFETY: only the lifetime is erased; `wait` keeps this call from returning or unwinding
-    // before every worker has finished its part.
+    // before every posted part is done or taken back.
     let erased = unsafe { std::mem::transmute::<*const Job<'_>, *const Job<'static>>(job) };
     let wait = Wait { crew, used };
     for (i, w) in used.iter().enumerate() {
-        w.post(erased, i + 1);
+        w.post(erased, i + 1, warm);
     }
     meanwhile();
     job(0);
@@ -208,6 +260,8 @@ mod tests {
                         let meanwhile = AtomicUsize::new(0);
                         run(
                             parts,
+                            parts,
+                            true,
                             &|k| {
                                 counts[k].fetch_add(1, Ordering::Relaxed);
                             },
@@ -233,6 +287,8 @@ mod tests {
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             run(
                 2,
+                2,
+                true,
                 &|k| {
                     if k == 1 && workers() > 0 {
                         panic!("part one fails");
@@ -251,6 +307,8 @@ mod tests {
         let ran = AtomicUsize::new(0);
         run(
             2,
+            2,
+            false,
             &|_| {
                 ran.fetch_add(1, Ordering::Relaxed);
             },

@@ -1,6 +1,7 @@
 //! n envs of one spec stepped together, with gymnasium's vector-env autoreset modes: the one
 //! implementation behind the server's /v1/batches and Python's in-process vector env. Members
-//! are stepped in parallel, in fixed chunks, on rayon's pool or on the warm crew (`crew`).
+//! are stepped in parallel, in fixed chunks, on the crew (`crew`): the caller steps the first
+//! chunk, and any chunk a busy core's worker has not started.
 
 mod crew;
 
@@ -8,7 +9,6 @@ use crate::episode::{Env, EnvError, Info, PreparedReset, ResetOptions};
 use crate::plant::Dynamics;
 use crate::scenario::{EnvSpec, PlantSpec};
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 /// What happens to a member whose episode ended (gymnasium's `AutoresetMode`).
@@ -69,10 +69,12 @@ pub struct VectorEnv {
     mode: Autoreset,
     /// Members whose episode ended at the last step.
     ended: Vec<bool>,
-    /// Members per rayon task: a free-camera step is too short to be worth a task of its own.
+    /// Members per chunk at least: a free-camera step is too short to be worth a thread of its own.
     min_len: usize,
-    /// Step on the warm crew (`keep_warm`) rather than rayon's global pool.
+    /// Keep the crew's workers awake between steps (`keep_warm`).
     keep_warm: bool,
+    /// Threads a step uses at most, the caller's included (`set_threads`).
+    threads: usize,
     /// The last step's results, one per member, lent to the caller until the next step. Each is
     /// replaced, and the one before it dropped, on the thread that steps that member, which
     /// made it, so that glibc's per-thread caches get back what they gave (results freed on the
@@ -127,17 +129,29 @@ impl VectorEnv {
             ended: vec![false; n],
             min_len,
             keep_warm: false,
+            threads: usize::MAX,
             last: (0..n).map(|_| MemberStep::unset()).collect(),
             failed: (0..n).map(|_| None).collect(),
         })
     }
 
-    /// Steps on the warm crew (`crew.rs`): its workers stay awake between steps. For one caller
-    /// that steps back to back, as an in-process training loop does; the server leaves it off
-    /// (its requests are farther apart and come from many sessions at once, which rayon's pool
-    /// shares out, while the crew takes one caller's step at a time).
+    /// Keeps the crew's workers awake for 0.3 ms after each step (`crew.rs`), spinning and then
+    /// yielding, so that the next step finds them running. For one caller that steps back to
+    /// back, as an in-process training loop does; the server leaves it off (its requests are
+    /// farther apart), and its workers park after each step.
     pub fn keep_warm(&mut self, on: bool) {
         self.keep_warm = on;
+    }
+
+    /// Steps on at most `threads` threads, the caller's included (EnvPool's `num_threads`);
+    /// 0 means every core's. One thread steps every member on the caller's.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = if threads == 0 { usize::MAX } else { threads };
+    }
+
+    /// The threads a step uses: the crew's workers and the caller, at most `set_threads`.
+    pub fn threads(&self) -> usize {
+        (crew::workers() + 1).min(self.threads)
     }
 
     pub fn len(&self) -> usize {
@@ -257,11 +271,7 @@ impl VectorEnv {
         // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
         // member on one thread from step to step, its state in that core's cache (members
         // claimed one at a time measured slower).
-        let threads = if self.keep_warm {
-            crew::workers() + 1
-        } else {
-            rayon::current_num_threads()
-        };
+        let threads = self.threads();
         let chunk = self.min_len.max(n.div_ceil(threads));
         if mode == Autoreset::NextStep && self.ended.contains(&true) {
             self.autoreset(chunk)?;
@@ -287,7 +297,7 @@ impl VectorEnv {
                 }
             }
         };
-        in_parallel(self.keep_warm, parts, &work, meanwhile);
+        in_parallel(threads, self.keep_warm, parts, &work, meanwhile);
         // Only a same_step reset that finds no initial pose can fail here, after every member
         // stepped (which members end is only known then): the step is refused, that member's
         // episode is over (a vector reset brings it back), and the other members' results of
@@ -313,6 +323,7 @@ impl VectorEnv {
     /// vector reset with a seed gets the member out. Each reset's result is its member's result
     /// of this step.
     fn autoreset(&mut self, chunk: usize) -> Result<(), VectorError> {
+        let threads = self.threads();
         let mut next: Vec<Option<Prepared>> = self.envs.iter().map(|_| None).collect();
         let parts = self
             .envs
@@ -327,7 +338,7 @@ impl VectorEnv {
                 }
             }
         };
-        in_parallel(self.keep_warm, parts, &work, || {});
+        in_parallel(threads, self.keep_warm, parts, &work, || {});
         let mut ready = Vec::new();
         for (i, p) in next.into_iter().enumerate() {
             if let Some(p) = p {
@@ -350,59 +361,24 @@ impl VectorEnv {
     }
 }
 
-/// Runs `work` on every part at the same time: part 0 on the calling thread, after `meanwhile`;
-/// the others on the warm crew (`keep_warm`) or on rayon's pool.
+/// Runs `work` on every part at the same time on the crew: part 0 on the calling thread, after
+/// `meanwhile`; the others on up to `threads - 1` workers, or here when no worker has started
+/// them by the time part 0 is done.
 fn in_parallel<P: Send>(
-    keep_warm: bool,
+    threads: usize,
+    warm: bool,
     parts: impl ExactSizeIterator<Item = P>,
     work: &(impl Fn(P) + Sync),
     meanwhile: impl FnOnce(),
 ) {
-    if keep_warm {
-        let parts: Vec<_> = parts.map(|p| Mutex::new(Some(p))).collect();
-        let job = |k: usize| {
-            let part = parts[k].lock().unwrap_or_else(PoisonError::into_inner).take();
-            if let Some(p) = part {
-                work(p);
-            }
-        };
-        crew::run(parts.len(), &job, meanwhile);
-        return;
-    }
-    let mut parts = parts;
-    let first = parts.next();
-    let pending = AtomicUsize::new(parts.len());
-    rayon::in_place_scope(|scope| {
-        for part in parts {
-            let pending = &pending;
-            scope.spawn(move |_| {
-                // Counted down even if the work panics, so that the wait below ends and the
-                // scope passes the panic on.
-                let _done = Done(pending);
-                work(part);
-            });
-        }
-        meanwhile();
-        if let Some(p) = first {
+    let parts: Vec<_> = parts.map(|p| Mutex::new(Some(p))).collect();
+    let job = |k: usize| {
+        let part = parts[k].lock().unwrap_or_else(PoisonError::into_inner).take();
+        if let Some(p) = part {
             work(p);
         }
-        // The other parts take about as long as this one: wait for them here rather than on
-        // the scope's condvar, so that leaving the scope does not wait for a wake-up; but yield
-        // the core while waiting, since the worker with the last part may be queued behind this
-        // thread on it (a bare spin halved a server batch's rate on two cores).
-        while pending.load(Ordering::Acquire) > 0 {
-            std::thread::yield_now();
-        }
-    });
-}
-
-/// Counts a chunk as finished when dropped.
-struct Done<'a>(&'a AtomicUsize);
-
-impl Drop for Done<'_> {
-    fn drop(&mut self) {
-        self.0.fetch_sub(1, Ordering::Release);
-    }
+    };
+    crew::run(parts.len(), threads, warm, &job, meanwhile);
 }
 
 /// A member's autoreset, worked out (or refused).

@@ -144,7 +144,13 @@ pub async fn create_batch(
     let spec = spec_with(&req.env_id, req.config)?;
     s.sessions.check_exclusive(&req.env_id, peer.0)?;
     let (n, mode) = (req.n, req.autoreset_mode);
-    let batch = blocking(move || VectorEnv::new(spec, n, mode).map_err(ApiError::from)).await?;
+    let threads = s.batch_threads;
+    let batch = blocking(move || {
+        let mut b = VectorEnv::new(spec, n, mode).map_err(ApiError::from)?;
+        b.set_threads(threads);
+        Ok(b)
+    })
+    .await?;
     let first = &batch.envs()[0];
     let created = BatchCreated {
         batch_id: String::new(),

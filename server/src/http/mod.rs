@@ -44,6 +44,8 @@ pub struct AppState {
     secret: [u8; 32],
     /// Scored evaluations one token may start in an hour (`--evaluations-per-hour`).
     evaluations_per_hour: u32,
+    /// Threads one batch step uses (`--batch-threads`; 0: one per core).
+    batch_threads: usize,
 }
 
 impl AppState {
@@ -69,6 +71,8 @@ pub struct ServeConfig {
     /// Scored evaluations one token may start in any hour, counted from the database (so across
     /// restarts, and abandoned ones too).
     pub evaluations_per_hour: u32,
+    /// Threads one batch step uses at most, the request's own included (0: one per core).
+    pub batch_threads: usize,
 }
 
 /// Serves on a background thread (its own runtime) and returns the bound address: for

@@ -69,6 +69,7 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         db: Mutex::new(db),
         secret,
         evaluations_per_hour: config.evaluations_per_hour,
+        batch_threads: config.batch_threads,
     });
     let (router, mut api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(service::info))

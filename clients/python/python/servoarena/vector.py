@@ -40,9 +40,12 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
     ``final_info`` are in the infos) or ``disabled`` (reset members with
     ``reset(options={"reset_mask": mask})``). ``url=None`` steps in-process; a URL uses the
     server's /v1/batches. Actions are normalised to [-1, 1] by default, as in ``ServoArenaEnv``.
-    In-process, ``keep_warm=True`` (default) keeps one worker spinning for 0.3 ms after each
-    step, so that back-to-back steps do not wait for a thread to wake; ``keep_warm=False``
-    spends no CPU between steps (for many vector envs sharing a machine), at some speed.
+    In-process, the members step in chunks on ``num_threads`` threads (default: one per core;
+    EnvPool's argument), the caller's included; a chunk that a busy core's thread has not
+    started when the caller's is done, the caller steps too. ``keep_warm=True`` (default) keeps
+    the other threads awake for 0.3 ms after each step (spinning briefly, then yielding their
+    core), so that back-to-back steps do not wait for a thread to wake; ``keep_warm=False``
+    lets them sleep after each step (for many vector envs sharing a machine).
     """
 
     # Closed until the constructor finishes: gymnasium's __del__ closes an env whose constructor raised.
@@ -56,6 +59,7 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         url=None,
         normalize_actions=True,
         keep_warm=True,
+        num_threads=None,
         **config,
     ):
         if isinstance(autoreset_mode, AutoresetMode):
@@ -69,6 +73,8 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         if not 1 <= num_envs <= MAX_MEMBERS:
             raise ValueError(f"num_envs must be in 1..={MAX_MEMBERS}, got {num_envs}")
         num_envs = int(num_envs)
+        if url is not None and num_threads is not None:
+            raise ValueError("num_threads applies in-process; a server steps its batches on its own threads (serve --batch-threads)")
         if url is None:
             self._backend = _NativeBackend(env_id, num_envs, mode, config)
         else:
@@ -76,13 +82,13 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
 
             self._backend = HttpBatch(url, env_id, num_envs, mode, config)
         try:
-            self._setup(env_id, num_envs, mode, url, normalize_actions, keep_warm)
+            self._setup(env_id, num_envs, mode, url, normalize_actions, keep_warm, num_threads)
         except BaseException:
             # Nothing is left behind: a remote batch ends with the failed construction.
             self._backend.close()
             raise
 
-    def _setup(self, env_id, num_envs, mode, url, normalize_actions, keep_warm):
+    def _setup(self, env_id, num_envs, mode, url, normalize_actions, keep_warm, num_threads):
         low, high = self._backend.observation_bounds()
         bounds, self.spec_hash = self._backend.action_bounds(), self._backend.spec_hash()
         self.env_id, self.url, self.num_envs = env_id, url, num_envs
@@ -92,6 +98,11 @@ class ServoArenaVectorEnv(gymnasium.vector.VectorEnv):
         if url is None:
             self._backend.native.set_action_scale(self._bounds.tolist() if normalize_actions else None)
             self._backend.native.set_keep_warm(bool(keep_warm))
+            if num_threads is not None:
+                if isinstance(num_threads, bool) or not isinstance(num_threads, (int, np.integer)) or num_threads < 1:
+                    raise ValueError(f"num_threads is a positive int, got {num_threads!r}")
+                self._backend.native.set_num_threads(int(num_threads))
+        self.num_threads = self._backend.native.num_threads if url is None else None
         self.single_observation_space = observation_space(low, high)
         self.single_action_space = action_space(self._bounds, normalize_actions)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
