@@ -14,6 +14,5 @@ PY="$VENV/bin/python"
     || "$PY" -m pip install -q "gymnasium[mujoco]" "envpool==1.2.5" numpy "maturin>=1.9.4,<2"
 PATH="$PWD/$VENV/bin:$PATH" MATURIN_PEP517_ARGS="--profile published" \
     "$PY" -m pip install -q --no-build-isolation --force-reinstall --no-deps ./clients/python
-cd scripts
-"$PY" bench_vector.py --write "${BENCH_OUT-../docs/benchmarks/bench-vector.md}" \
+"$PY" scripts/bench_vector.py --write "${BENCH_OUT-docs/benchmarks/bench-vector.md}" \
     --command "scripts/bench-vector.sh $*" "$@"
