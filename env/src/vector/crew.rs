@@ -1,68 +1,104 @@
 //! The crew: one thread per extra core, kept awake beside a caller that steps a vector env
-//! back to back (an in-process training loop), so that each step hands its parts to threads
-//! that are already running; and a caller that never waits on a thread that has not started.
+//! back to back (an in-process training loop, a client's batch requests), so that each step
+//! hands its parts to threads that are already running; and a caller that never waits on a
+//! thread for work it could do itself.
 //!
 //! Why not a rayon scope: a scope entered from outside the pool waits on a mutex and condvar,
 //! and the worker signals them with a futex syscall at every step, on the step's critical path.
-//! Here a step posts each worker a part and bumps a counter it spins on; whoever runs a part
-//! (the worker, or the caller) counts it done. The cores are shared with other work (a learner,
-//! other processes), so nothing spins for long:
-//! - the caller, its own part done, takes back every posted part no worker has started and runs
-//!   it itself (a worker that the scheduler has put off is never waited for), and only then
-//!   waits for the parts being run, spinning briefly and then yielding its core;
-//! - a worker waits for the next step spinning for `SPIN`, then yielding until `AWAKE`, then
-//!   parked (a warm step after `AWAKE` costs one wake-up), and parks at once after a step whose
-//!   caller does not keep it warm.
+//! Here a step's parts are split into one run of consecutive parts per thread, the caller's
+//! included. Each thread claims the parts of its own run one at a time (the same members on the
+//! same thread from step to step, their state in its core's cache), then any part still
+//! unclaimed in another's. The cores are shared with other work (a learner, other processes):
+//! a thread the scheduler has put off, or one still waking, loses its parts to the others
+//! rather than holding up the step; the caller waits only for parts already being run,
+//! spinning for `SPIN` and then yielding its core; a worker waits for the next step spinning,
+//! then yielding until `AWAKE`, then parked (at once after a step whose caller does not keep it
+//! warm).
 //!
 //! Its `unsafe` has one purpose: a posted job's lifetime is erased to `'static` so that a worker
-//! thread (which outlives any step) can hold a pointer to it. `run` does not return, nor unwind,
-//! before every posted part is done or taken back, so the job outlives every use of the pointer.
+//! thread (which outlives any step) can hold a pointer to it. A worker calls the job only for a
+//! part it claimed in the current step, and `run` returns (or unwinds) only once every part of
+//! the step has been run: after that every claim fails, so the job outlives every call.
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock, PoisonError};
 use std::thread::{self, Thread};
 use std::time::{Duration, Instant};
 
-/// How long a waiting thread spins before it yields its core: about one step of a few envs.
+/// How long a waiting thread spins before it yields its core: about one part's work.
 const SPIN: Duration = Duration::from_micros(20);
 
 /// How long a worker stays awake (spinning, then yielding) for the next step before it parks:
-/// longer than the gap between two steps of a Python loop (a few microseconds), short enough
-/// that an idle process costs nothing.
+/// longer than the gap between two steps of a Python loop (a few microseconds) or a client's
+/// round trip, short enough that an idle process costs nothing.
 const AWAKE: Duration = Duration::from_micros(300);
 
 /// The work of one step, called once per part index.
 pub type Job<'a> = dyn Fn(usize) + Sync + 'a;
 
-/// A part posted to a worker: the job, its lifetime erased, which part to run, and whether the
-/// worker stays awake after it.
+/// A step posted to a worker: the job, its lifetime erased, the step it belongs to, the worker's
+/// own run of parts and how many runs the step has, and whether it stays awake after the step.
 struct Posted {
     job: *const Job<'static>,
-    part: usize,
+    step: u32,
+    run: usize,
+    runs: usize,
     warm: bool,
 }
 
-// SAFETY: the job is `Sync`, and `run` keeps it alive until the part is done or taken back.
+// SAFETY: the job is `Sync`, and is only called for a part claimed in its own step (see `run`).
 unsafe impl Send for Posted {}
 
+/// One thread's run of parts in a step, claimed one at a time: the step, the next part and the
+/// end, in one word so that a claim is one compare-and-swap and a claim for an older step fails.
+struct Run(AtomicU64);
+
+impl Run {
+    fn set(&self, step: u32, start: usize, end: usize) {
+        self.0.store(
+            (u64::from(step) << 32) | ((start as u64) << 16) | end as u64,
+            Ordering::SeqCst,
+        );
+    }
+
+    /// The next unclaimed part of this run in `step`, claimed; None when there is none.
+    fn claim(&self, step: u32) -> Option<usize> {
+        let mut v = self.0.load(Ordering::SeqCst);
+        loop {
+            let (s, next, end) = ((v >> 32) as u32, ((v >> 16) & 0xffff) as usize, (v & 0xffff) as usize);
+            if s != step || next >= end {
+                return None;
+            }
+            match self
+                .0
+                .compare_exchange_weak(v, v + (1 << 16), Ordering::SeqCst, Ordering::SeqCst)
+            {
+                Ok(_) => return Some(next),
+                Err(now) => v = now,
+            }
+        }
+    }
+}
+
 struct Worker {
-    /// Parts posted so far; bumped by the caller once `slot` holds the part.
+    /// Steps posted so far; bumped by the caller once `slot` holds the step.
     posted: AtomicU64,
-    /// Parts run to their end so far, by the worker or by the caller that took one back; the
-    /// caller waits until it equals `posted`.
-    done: AtomicU64,
-    /// The posted part until someone takes it: the worker to run it, or the caller to run it
-    /// itself. Whoever takes it counts it done.
     slot: Mutex<Option<Posted>>,
-    /// A panic of the last part, for the caller to raise.
-    panic: Mutex<Option<Box<dyn Any + Send>>>,
     thread: OnceLock<Thread>,
 }
 
 struct Crew {
     workers: &'static [Worker],
+    /// One run per thread: the caller's first, then the workers'.
+    runs: &'static [Run],
+    /// Parts of the current step run to their end.
+    done: AtomicUsize,
+    /// The current step (bumped by the caller that holds `busy`).
+    step: AtomicU64,
+    /// A part's panic, for the caller to raise.
+    panic: Mutex<Option<Box<dyn Any + Send>>>,
     /// Taken by the caller whose step is on the crew; another caller steps without it.
     busy: AtomicBool,
 }
@@ -76,13 +112,12 @@ fn crew() -> &'static Crew {
             (1..cores)
                 .map(|_| Worker {
                     posted: AtomicU64::new(0),
-                    done: AtomicU64::new(0),
                     slot: Mutex::new(None),
-                    panic: Mutex::new(None),
                     thread: OnceLock::new(),
                 })
                 .collect(),
         );
+        let runs: &'static [Run] = Box::leak((0..cores).map(|_| Run(AtomicU64::new(0))).collect());
         let mut started = 0;
         for (i, w) in workers.iter().enumerate() {
             match thread::Builder::new()
@@ -98,6 +133,10 @@ fn crew() -> &'static Crew {
         }
         Crew {
             workers: &workers[..started],
+            runs: &runs[..started + 1],
+            done: AtomicUsize::new(0),
+            step: AtomicU64::new(0),
+            panic: Mutex::new(None),
             busy: AtomicBool::new(false),
         }
     })
@@ -120,8 +159,27 @@ fn wait_until(ready: impl Fn() -> bool, park_after: Option<Duration>) {
     }
 }
 
+impl Crew {
+    /// Claims and runs parts of `step`: those of run `home` first, then any left in the others.
+    /// `job` is called only for a part claimed here, in `step`.
+    fn claim_and_run(&self, step: u32, home: usize, used: usize, job: *const Job<'static>, unwinding: bool) {
+        for r in (0..used).map(|k| &self.runs[(home + k) % used]) {
+            while let Some(part) = r.claim(step) {
+                // SAFETY: the part was claimed in `step`, whose caller does not return before
+                // `done` counts it: the job is alive.
+                let job = unsafe { &*job };
+                if !unwinding && let Err(e) = catch_unwind(AssertUnwindSafe(|| job(part))) {
+                    *self.panic.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
+                }
+                self.done.fetch_add(1, Ordering::Release);
+            }
+        }
+    }
+}
+
 impl Worker {
     fn work(&self) {
+        let crew = crew();
         let mut seen = 0;
         let mut warm = true;
         loop {
@@ -130,75 +188,20 @@ impl Worker {
                 Some(if warm { AWAKE } else { Duration::ZERO }),
             );
             seen = self.posted.load(Ordering::Acquire);
-            // None when the caller took the part back before this thread got to it.
-            if let Some(p) = self.take() {
+            let posted = self.slot.lock().unwrap_or_else(PoisonError::into_inner).take();
+            if let Some(p) = posted {
                 warm = p.warm;
-                // SAFETY: `run` does not return (nor unwind past `Wait`) before `done` counts
-                // this part, so the job is alive while it runs.
-                let job = unsafe { &*p.job };
-                self.run(|| job(p.part));
+                crew.claim_and_run(p.step, p.run, p.runs, p.job, false);
             }
         }
     }
 
-    fn take(&self) -> Option<Posted> {
-        self.slot.lock().unwrap_or_else(PoisonError::into_inner).take()
-    }
-
-    /// Runs a part taken from the slot, keeps its panic for the caller, and counts it done.
-    fn run(&self, part: impl FnOnce()) {
-        if let Err(e) = catch_unwind(AssertUnwindSafe(part)) {
-            *self.panic.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
-        }
-        self.done.fetch_add(1, Ordering::Release);
-    }
-
-    fn post(&self, job: *const Job<'static>, part: usize, warm: bool) {
-        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(Posted { job, part, warm });
+    fn post(&self, p: Posted) {
+        *self.slot.lock().unwrap_or_else(PoisonError::into_inner) = Some(p);
         self.posted.fetch_add(1, Ordering::Release);
         // An atomic swap, with a syscall only when the worker sleeps.
         if let Some(t) = self.thread.get() {
             t.unpark();
-        }
-    }
-}
-
-/// Takes back the parts no worker has started and runs them here, waits for the others, then
-/// frees the crew and raises a part's panic. In a drop, so that it also runs when the caller's
-/// own part panics (the parts taken back are then dropped unrun): no worker outlives the job it
-/// borrows.
-struct Wait {
-    crew: &'static Crew,
-    used: &'static [Worker],
-}
-
-impl Drop for Wait {
-    fn drop(&mut self) {
-        let unwinding = thread::panicking();
-        for w in self.used {
-            if let Some(p) = w.take() {
-                // SAFETY: the job is the caller's, alive for this whole call.
-                let job = unsafe { &*p.job };
-                w.run(|| {
-                    if !unwinding {
-                        job(p.part)
-                    }
-                });
-            }
-        }
-        for w in self.used {
-            wait_until(
-                || w.done.load(Ordering::Acquire) == w.posted.load(Ordering::Relaxed),
-                None,
-            );
-        }
-        let panic = self
-            .used
-            .iter()
-            .find_map(|w| w.panic.lock().unwrap_or_else(PoisonError::into_inner).take());
-        self.crew.busy.store(false, Ordering::Release);
-        if let Some(e) = panic.filter(|_| !unwinding) {
-            resume_unwind(e);
         }
     }
 }
@@ -208,13 +211,13 @@ pub fn workers() -> usize {
     crew().workers.len()
 }
 
-/// Runs `job(0)..job(parts - 1)` and returns when all have returned: part 0 on the calling
-/// thread, parts 1.. on up to `threads - 1` of the crew's workers at the same time (a part
-/// each; parts beyond them after part 0, here; a part no worker has started by then, here too).
-/// `meanwhile` runs on the calling thread once the workers have their parts, before part 0.
-/// `warm` keeps the workers awake for a next step soon. With the crew busy (another caller's
-/// step), everything runs here, in order. A panic in any part is raised here, after every part
-/// has ended.
+/// Runs `job(0)..job(parts - 1)` and returns when all have returned, on the calling thread and
+/// up to `threads - 1` of the crew's workers at the same time: each thread claims its own run of
+/// consecutive parts, then whatever is left of the others' (see the module's notes). `meanwhile`
+/// runs on the calling thread once the workers have the step, before its parts. `warm` keeps
+/// the workers awake for a next step soon. With the crew busy (another caller's step),
+/// everything runs here, in order. A panic in any part is raised here, after every part has
+/// ended.
 pub fn run(parts: usize, threads: usize, warm: bool, job: &Job<'_>, meanwhile: impl FnOnce()) {
     let crew = crew();
     let claimed = parts > 1
@@ -229,18 +232,60 @@ pub fn run(parts: usize, threads: usize, warm: bool, job: &Job<'_>, meanwhile: i
         (0..parts).for_each(job);
         return;
     }
-    let used = &crew.workers[..(parts - 1).min(threads - 1).min(crew.workers.len())];
-    // SAFETY: only the lifetime is erased; `wait` keeps this call from returning or unwinding
-    // before every posted part is done or taken back.
+    debug_assert!(parts <= 0xffff, "a run's parts are counted in 16 bits");
+    let used = crew.runs.len().min(threads).min(parts);
+    let step = crew.step.fetch_add(1, Ordering::Relaxed) as u32 + 1;
+    crew.done.store(0, Ordering::SeqCst);
+    for (k, r) in crew.runs[..used].iter().enumerate() {
+        r.set(step, k * parts / used, (k + 1) * parts / used);
+    }
+    // SAFETY: only the lifetime is erased; `Finish` keeps this call from returning or unwinding
+    // before every part of the step has been run, after which no claim in it succeeds.
     let erased = unsafe { std::mem::transmute::<*const Job<'_>, *const Job<'static>>(job) };
-    let wait = Wait { crew, used };
-    for (i, w) in used.iter().enumerate() {
-        w.post(erased, i + 1, warm);
+    let finish = Finish {
+        crew,
+        step,
+        used,
+        parts,
+        job: erased,
+    };
+    for (k, w) in crew.workers[..used - 1].iter().enumerate() {
+        w.post(Posted {
+            job: erased,
+            step,
+            run: k + 1,
+            runs: used,
+            warm,
+        });
     }
     meanwhile();
-    job(0);
-    (used.len() + 1..parts).for_each(job);
-    drop(wait);
+    crew.claim_and_run(step, 0, used, erased, false);
+    drop(finish);
+}
+
+/// Runs (or, unwinding, drops unrun) the parts no thread has claimed, waits for the ones being
+/// run, then frees the crew and raises a part's panic. In a drop, so that it also runs when
+/// `meanwhile` or a part of the caller's panics: no worker outlives the job it borrows.
+struct Finish {
+    crew: &'static Crew,
+    step: u32,
+    used: usize,
+    parts: usize,
+    job: *const Job<'static>,
+}
+
+impl Drop for Finish {
+    fn drop(&mut self) {
+        let unwinding = thread::panicking();
+        let crew = self.crew;
+        crew.claim_and_run(self.step, 0, self.used, self.job, unwinding);
+        wait_until(|| crew.done.load(Ordering::Acquire) == self.parts, None);
+        let panic = crew.panic.lock().unwrap_or_else(PoisonError::into_inner).take();
+        crew.busy.store(false, Ordering::Release);
+        if let Some(e) = panic.filter(|_| !unwinding) {
+            resume_unwind(e);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -248,10 +293,15 @@ mod tests {
     use super::*;
     use std::sync::atomic::AtomicUsize;
 
+    /// The crew is the process's: a test that needs it to itself (the others step serially
+    /// while one holds it) takes this first.
+    static ALONE: Mutex<()> = Mutex::new(());
+
     /// Every part, and `meanwhile`, runs exactly once per call, also with two callers
     /// contending for the crew.
     #[test]
     fn every_part_runs_once_with_callers_contending() {
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
         let callers: Vec<_> = (0..2)
             .map(|_| {
                 thread::spawn(|| {
@@ -280,9 +330,39 @@ mod tests {
         }
     }
 
+    /// A part that holds up its thread does not hold up the parts after it: the other thread
+    /// claims them meanwhile, whether the slow part fell to the worker or to the caller.
+    #[test]
+    fn the_parts_behind_a_slow_part_go_to_the_other_thread() {
+        if workers() == 0 {
+            return;
+        }
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
+        let slow = Duration::from_millis(200);
+        let started: Vec<Mutex<Option<Instant>>> = (0..8).map(|_| Mutex::new(None)).collect();
+        let start = Instant::now();
+        run(
+            8,
+            2,
+            true,
+            &|k| {
+                *started[k].lock().unwrap() = Some(Instant::now());
+                if k == 4 {
+                    thread::sleep(slow);
+                }
+            },
+            || {},
+        );
+        let at = |k: usize| started[k].lock().unwrap().unwrap().duration_since(start);
+        for k in 5..8 {
+            assert!(at(k) < at(4) + slow, "part {k} waited for part 4");
+        }
+    }
+
     /// A worker's panic reaches the caller once every part has ended, and leaves the crew usable.
     #[test]
     fn a_part_panic_is_raised_after_every_part_ended() {
+        let _alone = ALONE.lock().unwrap_or_else(PoisonError::into_inner);
         let ended = AtomicUsize::new(0);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             run(

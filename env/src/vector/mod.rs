@@ -84,6 +84,10 @@ pub struct VectorEnv {
     failed: Vec<Option<EnvError>>,
 }
 
+/// Chunks per thread in a step: more lets a thread that the scheduler puts off lose less of the
+/// step; fewer keeps the claims cheap.
+const CHUNKS_PER_THREAD: usize = 4;
+
 /// The most members one vector env takes: each step's work, and each member's world (64 KiB
 /// for an arm), is bounded.
 pub const MAX_MEMBERS: usize = 1024;
@@ -136,9 +140,8 @@ impl VectorEnv {
     }
 
     /// Keeps the crew's workers awake for 0.3 ms after each step (`crew.rs`), spinning and then
-    /// yielding, so that the next step finds them running. For one caller that steps back to
-    /// back, as an in-process training loop does; the server leaves it off (its requests are
-    /// farther apart), and its workers park after each step.
+    /// yielding, so that the next step finds them running: for a caller that steps back to back
+    /// (a training loop, a client's batch requests). Off, they park after each step.
     pub fn keep_warm(&mut self, on: bool) {
         self.keep_warm = on;
     }
@@ -268,11 +271,11 @@ impl VectorEnv {
             }
         }
         let mode = self.mode;
-        // One chunk per thread, the calling thread stepping the first. Fixed chunks keep each
-        // member on one thread from step to step, its state in that core's cache (members
-        // claimed one at a time measured slower).
+        // A few chunks per thread, each thread's own run of them stepped by it from step to step
+        // (the members' state stays in its core's cache), so that a thread kept off its core
+        // loses its chunks to the others a few at a time (crew.rs).
         let threads = self.threads();
-        let chunk = self.min_len.max(n.div_ceil(threads));
+        let chunk = self.min_len.max(n.div_ceil(threads * CHUNKS_PER_THREAD));
         if mode == Autoreset::NextStep && self.ended.contains(&true) {
             self.autoreset(chunk)?;
         }

@@ -148,6 +148,10 @@ pub async fn create_batch(
     let batch = blocking(move || {
         let mut b = VectorEnv::new(spec, n, mode).map_err(ApiError::from)?;
         b.set_threads(threads);
+        // A client's next request comes a round trip later: workers that park at once cost a
+        // wake-up each step (a 64-env batch lost a third of its rate); awake, they yield their
+        // cores to the server's other work.
+        b.keep_warm(true);
         Ok(b)
     })
     .await?;

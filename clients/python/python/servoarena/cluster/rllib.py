@@ -20,12 +20,16 @@ PREFIX = "servoarena/"
 
 
 def _create(env_id, ctx):
-    """An RLlib env creator: a vector env of ``num_envs`` members when RLlib asks for one."""
+    """An RLlib env creator: a vector env of ``num_envs`` members when RLlib asks for one, on
+    ``num_threads`` threads (the CPUs its runner was given: more would take other runners' cores)."""
     from ..env import make
     from ..vector import make_vec
 
     n = ctx.get("num_envs") if ctx else None
-    return make(env_id) if n is None else make_vec(env_id, num_envs=int(n))
+    if n is None:
+        return make(env_id)
+    threads = ctx.get("num_threads")
+    return make_vec(env_id, num_envs=int(n), num_threads=None if threads is None else int(threads))
 
 
 def register_envs():
@@ -44,7 +48,7 @@ def ppo_config(env_id, *, env_runners=1, envs_per_runner=8, seed=0, train_batch=
 
     return (
         PPOConfig()
-        .environment(PREFIX + env_id)
+        .environment(PREFIX + env_id, env_config={"num_threads": 1})
         .env_runners(
             num_env_runners=env_runners,
             num_envs_per_env_runner=envs_per_runner,

@@ -45,6 +45,21 @@ def _make(env_id, env_wrapper):
     return wrap(servoarena.make(env_id), env_wrapper)
 
 
+def _vec_env(env_id, n_envs, env_wrapper, kind):
+    """The training envs, each in the wrappers of ``env_wrapper``: ``native`` (the native vector
+    env behind SB3's VecEnv; one Rust call a step) or ``dummy`` (SB3's DummyVecEnv over
+    ``servoarena.make``). Both give the same episodes."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if kind == "dummy":
+        return DummyVecEnv([functools.partial(_make, env_id, env_wrapper) for _ in range(n_envs)])
+    if kind != "native":
+        raise ValueError(f"vec_env is 'native' or 'dummy', got {kind!r}")
+    from .vec_env import NativeVecEnv
+
+    return NativeVecEnv(env_id, n_envs, env_wrapper)
+
+
 def _curve_point(model, vec_env, env_id, env_wrapper, episodes):
     """The deterministic policy on the held-out seeds: success rate, median final ||e|| and
     mean episode length."""
@@ -112,6 +127,7 @@ def train(
     progress_bar=True,
     overrides=None,
     force=False,
+    vec_env=None,
 ):
     """Trains ``algo`` (``"ppo"`` or ``"sac"``) on ``env_id`` for ``steps`` env steps (the
     hyperparameters' default when None) and writes ``out``: ``model.zip``, ``vecnormalize.pkl``,
@@ -123,12 +139,13 @@ def train(
     agent (a ``model.zip`` or ``card.json``) is written over only with ``force``: the shipped
     agents live in such directories. PPO collects whole rollouts (``n_envs * n_steps`` steps),
     so ``steps`` rounds up to a multiple of one; the rounding is printed, and the card counts
-    the steps taken. Returns ``out`` as a Path."""
+    the steps taken. ``vec_env`` picks the training envs: ``native`` (the native vector env,
+    the default) or ``dummy`` (DummyVecEnv): the same run either way, the native one faster. Returns ``out`` as a Path."""
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     hp = {**hyperparams(algo, env_id), **(overrides or {})}
     steps = int(steps or hp["steps"])
@@ -148,7 +165,8 @@ def train(
               f"{steps:,} steps round up to {taken:,}", file=sys.stderr, flush=True)
     out.mkdir(parents=True, exist_ok=True)
 
-    vec_env = DummyVecEnv([functools.partial(_make, env_id, env_wrapper) for _ in range(n_envs)])
+    kind = vec_env or "native"
+    vec_env = _vec_env(env_id, n_envs, env_wrapper, kind)
     kwargs = {k: v for k, v in hp.items() if k not in _OWN}
     cls = {"ppo": PPO, "sac": SAC}[algo]
     start = None
@@ -218,11 +236,13 @@ def train(
         "seed": seed,
         "steps": model.num_timesteps,
         "hyperparams": hp,
+        "vec_env": kind,
         "command": "python -m servoarena.rl "
         + shlex.join(
             ["--env", env_id, "--algo", algo, "--steps", str(steps), "--seed", str(seed)]
             + (["--init", str(init)] if init is not None else [])
             + [x for k, v in (overrides or {}).items() for x in ("--hyper", f"{k}={json.dumps(v)}")]
+            + ["--vec-env", kind]
             + ["--out", str(out)]
             + (["--force"] if force else [])
         ),
@@ -278,6 +298,8 @@ def main(argv=None):
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
     p.add_argument("--no-progress", action="store_true", help="a line on stderr per curve point instead of the bar")
+    p.add_argument("--vec-env", choices=["native", "dummy"],
+                   help="the training envs (native by default, or SB3's DummyVecEnv: the same run either way)")
     args = p.parse_args(argv)
     overrides = {}
     for item in args.hyper:
@@ -298,6 +320,7 @@ def main(argv=None):
             progress_bar=not args.no_progress,
             overrides=overrides,
             force=args.force,
+            vec_env=args.vec_env,
         )
     except FileExistsError as e:
         p.error(str(e))
