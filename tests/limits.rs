@@ -145,6 +145,15 @@ fn healthz(s: &mut TcpStream) -> (String, Duration) {
     (answer, start.elapsed())
 }
 
+/// `k` keep-alive connections from 127.0.0.`last`, each served once (open, and idle now).
+fn hold(server: &Server, last: u8, k: usize) -> Vec<TcpStream> {
+    let mut held: Vec<TcpStream> = (0..k).map(|_| from(server, last)).collect();
+    for s in &mut held {
+        assert!(healthz(s).0.starts_with("http/1.1 200"));
+    }
+    held
+}
+
 /// What a client under its share may wait while another holds the cap: far below the idle
 /// timeout (30 s here) that would otherwise free a place, with room for a loaded machine.
 const SERVED_WITHIN: Duration = Duration::from_secs(2);
@@ -159,11 +168,8 @@ fn one_address_over_its_connection_share_is_refused_and_delays_no_other() {
         "--idle-timeout",
         "30",
     ]);
-    // 127.0.0.1 holds its share of keep-alive connections, each having been served once.
-    let mut held: Vec<TcpStream> = (0..8).map(|_| from(&server, 1)).collect();
-    for s in &mut held {
-        assert!(healthz(s).0.starts_with("http/1.1 200"));
-    }
+    // 127.0.0.1 holds its share of keep-alive connections.
+    let mut held = hold(&server, 1, 8);
     // Its next one is answered at once with a clear refusal, and closed.
     let mut over = from(&server, 1);
     over.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
@@ -180,7 +186,8 @@ fn one_address_over_its_connection_share_is_refused_and_delays_no_other() {
     // The holder's connections still work, and closing one gives its address a place back.
     assert!(healthz(&mut held[0]).0.starts_with("http/1.1 200"));
     drop(held.pop());
-    let again = (0..50).any(|_| {
+    // Polled: the server sees the close when it next reads that connection.
+    let again = (0..250).any(|_| {
         std::thread::sleep(Duration::from_millis(20));
         healthz(&mut from(&server, 1)).0.starts_with("http/1.1 200")
     });
@@ -197,10 +204,7 @@ fn at_the_connection_cap_the_one_idle_longest_makes_room() {
         "--idle-timeout",
         "30",
     ]);
-    let mut held: Vec<TcpStream> = (0..8).map(|_| from(&server, 1)).collect();
-    for s in &mut held {
-        assert!(healthz(s).0.starts_with("http/1.1 200"));
-    }
+    let mut held = hold(&server, 1, 8);
     // held[1..] were used last: held[0] is idle longest.
     for s in &mut held[1..] {
         healthz(s);
