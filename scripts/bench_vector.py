@@ -41,7 +41,7 @@ priority, started and stopped by the script, as a learner beside the env would b
 in the action space, drawn beforehand. Each figure is the median of the rounds; a round steps
 each case for a fixed time, and the rounds interleave every case.
 
-Targets (issue 39): beside each load, every n ≥ 16 at least 0.9× serial under the same load, and
+Targets: beside each load, every n ≥ 16 at least 0.9× serial under the same load, and
 beside one busy process at least half its idle rate.
 """
 
