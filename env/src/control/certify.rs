@@ -9,7 +9,7 @@ use crate::scenario::{DepthInfo, EnvSpec, InitialPoses};
 
 impl Env {
     /// An env of `spec`; a certified spec (`initial.certified`) gets its oracle: the same env
-    /// with ground-truth PBVS observed, without noise, calibration errors or latency.
+    /// with ground-truth PBVS observed, without noise, calibration errors, latency or fixed errors.
     pub fn new(spec: EnvSpec) -> Result<Self, EnvError> {
         spec.validate()?;
         let oracle = match spec.initial.certified {
@@ -20,6 +20,7 @@ impl Env {
                 calibration_error: None,
                 depths: DepthInfo::True,
                 perturbations: None,
+                fixed_errors: None,
                 initial: InitialPoses {
                     certified: false,
                     ..spec.initial.clone()

@@ -617,8 +617,8 @@ impl Description {
     }
 }
 
-/// What the controller is given, said from the spec's noise, calibration, depths and
-/// perturbations.
+/// What the controller is given, said from the spec's noise, calibration, depths,
+/// perturbations and fixed errors.
 fn sensing(spec: &EnvSpec) -> String {
     let mut parts = Vec::new();
     parts.push(match spec.pixel_noise {
@@ -660,6 +660,20 @@ fn sensing(spec: &EnvSpec) -> String {
             p.image_latency[1],
             p.command_latency,
             r = number(p.radius),
+        ));
+    }
+    if let Some(f) = spec.fixed_errors {
+        let angle = f.hand_eye.iter().map(|x| x * x).sum::<f64>().sqrt();
+        parts.push(format!(
+            "in every episode alike, commands are applied {} period(s) late, camera twists move the camera in a \
+             frame turned by {}° (a hand-eye error, theta-u [{}, {}, {}] rad), and every depth and radius \
+             the controller is told is off by {}%",
+            f.command_latency,
+            number(angle.to_degrees()),
+            number(f.hand_eye[0]),
+            number(f.hand_eye[1]),
+            number(f.hand_eye[2]),
+            number(100.0 * f.depth),
         ));
     }
     format!("{}.", parts.join("; "))

@@ -20,7 +20,7 @@ use super::settle::PoseError;
 use super::state::{Episode, Plant, state_hash};
 use crate::camera::{Camera, View};
 use crate::features::{Estimates, Feature, Ranges};
-use crate::geometry::Pose;
+use crate::geometry::{Pose, rotation_from_theta_u};
 use crate::object::Target;
 use crate::plant::{Arm, ArmCommand, ArmModel, ArmReport};
 use crate::scenario::{
@@ -98,7 +98,7 @@ impl Env {
         };
         // A spec whose own desired pose gives no s* could never reset: refused here, not at
         // every reset.
-        env.desired_at(&env.spec.desired.to_pose(), &env.believed, &env.target)
+        env.desired_at(&env.spec.desired.to_pose(), &env.believed, &env.told_target())
             .map_err(EnvError::Spec)?;
         Ok(env)
     }
@@ -139,6 +139,23 @@ impl Env {
     /// from the true one).
     pub fn known_target(&self) -> Option<&Target> {
         self.episode.as_ref().map(|e| &e.known)
+    }
+
+    /// The target as the spec's fixed depth error tells it: its radius R^ = (1 + depth) R.
+    pub(super) fn told_target(&self) -> Target {
+        let mut known = self.target.clone();
+        if let (Some(ball), Some(f)) = (&mut known.ball, &self.spec.fixed_errors) {
+            ball.radius *= 1.0 + f.depth;
+        }
+        known
+    }
+
+    /// Depths as the controller is given them: off by the spec's fixed depth error.
+    fn told_depths(&self, mut depths: Vec<f64>) -> Vec<f64> {
+        if let Some(f) = self.spec.fixed_errors.filter(|f| f.depth != 0.0) {
+            depths.iter_mut().for_each(|z| *z *= 1.0 + f.depth);
+        }
+        depths
     }
 
     /// The desired view and depths of the current episode (what a controller is taught).
@@ -204,7 +221,7 @@ impl Env {
     ) -> Result<(View, Vec<f64>, DVector<f64>), String> {
         let reference = View::capture(&self.truth, believed, c_t_o_desired, &self.target)
             .map_err(|e| format!("the target is not visible at the desired pose: {e}"))?;
-        let desired_depths = self.target.depths(c_t_o_desired);
+        let desired_depths = self.told_depths(self.target.depths(c_t_o_desired));
         let est = estimates(known, &desired_depths, &desired_depths);
         let s_star = self
             .feature
@@ -236,7 +253,7 @@ impl Env {
         let view = View::capture_noisy(&self.truth, &ep.believed, &c_t_o, &self.target, &mut noise)
             .map_err(|e| e.to_string())?;
         let depths = match self.spec.depths {
-            DepthInfo::True => self.target.depths(&c_t_o),
+            DepthInfo::True => self.told_depths(self.target.depths(&c_t_o)),
             DepthInfo::Desired => ep.desired_depths.clone(),
         };
         let est = estimates(&ep.known, &depths, &ep.desired_depths);
@@ -355,7 +372,15 @@ impl Env {
         let mut ep = self.episode.take().expect("checked above");
         // The command applied now is the one sent `command_latency` periods ago.
         ep.pending_commands.push_back(clipped);
-        let clipped = ep.pending_commands.pop_front().expect("just pushed");
+        let mut clipped = ep.pending_commands.pop_front().expect("just pushed");
+        // A wrong hand-eye calibration: the twist moves the camera in a rotated frame.
+        if let Some(f) = self.spec.fixed_errors.filter(|f| f.hand_eye != [0.0; 3]) {
+            let r = rotation_from_theta_u(&Vector3::from(f.hand_eye));
+            for part in clipped.chunks_exact_mut(3) {
+                let turned = r * Vector3::from_column_slice(part);
+                part.copy_from_slice(turned.as_slice());
+            }
+        }
         let report = match &mut ep.plant {
             Plant::Free(cam) => {
                 cam.step(&Vector6::from_column_slice(&clipped));

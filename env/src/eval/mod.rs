@@ -1,12 +1,13 @@
 //! Evaluation suites: fixed seed sets per env id (`suite`), what one episode scored (`metrics`),
 //! what a run of episodes scored (`aggregate`), one score across a family's tiers (`family`),
 //! the built-in baselines a suite is run with
-//! (`baselines`), the parallel runner (`runner`), a run computed elsewhere (`results`), the
+//! (`baselines`), robustness envelopes (`envelope`), the parallel runner (`runner`), a run computed elsewhere (`results`), the
 //! laws' gains tuned on training seeds (`tuned`, as shipped; `tuning`, the search) and the client-driven form a server scores
 //! (`evaluation`). Built-in laws and external controllers share the episode code and the scoring.
 
 mod aggregate;
 mod baselines;
+mod envelope;
 mod evaluation;
 mod family;
 mod metrics;
@@ -18,6 +19,7 @@ pub mod tuning;
 
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};
+pub use envelope::{AxisEnvelope, PointScore, Reach, point_key, points_of, run_points};
 pub use evaluation::{Evaluation, EvaluationError};
 pub use family::family_score;
 pub use metrics::{EpisodeMetrics, Recorder};

@@ -159,6 +159,7 @@ impl ServoConfig {
             initial: InitialPoses::boxed([0.0; 3], 0.0, 0.0),
             depths: DepthInfo::True,
             perturbations: None,
+            fixed_errors: None,
             action: ActionSpec::CameraTwist,
             twist_bounds,
             out_of_bounds: OutOfBounds::Clip,

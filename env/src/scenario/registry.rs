@@ -234,6 +234,7 @@ pub fn make_spec(id: &str) -> Result<EnvSpec, SpecError> {
         initial,
         depths: if real_loop { DepthInfo::Desired } else { DepthInfo::True },
         perturbations: real_loop.then(perturbed),
+        fixed_errors: None,
         action: ActionSpec::CameraTwist,
         twist_bounds: [1.0, std::f64::consts::FRAC_PI_2],
         out_of_bounds: OutOfBounds::Clip,

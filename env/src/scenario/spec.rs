@@ -229,6 +229,27 @@ pub struct Perturbations {
 /// The most periods of latency a spec may ask for.
 pub const MAX_LATENCY: usize = 25;
 
+/// Errors of a real loop that stay the same in every episode, each by a stated amount: what a
+/// robustness envelope varies one at a time (`envelope`), beside `calibration_error` and
+/// `pixel_noise`. Nothing here is drawn, so a seed starts the same episode whatever they are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct FixedErrors {
+    /// A command is applied this many periods after it is sent, beyond `perturbations`'.
+    #[serde(default)]
+    pub command_latency: usize,
+    /// theta-u (rad) of the rotation R from the camera frame the controller commands in to the
+    /// true one, as a wrong hand-eye calibration gives: a camera twist (v, w) moves the camera
+    /// by (R v, R w).
+    #[serde(default)]
+    pub hand_eye: [f64; 3],
+    /// The relative error of every depth and sphere radius the controller is given:
+    /// Z^ = (1 + depth) Z and R^ = (1 + depth) R.
+    #[serde(default)]
+    pub depth: f64,
+}
+
 /// The policy for actions outside their bounds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
@@ -280,6 +301,9 @@ pub struct EnvSpec {
     /// What a real loop adds to the ideal one, drawn per episode (none by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub perturbations: Option<Perturbations>,
+    /// What a real loop gets wrong by a fixed amount (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixed_errors: Option<FixedErrors>,
     #[serde(default)]
     pub action: ActionSpec,
     /// Bounds of a camera-twist action per axis: (m/s, rad/s).
@@ -320,6 +344,7 @@ impl EnvSpec {
         "initial",
         "depths",
         "perturbations",
+        "fixed_errors",
         "action",
         "twist_bounds",
         "out_of_bounds",
@@ -393,6 +418,25 @@ impl EnvSpec {
             let [lo, hi] = p.image_latency;
             if lo > hi || hi > MAX_LATENCY || p.command_latency > MAX_LATENCY {
                 return bad("perturbations' latencies must be min <= max <= 25 periods");
+            }
+        }
+        if let Some(f) = &self.fixed_errors {
+            let drawn = self.perturbations.map_or(0, |p| p.command_latency);
+            if drawn + f.command_latency > MAX_LATENCY {
+                return bad(
+                    "the command latencies of perturbations and fixed_errors must add up to 25 periods at most",
+                );
+            }
+            let angle = f.hand_eye.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(angle <= std::f64::consts::FRAC_PI_2) {
+                return bad("fixed_errors.hand_eye must be a rotation of at most pi/2");
+            }
+            if angle > 0.0 && self.action == ActionSpec::JointVelocities {
+                return bad("fixed_errors.hand_eye rotates camera twists: it needs the camera_twist action");
+            }
+            // At -100% a depth or radius vanishes.
+            if !(-0.9..=10.0).contains(&f.depth) {
+                return bad("fixed_errors.depth must be in [-0.9, 10]");
             }
         }
         if !(self.threshold > 0.0 && self.threshold.is_finite()) {
@@ -504,9 +548,13 @@ mod tests {
 
     #[test]
     fn overridable_names_every_field_but_the_id() {
-        // A v2 tier with perturbations serialises every field (`perturbations` and `settle` are
-        // skipped when none).
-        let spec = make_spec("ThreePoints-FreeCamera-Perturbed-v2").unwrap();
+        // A v2 tier with perturbations and fixed errors serialises every field (`perturbations`,
+        // `fixed_errors` and `settle` are skipped when none).
+        let mut spec = make_spec("ThreePoints-FreeCamera-Perturbed-v2").unwrap();
+        spec.fixed_errors = Some(super::FixedErrors {
+            depth: 0.1,
+            ..Default::default()
+        });
         assert!(spec.perturbations.is_some() && spec.settle.is_some());
         let serde_json::Value::Object(fields) = serde_json::to_value(&spec).unwrap() else {
             panic!()

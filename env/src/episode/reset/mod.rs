@@ -82,7 +82,7 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
         None => {
             let drawn = perturb::Drawn {
                 believed: env.believed,
-                known: env.target.clone(),
+                known: env.told_target(),
                 image_latency: 0,
             };
             let desired = env
@@ -91,7 +91,8 @@ fn start(env: &Env, rng: &mut ChaCha8Rng, options: &ResetOptions, noise: f64) ->
             (drawn, desired)
         }
     };
-    let command_latency = spec.perturbations.map_or(0, |p| p.command_latency);
+    let command_latency =
+        spec.perturbations.map_or(0, |p| p.command_latency) + spec.fixed_errors.map_or(0, |f| f.command_latency);
     let w_t_o = env.w_t_desired * c_t_o_desired;
     let (mut plant, home) = match (&spec.plant, &env.arm_model) {
         (PlantSpec::FreeCamera { dt }, _) => (Plant::Free(FreeCamera::new(env.w_t_desired, *dt)), vec![]),

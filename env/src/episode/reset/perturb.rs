@@ -35,7 +35,7 @@ pub(super) fn draw_readable(
 ) -> Result<(Drawn, Desired), EnvError> {
     let mut why = String::new();
     for _ in 0..MAX_TRIES {
-        let drawn = draw(p, &env.truth, &env.target, rng);
+        let drawn = draw(p, &env.truth, &env.told_target(), rng);
         match env.desired_at(c_t_o_desired, &drawn.believed, &drawn.known) {
             Ok(desired) => return Ok((drawn, desired)),
             Err(e) => why = e,
