@@ -79,7 +79,7 @@ fn an_eval_run_twice_scores_the_same_and_is_stored_whole() {
         .unwrap();
     let seeds: Vec<u64> = serde_json::from_str(&seeds).unwrap();
     assert_eq!(seeds, (1_000_000..1_000_012).collect::<Vec<u64>>());
-    assert_eq!(version, 2, "both migrations applied");
+    assert_eq!(version, 3, "every migration applied");
     // The table names every run.
     let table = cli(
         &db,
@@ -126,7 +126,7 @@ fn runs_computed_elsewhere_are_checked_then_stored_all_or_none() {
     let id = "Sphere-Arm-v1";
     let runs: Vec<RunResults> = ["s", "zero"]
         .iter()
-        .map(|c| RunResults::compute(id, c, 6).unwrap())
+        .map(|c| RunResults::compute(id, c, 6, None).unwrap())
         .collect();
     let file = db.with_file_name("runs.json");
     let store = |runs: &[RunResults]| {

@@ -72,7 +72,7 @@ fn a_controller_that_ignores_the_image_has_no_envelope() {
     let base = make_spec("FourPoints-FreeCamera-v2").unwrap();
     for e in envelopes(&base, "zero", &Axis::ALL, 20) {
         assert_eq!(e.reach.largest, None, "{:?}", e.axis);
-        assert_eq!(e.label(), "none");
+        assert_eq!(e.label, "none");
     }
 }
 

@@ -130,6 +130,31 @@ enum Command {
         #[arg(long, conflicts_with_all = ["env", "controller", "all_baselines", "episodes", "suite"])]
         results: Option<PathBuf>,
     },
+    /// A controller's robustness envelopes on a family: one error of a real loop at a time
+    /// over a stated grid, each point a suite of the base id's public starts, stored as runs.
+    Envelope {
+        /// `<Target>-<Plant>` (the newest version's base id) or `<Target>-<Plant>-v<N>`.
+        #[arg(long)]
+        family: String,
+        /// A built-in (as `eval` names them) or the URL of a policy (as `eval` calls it).
+        #[arg(long, conflicts_with = "all_baselines")]
+        controller: Option<String>,
+        /// Every built-in law and feature-set variant that applies to the family.
+        #[arg(long)]
+        all_baselines: bool,
+        /// One axis (repeat for more): latency, focal, principal_point, hand_eye, pixel_noise,
+        /// depth [default: every one].
+        #[arg(long = "axis")]
+        axes: Vec<String>,
+        /// The first N public starts at every point (at most 100).
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        #[arg(long, env = "SERVOARENA_DB", default_value_os_t = servoarena_server::db::default_path())]
+        db: PathBuf,
+        /// One JSON line per controller (every point's score and run id) instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Bearer tokens for starting scored evaluations over HTTP.
     Token {
         #[command(subcommand)]
@@ -313,6 +338,23 @@ fn main() -> ExitCode {
                 Suite::Public => servoarena_env::eval::SuiteKind::Public,
                 Suite::Hidden => servoarena_env::eval::SuiteKind::Hidden,
             },
+            episodes,
+            db: &db,
+            json,
+        }),
+        Command::Envelope {
+            family,
+            controller,
+            all_baselines,
+            axes,
+            episodes,
+            db,
+            json,
+        } => cli::envelope::run(cli::envelope::Request {
+            family: &family,
+            controller: controller.as_deref(),
+            all_baselines,
+            axes: &axes,
             episodes,
             db: &db,
             json,

@@ -1,5 +1,5 @@
-//! PNG figures in the papers' style with plotters: curves per iteration, image trajectories and
-//! the camera's 3-D trajectory, as PNG bytes (files for `reproduce`, responses for the web page).
+//! PNG figures in the papers' style with plotters: curves per iteration, image trajectories,
+//! the camera's 3-D trajectory and robustness envelopes, as PNG bytes (files for `reproduce`, responses for the web page).
 //! Text uses the embedded DejaVu Sans (no system fonts needed).
 
 use plotters::coord::Shift;
@@ -240,6 +240,70 @@ pub fn bars(title: &str, y_label: &str, categories: &[String], series: &[(String
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)
             .draw()?;
+        Ok(())
+    })
+}
+
+/// Success rate against an error's magnitude, one curve per controller, with the 90% line an
+/// envelope is read at. With `highlight`, that controller is drawn bold in colour and the others
+/// thin in grey; else each has a colour, and the legend names the first twelve.
+pub fn envelope(
+    title: &str,
+    x_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    kept: f64,
+    highlight: Option<&str>,
+) -> Result<Vec<u8>> {
+    png(|root| {
+        let (lo, hi) = range(series.iter().flat_map(|(_, v)| v.iter().map(|p| p.0)));
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(34)
+            .y_label_area_size(56)
+            .build_cartesian_2d(lo..hi, -0.02f64..1.05)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc("success rate")
+            .light_line_style(WHITE.mix(0.0))
+            .draw()?;
+        let grey = RGBColor(190, 194, 202);
+        chart.draw_series(DashedLineSeries::new(
+            [(lo, kept), (hi, kept)],
+            6,
+            4,
+            BLACK.stroke_width(1),
+        ))?;
+        // The highlighted curve last, over the others.
+        let mut order: Vec<usize> = (0..series.len()).collect();
+        order.sort_by_key(|&i| highlight == Some(series[i].0.as_str()));
+        let mut named = 0;
+        for (k, i) in order.into_iter().enumerate() {
+            let (name, points) = &series[i];
+            let (colour, width, label) = match highlight {
+                Some(h) if h == name => (COLOURS[0], 3, true),
+                Some(_) => (grey, 1, false),
+                None => (COLOURS[k % COLOURS.len()], 2, named < 12),
+            };
+            let drawn =
+                chart.draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(width)).point_size(2))?;
+            if label {
+                named += 1;
+                drawn
+                    .label(name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+            }
+        }
+        if named > 0 {
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 11))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()?;
+        }
         Ok(())
     })
 }

@@ -14,11 +14,11 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyString};
-use servoarena_env::eval::{Builtin, PUBLIC_SEED_BASE, RunResults, all_baselines};
+use servoarena_env::eval::{Builtin, PUBLIC_SEED_BASE, RunResults, all_baselines, point_key, points_of};
 use servoarena_env::{
     control::{Controller, Task},
     episode::{ActionFault, Description, Env, EnvError, Info, ResetOptions, finite_action},
-    scenario::{EnvSpec, env_ids as ids, id_parts, make_spec_with},
+    scenario::{Axis, EnvSpec, env_ids as ids, id_parts, make_spec_with},
     vector::{Autoreset, MAX_MEMBERS, VectorEnv, VectorError},
 };
 
@@ -450,7 +450,6 @@ fn env_ids() -> Vec<String> {
     ids()
 }
 
-/// The largest seed a reset of `members` envs takes (member i gets seed + i).
 /// `{"target", "plant", "tier", "version"}` of a registered id (`tier` None for the base
 /// scenario).
 #[pyfunction]
@@ -464,6 +463,7 @@ fn env_id_parts<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
+/// The largest seed a reset of `members` envs takes (member i gets seed + i).
 #[pyfunction]
 fn max_seed(members: usize) -> u64 {
     servoarena_env::vector::max_seed(members)
@@ -476,15 +476,54 @@ fn builtin_variants(env_id: &str) -> PyResult<Vec<String>> {
     Ok(all_baselines(&spec).iter().map(Builtin::id).collect())
 }
 
-/// The built-in `controller` over the first `episodes` episodes of `env_id`'s public suite, scored
-/// as `servoarena eval` scores them, on this thread with the GIL released: the JSON run that
+/// The built-in `controller` over the first `episodes` episodes of `env_id`'s public suite (at
+/// the envelope point `envelope`, if given), scored as `servoarena eval` scores them, on this thread with the GIL released: the JSON run that
 /// `servoarena eval --results` checks and stores.
 #[pyfunction]
-fn evaluate_builtin(py: Python<'_>, env_id: &str, controller: &str, episodes: usize) -> PyResult<String> {
+#[pyo3(signature = (env_id, controller, episodes, envelope=None))]
+fn evaluate_builtin(
+    py: Python<'_>,
+    env_id: &str,
+    controller: &str,
+    episodes: usize,
+    envelope: Option<&str>,
+) -> PyResult<String> {
     let run = py
-        .detach(|| RunResults::compute(env_id, controller, episodes))
+        .detach(|| RunResults::compute(env_id, controller, episodes, envelope))
         .map_err(PyValueError::new_err)?;
     serde_json::to_string(&run).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The points of a base id's envelope on `axes` (every axis when empty), in the order an
+/// envelope evaluation runs them: each point's name and the `config` (JSON: the spec's
+/// top-level fields it changes) that makes its env from the base id.
+#[pyfunction]
+fn envelope_points(env_id: &str, axes: Vec<String>) -> PyResult<Vec<(String, String)>> {
+    let base = spec_of(env_id, None)?;
+    let axes: Vec<Axis> = match axes.is_empty() {
+        true => Axis::ALL.to_vec(),
+        false => axes
+            .iter()
+            .map(|a| Axis::parse(a))
+            .collect::<Result<_, _>>()
+            .map_err(PyValueError::new_err)?,
+    };
+    let fields = |spec: &EnvSpec| match serde_json::to_value(spec) {
+        Ok(serde_json::Value::Object(m)) => Ok(m),
+        _ => Err(PyRuntimeError::new_err("a spec serialises to an object")),
+    };
+    let before = fields(&base)?;
+    points_of(&axes)
+        .iter()
+        .map(|p| {
+            let spec = p.apply(&base).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            let changed: serde_json::Map<String, serde_json::Value> = fields(&spec)?
+                .into_iter()
+                .filter(|(k, v)| before.get(k) != Some(v))
+                .collect();
+            Ok((point_key(p), serde_json::Value::Object(changed).to_string()))
+        })
+        .collect()
 }
 
 /// The env a spec (JSON) builds, as it describes itself: (the JSON the server's
@@ -510,6 +549,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(max_seed, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_variants, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_builtin, m)?)?;
+    m.add_function(wrap_pyfunction!(envelope_points, m)?)?;
     m.add("MAX_MEMBERS", MAX_MEMBERS)?;
     m.add("PUBLIC_SEED_BASE", PUBLIC_SEED_BASE)?;
     #[cfg(feature = "bench")]

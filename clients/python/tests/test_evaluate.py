@@ -140,3 +140,66 @@ def test_revoking_the_token_mid_evaluation_ends_it_and_stores_nothing(server_url
         servoarena.evaluate(policy, "Sphere-FreeCamera-v1", url=server_url, token=mine,
                             controller_name="revoked mid-run", episodes=1)
     assert (e.value.status, e.value.code) == (401, "unauthorized")
+
+
+def test_an_envelope_driven_over_http_scores_as_servoarena_envelope_does(server_url, server_db, token):
+    # A local env per point, made from the config the point names, steps beside the server's: the
+    # server must run the same episodes at every point, in the order envelope_points gives.
+    env_id, law, n = "ThreePoints-FreeCamera-v2", "s_pp/mean/lambda=32", 3
+    points = servoarena.envelope_points(env_id, ["latency", "depth"])
+    assert [p for p, _ in points] == ["base", "latency=1", "latency=2", "latency=3", "latency=4",
+                                      "depth=-50", "depth=-25", "depth=25", "depth=50", "depth=100"]
+    assert points[2][1] == {"fixed_errors": {"command_latency": 2, "hand_eye": [0.0, 0.0, 0.0], "depth": 0.0}}
+    state = {}
+
+    def on_reset(episode, seed, obs, info):
+        assert seed == 1_000_000 + episode % n
+        if episode % n == 0:
+            local = servoarena.make(env_id, normalize_actions=False, **points[episode // n][1])
+            state["local"], state["law"] = local, servoarena.baseline(law, local)
+        state["obs"], _ = state["local"].reset(seed=seed)
+        assert np.array_equal(state["obs"], obs)
+
+    def policy(obs, info):
+        assert np.array_equal(obs, state["obs"])
+        action = state["law"](state["obs"])
+        state["obs"] = state["local"].step(action)[0]
+        return action
+
+    runs = servoarena.evaluate(
+        policy, env_id, url=server_url, token=token, controller_name=f"python envelope {law}", episodes=n,
+        on_reset=on_reset, normalize_actions=False, envelope=["latency", "depth"],
+    )
+    assert list(runs) == sorted(p for p, _ in points)
+    expected = json.loads(cli(server_db, "envelope", "--json", "--family", "ThreePoints-FreeCamera", "--controller", law,
+                              "--axis", "latency", "--axis", "depth", "--episodes", str(n)))
+    for point, run_id in expected["run_ids"].items():
+        want = Client(server_url).request("GET", f"/v1/runs/{run_id}")
+        got = runs[point]
+        assert got["run"]["envelope"] == point == want["run"]["envelope"]
+        assert got["run"]["spec_hash"] == want["run"]["spec_hash"]
+        assert got["run"]["aggregate"] == want["run"]["aggregate"], point
+        assert got["episodes"] == want["episodes"], point
+    # lambda dt = 1.28 is past the bound of one period late; the board reads the same envelopes.
+    assert runs["latency=1"]["run"]["aggregate"]["successes"] < runs["base"]["run"]["aggregate"]["successes"]
+    board = Client(server_url).request("GET", f"/v1/envelopes/{env_id}")
+    mine = {e["controller"]: e for e in board["entries"]}
+    assert mine[f"python envelope {law}"]["envelopes"] == mine[law]["envelopes"]
+    assert [e["axis"] for e in mine[law]["envelopes"]] == ["latency", "depth"]
+    # Suite runs only on the leaderboard: no envelope point is ranked as the env id's own.
+    page = Client(server_url).request("GET", f"/v1/leaderboard?env_id={env_id}&limit=500")
+    assert all(r["envelope"] is None for r in page["runs"])
+
+
+def test_an_envelope_evaluation_is_refused_on_a_tier_a_hidden_suite_or_an_unknown_axis(server_url, token):
+    client = Client(server_url, token=token)
+    body = {"env_id": "ThreePoints-FreeCamera-v2", "controller_name": "bad envelope", "episodes": 2}
+    for extra, code in [
+        ({"env_id": "ThreePoints-FreeCamera-Wide-v2", "envelope": {}}, "envelope_needs_base_id"),
+        ({"suite": "hidden", "envelope": {"axes": ["latency"]}}, "envelope_public_only"),
+        ({"envelope": {"axes": ["wind"]}}, None),
+    ]:
+        with pytest.raises(RemoteValueError) as e:
+            client.request("POST", "/v1/evaluations", {**body, **extra})
+        if code:
+            assert e.value.code == code

@@ -204,6 +204,24 @@ def test_a_sweep_of_every_variant_ran_on_two_nodes_and_stores_what_eval_stores(c
     assert runs_in(tmp_path / "ray.db") == runs_in(tmp_path / "cli.db")
 
 
+def test_an_envelope_sweep_ran_on_two_nodes_and_stores_what_servoarena_envelope_stores(cluster, tmp_path):
+    _, nodes = cluster
+    env_id, laws = "ThreePoints-FreeCamera-v2", ["s_pp/mean/lambda=32", "pbvs"]
+    rows = sr.envelope_sweep(env_id, axes=["latency", "hand_eye"], controllers=laws, episodes=3, db=tmp_path / "ray.db",
+                             binary=BINARY)
+    assert len(rows) == 2 * (1 + 4 + 5) and {r["node_id"] for r in rows} == {n.node_id for n in nodes}
+    for law in laws:
+        subprocess.run([BINARY, "envelope", "--family", env_id, "--controller", law, "--axis", "latency", "--axis",
+                        "hand_eye", "--episodes", "3", "--db", tmp_path / "cli.db"], check=True, capture_output=True)
+
+    def stored(db):
+        with sqlite3.connect(db) as conn:
+            return sorted(conn.execute("SELECT controller, envelope, spec_hash, aggregate FROM runs").fetchall())
+
+    assert stored(tmp_path / "ray.db") == stored(tmp_path / "cli.db")
+    assert {r["envelope"] for r in rows} >= {"base", "latency=4", "hand_eye=10"}
+
+
 def test_a_sweep_with_a_node_killed_stores_every_run_once_and_equal(cluster, tmp_path):
     c, _ = cluster
     victim = warm_node(c)

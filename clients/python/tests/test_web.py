@@ -34,6 +34,7 @@ ENV = "ThreePoints-FreeCamera-v1"
 V2 = "ThreePoints-FreeCamera-v2"
 TIERS = ("Wide", "Roll", "Perturbed")
 RUN_ROW = r'<tr class="run" data-run-id="(\d+)" data-controller="([^"]+)"[^>]*>'
+ENVELOPE_LAWS = ("s_pp/mean/lambda=32", "pbvs")
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +51,11 @@ def board(tmp_path_factory):
     for env_id, law in runs:
         subprocess.run([BINARY, "eval", "--env", env_id, "--controller", law, "--episodes", "6", "--db", db],
                        check=True, capture_output=True)
+    # Envelopes after the suites, so that the suites keep run ids 1, 2, ...
+    for law in ENVELOPE_LAWS:
+        subprocess.run([BINARY, "envelope", "--family", "ThreePoints-FreeCamera", "--controller", law, "--axis",
+                        "latency", "--axis", "pixel_noise", "--episodes", "6", "--db", db], check=True,
+                       capture_output=True)
     proc = subprocess.Popen([BINARY, "serve", "--bind", "127.0.0.1:0", "--db", db], stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True)
     url = proc.stdout.readline().strip().rsplit(" ", 1)[-1]
@@ -144,6 +150,44 @@ def test_a_run_page_shows_its_episodes_and_figures(board, tmp_path):
     assert sorted(figures) == [f"/v1/runs/1/episodes/0/{f}.png" for f in ("error", "trajectory", "velocity")], dom[-4000:]
     assert dom.count("<tr class=\"run\"") == 6, "one row per episode"
     assert '"kind": "law"' in dom, "the controller config"
+
+
+def test_a_base_id_shows_its_envelopes_a_column_per_axis_with_plots(board, tmp_path):
+    dom = browse(f"{board}/#env={V2}", tmp_path, "envelopes.png")
+    assert 'id="error"></p>' in dom, "no error shown"
+    with urllib.request.urlopen(f"{board}/v1/envelopes/{V2}") as r:
+        api = json.load(r)
+    table = dom[dom.index('id="envelopes"'):dom.index('id="envelope-note"')]
+    assert re.findall(r"<th[^>]*>([a-z_]+) \(", table) == ["latency", "pixel_noise"]
+    assert sorted(re.findall(r'<tr class="run" data-controller="([^"]+)"', table)) == sorted(ENVELOPE_LAWS)
+    for e in api["entries"]:
+        for v in e["envelopes"]:
+            assert f">{v['label']}</td>" in table, (v["label"], table[:3000])
+    # lambda dt = 1.28 is past the bound of delayed proportional control at one period late.
+    law = next(e for e in api["entries"] if e["controller"] == "s_pp/mean/lambda=32")
+    assert next(v for v in law["envelopes"] if v["axis"] == "latency")["reach"]["largest"] == 0.0
+    plots = re.findall(rf'<img alt="success against (\w+)" src="(/v1/envelopes/{V2}/\w+\.png)"', dom)
+    assert [a for a, _ in plots] == ["latency", "pixel_noise"]
+    for _, src in plots:
+        with urllib.request.urlopen(board + src) as r:
+            png = r.read()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and int.from_bytes(png[16:20], "big") == 640
+
+
+def test_an_envelope_run_page_names_its_point_and_plots_its_axis(board, tmp_path):
+    with urllib.request.urlopen(f"{board}/v1/envelopes/{V2}") as r:
+        law = next(e for e in json.load(r)["entries"] if e["controller"] == "s_pp/mean/lambda=32")
+    run_id = law["run_ids"]["latency=2"]
+    dom = browse(f"{board}/#run={run_id}", tmp_path, "envelope-run.png")
+    assert f"Run {run_id}: s_pp/mean/lambda=32 on {V2} at envelope point latency=2 (public suite)" in dom
+    src = re.search(r'<img id="envelope-figure" alt="[^"]+" src="([^"]+)"', dom).group(1)
+    assert src == f"/v1/envelopes/{V2}/latency.png?controller=s_pp%2Fmean%2Flambda%3D32"
+    # The point's episodes replay on the point's spec, to the stored steps.
+    with urllib.request.urlopen(f"{board}/v1/runs/{run_id}/episodes/0") as r:
+        replay = json.load(r)
+    with urllib.request.urlopen(f"{board}/v1/runs/{run_id}") as r:
+        episode = json.load(r)["episodes"][0]
+    assert replay["steps"][-1]["k"] == episode["steps"]
 
 
 def expected_ranks(runs):

@@ -3,8 +3,7 @@
 //! seeds, so each starts from the same certified starts (the errors draw nothing at reset).
 
 use super::aggregate::{Interval, wilson};
-use super::metrics::EpisodeMetrics;
-use super::runner::{MakeController, evaluate};
+use super::runner::{MakeController, ScoredEpisode, evaluate};
 use crate::episode::EnvError;
 use crate::scenario::{Axis, EnvSpec, KEPT, Point};
 use serde::{Deserialize, Serialize};
@@ -15,6 +14,14 @@ pub fn point_key(point: &Point) -> String {
     match point.magnitude == 0.0 {
         true => "base".into(),
         false => point.name(),
+    }
+}
+
+/// The spec of a stored point (`point_key`) of `base`.
+pub fn spec_at(base: &EnvSpec, key: &str) -> Result<EnvSpec, String> {
+    match key {
+        "base" => Ok(base.clone()),
+        name => Point::parse(name)?.apply(base).map_err(|e| e.to_string()),
     }
 }
 
@@ -38,7 +45,7 @@ pub fn run_points(
     parallel: bool,
     keep_actions: bool,
     done: &(dyn Fn() + Sync),
-) -> Result<Vec<(Point, EnvSpec, Vec<(EpisodeMetrics, Vec<f64>)>)>, EnvError> {
+) -> Result<Vec<(Point, EnvSpec, Vec<ScoredEpisode>)>, EnvError> {
     points_of(axes)
         .into_iter()
         .map(|p| {
@@ -118,6 +125,8 @@ pub struct AxisEnvelope {
     /// Towards negative ones, on an axis that has them (depth).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reach_below: Option<Reach>,
+    /// The reach in words, as the board shows it (`text`).
+    pub label: String,
 }
 
 impl AxisEnvelope {
@@ -135,31 +144,35 @@ impl AxisEnvelope {
         let grid = axis.grid();
         let above: Vec<f64> = grid.iter().copied().filter(|m| *m >= 0.0).collect();
         let below: Vec<f64> = grid.iter().rev().copied().filter(|m| *m <= 0.0).collect();
-        Self {
+        let mut envelope = Self {
             axis,
             unit: axis.unit().into(),
             reach: side(above),
             reach_below: (below.len() > 1).then(|| side(below)),
             points,
-        }
+            label: String::new(),
+        };
+        envelope.label = envelope.text();
+        envelope
     }
 
-    /// The envelope as the board prints it: `2 [1, 3] periods`, `-25 .. 50%`, `≥ 10 deg` (kept
-    /// to the grid's end), or `none`.
-    pub fn label(&self) -> String {
+    /// The envelope as the board prints it: `2 [1, 3] periods`, `-25 .. 50%`, `≥ 10 deg` or
+    /// `≤ -50 .. ≥ 100%` (kept to the grid's end), or `none`.
+    fn text(&self) -> String {
         let grid = self.axis.grid();
         let end = |r: &Reach, last: f64| {
             let show = |m: f64| format!("{m}");
+            let beyond = if last < 0.0 { "≤" } else { "≥" };
             match (r.largest, r.low, r.high) {
                 (None, _, _) => None,
-                (Some(l), Some(lo), _) if l == last && lo == last => Some(format!("≥ {}", show(l))),
+                (Some(l), Some(lo), _) if l == last && lo == last => Some(format!("{beyond} {}", show(l))),
                 (Some(l), lo, hi) if lo == Some(l) && hi == Some(l) => Some(show(l)),
-                (Some(l), lo, hi) => Some(format!(
-                    "{} [{}, {}]",
-                    show(l),
-                    lo.map_or("-".into(), show),
-                    hi.map_or("-".into(), show)
-                )),
+                (Some(l), lo, hi) => {
+                    // Smaller first, on either side of zero.
+                    let (lo, hi) = (lo.map_or("-".into(), show), hi.map_or("-".into(), show));
+                    let (a, b) = if last < 0.0 { (hi, lo) } else { (lo, hi) };
+                    Some(format!("{} [{a}, {b}]", show(l)))
+                }
             }
         };
         let unit = match self.axis.unit() {
@@ -203,13 +216,13 @@ mod tests {
             }
         );
         assert_eq!(e.reach_below, None);
-        assert_eq!(e.label(), "2 [1, 3] periods");
+        assert_eq!(e.label, "2 [1, 3] periods");
         // A controller that fails at zero has no envelope, whatever the grid says further out.
         let none = scores(Axis::Focal, &[10, 100, 100, 100, 100, 100]);
         assert_eq!(none.reach.largest, None);
-        assert_eq!(none.label(), "none");
+        assert_eq!(none.label, "none");
         // Kept on the whole grid.
-        assert_eq!(scores(Axis::HandEye, &[100; 6]).label(), "≥ 10 deg");
+        assert_eq!(scores(Axis::HandEye, &[100; 6]).label, "≥ 10 deg");
     }
 
     #[test]
@@ -218,7 +231,12 @@ mod tests {
         let e = scores(Axis::Depth, &[30, 100, 100, 100, 100, 50]);
         assert_eq!(e.reach.largest, Some(50.0));
         assert_eq!(e.reach_below.unwrap().largest, Some(-25.0));
-        assert_eq!(e.label(), "-25 .. 50%");
+        assert_eq!(e.label, "-25 .. 50%");
+        assert_eq!(scores(Axis::Depth, &[100; 6]).label, "≤ -50 .. ≥ 100%");
+        assert_eq!(
+            scores(Axis::Depth, &[95, 100, 100, 100, 100, 100]).label,
+            "-50 [-50, -25] .. ≥ 100%"
+        );
         // A point not run ends the reach before it.
         let partial = AxisEnvelope::of(
             Axis::Latency,

@@ -19,10 +19,10 @@ pub mod tuning;
 
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};
-pub use envelope::{AxisEnvelope, PointScore, Reach, point_key, points_of, run_points};
+pub use envelope::{AxisEnvelope, PointScore, Reach, point_key, points_of, run_points, spec_at};
 pub use evaluation::{Evaluation, EvaluationError};
 pub use family::family_score;
 pub use metrics::{EpisodeMetrics, Recorder};
 pub use results::RunResults;
-pub use runner::{MakeController, Recorded, ReplayStep, evaluate, replay};
+pub use runner::{MakeController, Recorded, ReplayStep, ScoredEpisode, evaluate, replay};
 pub use suite::{Nonce, PUBLIC_SEED_BASE, SUITE_EPISODES, Suite, SuiteKind};

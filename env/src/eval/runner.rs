@@ -9,6 +9,9 @@ use crate::{
 use rayon::prelude::*;
 use serde::Serialize;
 
+/// One scored episode and its actions (empty unless kept).
+pub type ScoredEpisode = (EpisodeMetrics, Vec<f64>);
+
 /// A fresh controller for each worker (controllers keep per-episode state).
 pub type MakeController<'a> = dyn Fn() -> Box<dyn Controller> + Sync + 'a;
 

@@ -75,14 +75,16 @@ impl Axis {
         }
     }
 
-    /// The grid, from zero outwards; depth goes both ways (a radius told too small and too large).
+    /// The grid, from zero outwards; depth goes both ways (a radius told too small and too
+    /// large). Noise is dense below a pixel: v2's settled pose (1 mm, 0.5°) already feels
+    /// tenths of a pixel on point targets, where a ball shrugs off a pixel.
     pub fn grid(self) -> &'static [f64] {
         match self {
             Axis::Latency => &[0.0, 1.0, 2.0, 3.0, 4.0],
             Axis::Focal => &[0.0, 6.0, 12.0, 18.0, 24.0, 30.0],
             Axis::PrincipalPoint => &[0.0, 6.0, 12.0, 18.0, 24.0, 30.0],
             Axis::HandEye => &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0],
-            Axis::PixelNoise => &[0.0, 0.6, 1.2, 1.8, 2.4, 3.0],
+            Axis::PixelNoise => &[0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 3.0],
             Axis::Depth => &[-50.0, -25.0, 0.0, 25.0, 50.0, 100.0],
         }
     }
@@ -131,6 +133,22 @@ impl Axis {
         }
         spec.validate()?;
         Ok(spec)
+    }
+}
+
+/// The base id of a family (`<Target>-<Plant>`, at the newest version unless `-v<N>` says):
+/// the ideal scenario an envelope varies.
+pub fn base_id(family: &str) -> Result<String, String> {
+    let newest = super::VERSIONS[super::VERSIONS.len() - 1];
+    let id = match super::id_parts(family) {
+        Some(_) => family.to_string(),
+        None => format!("{family}-v{newest}"),
+    };
+    match super::id_parts(&id) {
+        Some(p) if p.tier.is_none() => Ok(id),
+        _ => Err(format!(
+            "{family:?} is not a family: give <Target>-<Plant>[-v<N>], e.g. ThreePoints-FreeCamera (tiers have no envelope)"
+        )),
     }
 }
 
@@ -200,8 +218,9 @@ mod tests {
                     assert_ne!(spec.hash(), base.hash());
                 }
             }
-            // 5 latencies and 6 points on each other axis; zero is the base on every axis.
-            assert_eq!(hashes.len(), 4 + 5 * 5);
+            // 5 latencies, 7 noise levels and 6 points on each other axis; zero is the base on
+            // every axis.
+            assert_eq!(hashes.len(), 4 + 6 + 4 * 5);
         }
         let base = make_spec("ThreePoints-FreeCamera-v2").unwrap();
         let pp = Point::parse("principal_point=30").unwrap().apply(&base).unwrap();
@@ -222,6 +241,11 @@ mod tests {
         assert!((angle.to_degrees() - 10.0).abs() < 1e-12);
         for bad in ["latency=5", "focal=7", "depth", "wind=1", "depth=x"] {
             assert!(Point::parse(bad).is_err(), "{bad}");
+        }
+        assert_eq!(base_id("Sphere-Arm").unwrap(), "Sphere-Arm-v2");
+        assert_eq!(base_id("Sphere-Arm-v1").unwrap(), "Sphere-Arm-v1");
+        for bad in ["Sphere-Arm-Wide", "Sphere-Arm-Wide-v2", "Cube-Arm", ""] {
+            assert!(base_id(bad).is_err(), "{bad}");
         }
     }
 }

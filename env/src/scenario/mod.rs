@@ -17,7 +17,7 @@ mod spec;
 
 pub(crate) use bounds::{observation_bounds, ranges};
 pub use config::{ConfigError, ServoConfig};
-pub use envelope::{Axis, ENVELOPE_VERSION, KEPT, Point};
+pub use envelope::{Axis, ENVELOPE_VERSION, KEPT, Point, base_id};
 pub use hash::Fnv1a;
 pub(crate) use hash::hex;
 pub use registry::{IdParts, VERSIONS, env_ids, family_of, id_parts, make_spec, make_spec_with};

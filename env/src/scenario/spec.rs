@@ -428,7 +428,7 @@ impl EnvSpec {
                 );
             }
             let angle = f.hand_eye.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if !(angle <= std::f64::consts::FRAC_PI_2) {
+            if !(0.0..=std::f64::consts::FRAC_PI_2).contains(&angle) {
                 return bad("fixed_errors.hand_eye must be a rotation of at most pi/2");
             }
             if angle > 0.0 && self.action == ActionSpec::JointVelocities {

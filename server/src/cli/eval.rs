@@ -87,6 +87,7 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
             suite: &suite,
             results: &results,
             started_at,
+            envelope: None,
         })?;
         let metrics: Vec<_> = results.into_iter().map(|(m, _)| m).collect();
         print(line(req.json, run_id, &id, &name, req.suite, &metrics));
@@ -115,17 +116,24 @@ pub fn store(path: &Path, db: &Path, json: bool) -> Result<(), Box<dyn std::erro
         let (spec, builtin) = r.verify(1)?;
         let suite = Suite::public(&r.env_id, r.episodes.len());
         let results: Vec<_> = r.episodes.iter().map(|m| (m.clone(), Vec::new())).collect();
-        checked.push((spec.hash(), RunController::Builtin(builtin), suite, results));
+        checked.push((
+            spec.hash(),
+            RunController::Builtin(builtin),
+            suite,
+            results,
+            r.envelope.clone(),
+        ));
     }
     let now = crate::db::now();
     let new_runs: Vec<NewRun> = checked
         .iter()
-        .map(|(spec_hash, controller, suite, results)| NewRun {
+        .map(|(spec_hash, controller, suite, results, envelope)| NewRun {
             spec_hash: *spec_hash,
             controller,
             suite,
             results,
             started_at: now,
+            envelope: envelope.clone(),
         })
         .collect();
     let ids = Db::open(db)?.insert_runs(&new_runs)?;

@@ -1,6 +1,7 @@
 //! The subcommands.
 
 pub mod broken_pipe;
+pub mod envelope;
 pub mod episode;
 pub mod eval;
 pub mod inspect;

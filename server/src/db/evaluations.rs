@@ -129,10 +129,10 @@ impl Db {
         Ok(n > 0)
     }
 
-    /// Stores the complete run of a running evaluation and marks it complete, in one
-    /// transaction. If the evaluation has ended meanwhile (its token revoked from the CLI), nothing
+    /// Stores the complete runs of a running evaluation (one per leg: an envelope has one per
+    /// point) and marks it complete, in one transaction; its row names the first run. If the evaluation has ended meanwhile (its token revoked from the CLI), nothing
     /// is stored and the answer is how it ended.
-    pub fn complete_evaluation(&mut self, id: i64, run: &NewRun) -> Result<std::result::Result<i64, String>> {
+    pub fn complete_evaluation(&mut self, id: i64, runs: &[NewRun]) -> Result<std::result::Result<Vec<i64>, String>> {
         let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
         let status: Option<String> = tx
             .query_row("SELECT status FROM evaluations WHERE id = ?1", params![id], |r| {
@@ -143,14 +143,18 @@ impl Db {
             Some("running") => {}
             other => return Ok(Err(other.unwrap_or("unknown").to_string())),
         }
-        let run_id = write_run(&tx, run, Some(id))?;
+        let run_ids = runs
+            .iter()
+            .map(|run| write_run(&tx, run, Some(id)))
+            .collect::<Result<Vec<_>>>()?;
+        let episodes: usize = runs.iter().map(|r| r.results.len()).sum();
         tx.execute(
             "UPDATE evaluations SET status = 'complete', ended_at = ?2, episodes_done = ?3, run_id = ?4 \
              WHERE id = ?1",
-            params![id, now(), run.results.len() as i64, run_id],
+            params![id, now(), episodes as i64, run_ids.first()],
         )?;
         tx.commit()?;
-        Ok(Ok(run_id))
+        Ok(Ok(run_ids))
     }
 
     /// Marks every evaluation still `running` as `interrupted`: at start-up, those are what a
@@ -233,9 +237,10 @@ mod tests {
             suite: &suite,
             results: &[],
             started_at: 0.0,
+            envelope: None,
         };
         assert_eq!(
-            db.complete_evaluation(revoked, &run).unwrap(),
+            db.complete_evaluation(revoked, std::slice::from_ref(&run)).unwrap(),
             Err("revoked".to_string())
         );
         assert_eq!(db.interrupt_running().unwrap(), 1);

@@ -51,6 +51,7 @@ pub struct Db {
 const MIGRATIONS: &[&str] = &[
     include_str!("migrations/001_runs_episodes_tokens.sql"),
     include_str!("migrations/002_evaluations_hidden_commitments.sql"),
+    include_str!("migrations/003_envelope_points.sql"),
 ];
 
 impl Db {

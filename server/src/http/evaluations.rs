@@ -22,6 +22,8 @@ use servoarena_env::episode::Info;
 use servoarena_env::eval::{
     Aggregate, Builtin, EpisodeMetrics, Evaluation, EvaluationError, SUITE_EPISODES, Suite, SuiteKind,
 };
+use servoarena_env::scenario::{Axis, id_parts};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use utoipa::ToSchema;
 
@@ -50,6 +52,21 @@ pub struct CreateEvaluation {
     #[serde(default, deserialize_with = "super::wire::optional_object")]
     #[schema(value_type = Option<Object>)]
     pub controller_card: Option<serde_json::Map<String, serde_json::Value>>,
+    /// A robustness envelope instead of the plain suite: the suite runs at every point of these
+    /// axes of a base id (the base first, then each axis's magnitudes outwards), each point's
+    /// episodes stored as a run of its own. Public suite only.
+    #[serde(default)]
+    pub envelope: Option<EnvelopeAxes>,
+}
+
+/// The axes of an envelope evaluation.
+#[derive(Clone, Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EnvelopeAxes {
+    /// Every axis when empty or left out.
+    #[serde(default)]
+    #[schema(max_items = 6)]
+    pub axes: Vec<Axis>,
 }
 
 /// The largest `controller_card`, serialised.
@@ -68,7 +85,11 @@ pub struct EvaluationCreated {
     pub env_id: String,
     pub spec_hash: String,
     pub suite: SuiteKind,
+    /// Over every envelope point, if an envelope.
     pub episodes: usize,
+    /// An envelope's points in the order they run, each for the suite's episodes (null on a
+    /// plain evaluation).
+    pub envelope_points: Option<Vec<String>>,
     pub observation_space: Space,
     pub action_space: Space,
     pub idle_ttl_s: f64,
@@ -83,6 +104,8 @@ pub struct EvaluationReset {
     /// The episode's seed on the public suite (null on the hidden one).
     #[schema(format = "uint64", minimum = 0, maximum = 18446744073709551615usize)]
     pub seed: Option<u64>,
+    /// The envelope point the episode runs at (null on a plain evaluation).
+    pub envelope_point: Option<String>,
 }
 
 /// POST /v1/evaluations/{id}/step.
@@ -102,8 +125,10 @@ pub struct EvaluationStep {
     pub episode: usize,
     /// Set when this step ended the episode: what it scored.
     pub metrics: Option<EpisodeMetrics>,
-    /// Set when this step ended the suite: the stored run.
+    /// Set when this step ended the suite: the stored run (an envelope's base run).
     pub run_id: Option<i64>,
+    /// An envelope's stored runs by point, once stored.
+    pub run_ids: Option<BTreeMap<String, i64>>,
 }
 
 #[derive(Clone, Debug, Serialize, ToSchema)]
@@ -118,9 +143,24 @@ pub struct EvaluationStatus {
     pub running: Option<usize>,
     /// `running`, `between_episodes` or `complete`.
     pub status: &'static str,
-    /// The finished episodes' aggregates so far.
+    /// The finished episodes' aggregates so far (over every point of an envelope).
     pub aggregate: Aggregate,
     pub run_id: Option<i64>,
+    /// An envelope's stored runs by point, once stored.
+    pub run_ids: Option<BTreeMap<String, i64>>,
+}
+
+/// The runs stored, as the answers give them: the first, and an envelope's by point.
+fn stored_runs(e: &ScoredEvaluation) -> (Option<i64>, Option<BTreeMap<String, i64>>) {
+    let Some(ids) = &e.run_ids else { return (None, None) };
+    let points: Option<BTreeMap<String, i64>> = e
+        .evaluation
+        .runs()
+        .iter()
+        .zip(ids)
+        .map(|((point, _, _), id)| point.map(|p| (p.to_string(), *id)))
+        .collect();
+    (ids.first().copied(), points)
 }
 
 fn evaluation_error(e: EvaluationError) -> ApiError {
@@ -175,6 +215,32 @@ pub async fn create_evaluation(
         }
     }
     let spec = spec_with(&req.env_id, None)?;
+    let axes = match &req.envelope {
+        None => None,
+        Some(_) if req.suite != SuiteKind::Public => {
+            return Err(ApiError::unprocessable(
+                "envelope_public_only",
+                "an envelope runs the base id's public starts: give suite public",
+            )
+            .field("suite"));
+        }
+        Some(_) if id_parts(&req.env_id).is_none_or(|p| p.tier.is_some()) => {
+            return Err(ApiError::unprocessable(
+                "envelope_needs_base_id",
+                format!(
+                    "{:?} is a tier: an envelope varies a base id (<Target>-<Plant>-v<N>)",
+                    req.env_id
+                ),
+            )
+            .field("env_id"));
+        }
+        Some(e) if e.axes.is_empty() => Some(Axis::ALL.to_vec()),
+        Some(e) => {
+            let mut axes = e.axes.clone();
+            axes.dedup();
+            Some(axes)
+        }
+    };
     // A board row named `pbvs` or `s_sp/lambda=16` would read as the built-in's, whatever its kind.
     if Builtin::parse(&name.to_ascii_lowercase(), &spec).is_ok() {
         return Err(ApiError::unprocessable(
@@ -187,7 +253,11 @@ pub async fn create_evaluation(
     let (evaluation, row, name, s) = blocking(move || {
         let suite = Suite::of(&env_id, kind, &s.secret, episodes);
         let nonce = suite.nonce;
-        let evaluation = Evaluation::new(spec, suite).map_err(ApiError::from)?;
+        let evaluation = match &axes {
+            None => Evaluation::new(spec, suite),
+            Some(axes) => Evaluation::envelope(&spec, axes, suite),
+        }
+        .map_err(ApiError::from)?;
         let started = s
             .db()
             .start_evaluation(
@@ -197,7 +267,7 @@ pub async fn create_evaluation(
                     spec_hash: evaluation.env().spec_hash(),
                     suite: kind,
                     controller_name: &name,
-                    episodes,
+                    episodes: evaluation.episodes(),
                     nonce,
                 },
                 s.evaluations_per_hour,
@@ -224,7 +294,8 @@ pub async fn create_evaluation(
         env_id: req.env_id.clone(),
         spec_hash: format!("{:016x}", env.spec_hash()),
         suite: req.suite,
-        episodes: req.episodes,
+        episodes: evaluation.episodes(),
+        envelope_points: evaluation.points(),
         observation_space: Space::observation(env),
         action_space: Space::action(env),
         idle_ttl_s: s.sessions.limits.idle_ttl.as_secs_f64(),
@@ -236,7 +307,7 @@ pub async fn create_evaluation(
                 evaluation,
                 controller: RunController::Client { name, token_id, card },
                 started_at: crate::db::now(),
-                run_id: None,
+                run_ids: None,
             })),
             env_id: req.env_id,
             steps: 0,
@@ -273,16 +344,17 @@ pub async fn evaluation(State(s): Shared, route: Scored) -> Result<Json<Evaluati
     blocking(move || {
         route.open(&s, |g| {
             let e = g.evaluation();
-            if e.evaluation.is_complete() && e.run_id.is_none() {
-                e.run_id = Some(store(&s, id, e)?);
+            if e.evaluation.is_complete() && e.run_ids.is_none() {
+                e.run_ids = Some(store(&s, id, e)?);
             }
+            let (run_id, run_ids) = stored_runs(e);
             let metrics: Vec<EpisodeMetrics> = e.evaluation.results().iter().map(|(m, _)| m.clone()).collect();
             Ok(Json(EvaluationStatus {
                 evaluation_id: format_id(id),
                 env_id: e.evaluation.suite().env_id.clone(),
                 suite: e.evaluation.suite().kind,
                 controller_name: e.controller.name(),
-                episodes: e.evaluation.suite().seeds.len(),
+                episodes: e.evaluation.episodes(),
                 episodes_done: metrics.len(),
                 running: e.evaluation.running(),
                 status: if e.evaluation.is_complete() {
@@ -293,7 +365,8 @@ pub async fn evaluation(State(s): Shared, route: Scored) -> Result<Json<Evaluati
                     "between_episodes"
                 },
                 aggregate: Aggregate::of(&metrics),
-                run_id: e.run_id,
+                run_id,
+                run_ids,
             }))
         })
     })
@@ -338,12 +411,13 @@ pub async fn reset_evaluation(State(s): Shared, route: Scored) -> Result<Json<Ev
             let e = &mut g.evaluation().evaluation;
             let (obs, info, episode) = e.reset().map_err(evaluation_error)?;
             s.sessions.evaluation_reset(id, peer.0);
-            let seed = (e.suite().kind == SuiteKind::Public).then(|| e.suite().seeds[episode]);
+            let seed = (e.suite().kind == SuiteKind::Public).then(|| e.seed(episode));
             Ok(Json(EvaluationReset {
                 obs: obs.vector(),
                 info,
                 episode,
                 seed,
+                envelope_point: e.point().map(str::to_string),
             }))
         })
     })
@@ -378,11 +452,11 @@ pub async fn step_evaluation(
             if e.is_complete() {
                 s.sessions.evaluation_complete(id);
             }
-            if e.is_complete() && scored.run_id.is_none() {
+            if e.is_complete() && scored.run_ids.is_none() {
                 // A failed write is logged and retried by GET /v1/evaluations/{id}; the step stands.
                 // An evaluation whose token was revoked meanwhile is not stored.
                 match store(&s, id, scored) {
-                    Ok(run_id) => scored.run_id = Some(run_id),
+                    Ok(run_ids) => scored.run_ids = Some(run_ids),
                     Err(e) if e.status == StatusCode::GONE => return Err(e),
                     Err(_) => {}
                 }
@@ -392,11 +466,13 @@ pub async fn step_evaluation(
                     ApiError::store_unavailable(e);
                 }
             }
+            let (run_id, run_ids) = stored_runs(scored);
             let answer = EvaluationStep {
                 step: StepResponse::of(step),
                 episode,
                 metrics,
-                run_id: scored.run_id,
+                run_id,
+                run_ids,
             };
             g.steps += 1;
             Ok(Json(answer))
@@ -405,22 +481,26 @@ pub async fn step_evaluation(
     .await
 }
 
-/// Writes the complete run and marks its evaluation complete (one transaction). An evaluation
-/// that has ended meanwhile (its token revoked from the CLI) is not stored: 410.
-fn store(s: &AppState, id: SessionId, scored: &ScoredEvaluation) -> Result<i64, ApiError> {
+/// Writes the complete runs (one per leg) and marks their evaluation complete (one
+/// transaction). An evaluation that has ended meanwhile (its token revoked from the CLI) is not
+/// stored: 410.
+fn store(s: &AppState, id: SessionId, scored: &ScoredEvaluation) -> Result<Vec<i64>, ApiError> {
     let e = &scored.evaluation;
+    let runs: Vec<NewRun> = e
+        .runs()
+        .into_iter()
+        .map(|(point, spec_hash, results)| NewRun {
+            spec_hash,
+            controller: &scored.controller,
+            suite: e.suite(),
+            results,
+            started_at: scored.started_at,
+            envelope: point.map(str::to_string),
+        })
+        .collect();
     let stored = s
         .db()
-        .complete_evaluation(
-            scored.row,
-            &NewRun {
-                spec_hash: e.env().spec_hash(),
-                controller: &scored.controller,
-                suite: e.suite(),
-                results: e.results(),
-                started_at: scored.started_at,
-            },
-        )
+        .complete_evaluation(scored.row, &runs)
         .map_err(ApiError::store_unavailable)?;
     stored.map_err(|status| {
         if status == "revoked" {

@@ -10,7 +10,7 @@ use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
-use servoarena_env::eval::{Builtin, Recorded, ReplayStep, SuiteKind, replay};
+use servoarena_env::eval::{Builtin, Recorded, ReplayStep, SuiteKind, replay, spec_at};
 use servoarena_env::{control::Controller, scenario::make_spec};
 use std::sync::Arc;
 use utoipa::{IntoParams, ToSchema};
@@ -171,7 +171,11 @@ fn replayed(s: &AppState, run_id: i64, episode: usize) -> Result<EpisodeReplay, 
             ));
         }
     };
-    let spec = make_spec(&input.env_id).map_err(|_| unknown_run(run_id))?;
+    let base = make_spec(&input.env_id).map_err(|_| unknown_run(run_id))?;
+    let spec = match &input.envelope {
+        Some(point) => spec_at(&base, point).map_err(|_| unknown_run(run_id))?,
+        None => base,
+    };
     if format!("{:016x}", spec.hash()) != input.spec_hash {
         return Err(ApiError::new(
             StatusCode::CONFLICT,

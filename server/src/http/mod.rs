@@ -1,7 +1,8 @@
 //! `servoarena serve`: the gym-style HTTP API (axum, tokio) over the same `env` code the CLI and
 //! the Python package use. The routes are declared in `router`; each resource's handlers in its
-//! own file (`envs`, `sessions`, `batches`, `evaluations`, `leaderboard`, `families`, `service`); what every
-//! kind of session holds in `store`; bodies in `wire`, errors in `error`.
+//! own file (`envs`, `sessions`, `batches`, `evaluations`, `leaderboard`, `families`,
+//! `envelopes`, `service`); what every kind of session holds in `store`; bodies in `wire`,
+//! errors in `error`.
 
 // An `ApiError` is ~140 bytes; it is built once per refused request, so boxing it buys nothing.
 #![allow(clippy::result_large_err)]
@@ -10,6 +11,7 @@ mod authorize;
 mod batches;
 mod blocking;
 mod connections;
+mod envelopes;
 mod envs;
 mod error;
 mod evaluations;

@@ -5,7 +5,7 @@ use super::error::ApiError;
 use super::error::BodyLimit;
 use super::store::Store;
 use super::wire::EnvDescription;
-use super::{AppState, ServeConfig, batches, envs, evaluations, families, leaderboard, service, sessions};
+use super::{AppState, ServeConfig, batches, envelopes, envs, evaluations, families, leaderboard, service, sessions};
 use crate::db::Db;
 use axum::Extension;
 use axum::extract::{MatchedPath, Request};
@@ -95,6 +95,8 @@ pub fn app(config: &ServeConfig) -> Result<(axum::Router, utoipa::openapi::OpenA
         .routes(routes!(evaluations::step_evaluation))
         .routes(routes!(leaderboard::leaderboard))
         .routes(routes!(families::families))
+        .routes(routes!(envelopes::envelopes))
+        .routes(routes!(envelopes::plot))
         .routes(routes!(leaderboard::run))
         .routes(routes!(leaderboard::episode))
         .routes(routes!(leaderboard::figure))

@@ -125,8 +125,8 @@ pub struct ScoredEvaluation {
     /// The client, as the leaderboard will name it.
     pub controller: RunController,
     pub started_at: f64,
-    /// Set once the complete run is stored.
-    pub run_id: Option<i64>,
+    /// Set once the complete runs are stored: one per leg (an envelope's points, in order).
+    pub run_ids: Option<Vec<i64>>,
 }
 
 /// The three kinds of session, each served by its own routes.

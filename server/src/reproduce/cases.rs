@@ -522,7 +522,9 @@ pub const CASES: &[Case] = &[
         differs: Some(
             "The paper's figures are robot experiments (a 2 cm ball): 50 and 500 iterations there against 195 \
              and 2954 here from this simulated start (a 5 cm ball at 0.5 m, saturation 1 m/s and 90 deg/s). \
-             The ordering and the ratio of roughly ten between 0.1R and R are the same.",
+             The ordering and the ratio of roughly ten between 0.1R and R are the same. The same question over \
+             a hundred starts of the settled task is the depth axis of the Sphere family's robustness envelope \
+             (R^ from 0.5R to 2R; docs/benchmarks/envelopes.md).",
         ),
     },
     Case {

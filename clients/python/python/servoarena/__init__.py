@@ -16,7 +16,7 @@ Every env id is registered with gymnasium as ``servoarena/<env id>``, with a vec
 from ._native import env_ids
 from .baseline import Baseline, baseline
 from .env import ServoArenaEnv, make, remote
-from .evaluate import evaluate
+from .evaluate import envelope_points, evaluate
 from .vector import ServoArenaVectorEnv, make_vec
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "ServoArenaVectorEnv",
     "baseline",
     "env_ids",
+    "envelope_points",
     "evaluate",
     "make",
     "make_vec",

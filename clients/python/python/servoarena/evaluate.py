@@ -1,8 +1,12 @@
 """Scored evaluations on a servoarena server: the server picks every episode's seed and keeps the
 score, the client only sends actions. The run lands on the server's leaderboard when the last
-episode ends; an evaluation abandoned half-way stores nothing."""
+episode ends; an evaluation abandoned half-way stores nothing. An envelope evaluation runs the
+suite at every point of a base id's robustness envelope, and stores one run per point."""
+
+import json
 
 from ._native import action_vector
+from ._native import envelope_points as _envelope_points
 from .client import Client, RemoteError, _info, _obs
 from .policy import as_policy
 
@@ -19,6 +23,7 @@ def evaluate(
     normalize_actions=True,
     on_reset=None,
     controller_card=None,
+    envelope=None,
 ):
     """Runs ``policy(obs, info) -> action`` (or ``policy(obs)``: see ``as_policy``) through
     ``episodes`` episodes of ``env_id``'s suite (``"public"`` or ``"hidden"``) on the server at
@@ -33,6 +38,11 @@ def evaluate(
     ``"kind": "learned"`` the board marks the run as a learning agent's.
     ``on_reset(episode, seed, obs, info)`` is called when each episode starts (``seed`` is None on
     the hidden suite). An exception from the policy abandons the evaluation (nothing is stored).
+
+    ``envelope`` (a list of axis names, ``[]`` for all six) runs a robustness envelope of the base
+    id ``env_id`` instead: the public suite's ``episodes`` at every point of those axes, in the
+    order ``envelope_points`` gives (``episode`` counts over all of them). It returns the stored
+    runs by point, each as ``GET /v1/runs/{id}`` gives it.
     """
     act = as_policy(policy)
     client = Client(url, token=token)
@@ -46,6 +56,7 @@ def evaluate(
                 "controller_name": controller_name,
                 "episodes": episodes,
                 **({} if controller_card is None else {"controller_card": controller_card}),
+                **({} if envelope is None else {"envelope": {"axes": list(envelope)}}),
             },
         )
     except BaseException:
@@ -67,11 +78,13 @@ def evaluate(
                 obs, info = _obs(s["obs"]), _info(s["info"])
                 if s["terminated"] or s["truncated"]:
                     break
-        run_id = client.request("GET", path)["run_id"]
-        if run_id is None:
+        status = client.request("GET", path)
+        if status["run_id"] is None:
             keep = True  # the server holds the results and retries the write on GET
             raise RuntimeError("the evaluation finished but the server could not store the run; retry GET " + path)
-        return client.request("GET", f"/v1/runs/{run_id}")
+        if envelope is not None:
+            return {point: client.request("GET", f"/v1/runs/{i}") for point, i in status["run_ids"].items()}
+        return client.request("GET", f"/v1/runs/{status['run_id']}")
     finally:
         # Done or abandoned, the evaluation's session is closed (an abandoned one stores nothing).
         try:
@@ -80,3 +93,10 @@ def evaluate(
         except RemoteError:
             pass
         client.close()
+
+
+def envelope_points(env_id, axes=()):
+    """The points of base id ``env_id``'s robustness envelope on ``axes`` (all six when empty), in
+    the order an envelope evaluation runs them: ``[(point, config)]``, where ``point`` is the name
+    runs store (``"base"``, ``"latency=2"``) and ``servoarena.make(env_id, **config)`` makes its env."""
+    return [(point, json.loads(config)) for point, config in _envelope_points(env_id, list(axes))]

@@ -1,5 +1,6 @@
 """The built-in variants × env ids × public suites fanned out over a Ray cluster, one task per
-run, and stored on the leaderboard by the driver.
+run, and stored on the leaderboard by the driver; or a base id's robustness envelopes, one task
+per variant and point.
 
 The workers score their episodes in Rust (``_native.evaluate_builtin``: the runner and
 ``Recorder`` of ``servoarena eval``); the driver hands every run to ``servoarena eval
@@ -12,7 +13,7 @@ import os
 import shutil
 import subprocess
 
-from .._native import builtin_variants, evaluate_builtin
+from .._native import builtin_variants, envelope_points, evaluate_builtin
 from .rollouts import remote
 
 
@@ -21,22 +22,29 @@ def plan(env_ids, controllers=None):
     return [(e, c) for e in env_ids for c in (controllers if controllers is not None else builtin_variants(e))]
 
 
+def envelope_plan(env_id, axes=(), controllers=None):
+    """(base id, variant, point) triples: every point of the envelope's ``axes`` (all six when
+    empty) for ``controllers``, or every built-in variant of the id."""
+    points = [p for p, _ in envelope_points(env_id, list(axes))]
+    return [(env_id, c, p) for c in (controllers if controllers is not None else builtin_variants(env_id)) for p in points]
+
+
 def compute(pairs, episodes=100, *, local=False, task_options=None):
-    """Each pair's run over the first ``episodes`` public episodes: a list of the JSON documents
-    ``servoarena eval --results`` reads, in the order of ``pairs`` (``task_options`` as for
-    ``rollouts``)."""
+    """Each pair's run over the first ``episodes`` public episodes (a triple's: at its envelope
+    point): a list of the JSON documents ``servoarena eval --results`` reads, in the order of
+    ``pairs`` (``task_options`` as for ``rollouts``)."""
     if local:
-        return [json.loads(evaluate_builtin(e, c, episodes)) for e, c in pairs]
+        return [json.loads(evaluate_builtin(*job[:2], episodes, *job[2:])) for job in pairs]
     import ray
 
     task = remote(_remote_run, task_options)
-    return ray.get([task.remote(e, c, episodes) for e, c in pairs])
+    return ray.get([task.remote(job[0], job[1], episodes, *job[2:]) for job in pairs])
 
 
-def _remote_run(env_id, controller, episodes):
+def _remote_run(env_id, controller, episodes, envelope=None):
     import ray
 
-    run = json.loads(evaluate_builtin(env_id, controller, episodes))
+    run = json.loads(evaluate_builtin(env_id, controller, episodes, envelope))
     run["node_id"] = ray.get_runtime_context().get_node_id()
     return run
 
@@ -70,4 +78,16 @@ def sweep(env_ids, *, controllers=None, episodes=100, db, binary=None, local=Fal
     return [dict(row, node_id=run.get("node_id")) for row, run in zip(rows, runs)]
 
 
-__all__ = ["compute", "plan", "store", "sweep"]
+def envelope_sweep(env_id, *, axes=(), controllers=None, episodes=100, db, binary=None, local=False,
+                   task_options=None):
+    """The robustness envelopes of ``envelope_plan(env_id, axes, controllers)`` run on the cluster
+    (``local=True``: in this process), one task per variant and point, and stored in ``db`` once
+    every run is in, as ``servoarena envelope`` stores them: the stored rows, in plan order, each
+    with its ``envelope`` point and ``node_id``."""
+    jobs = envelope_plan(env_id, axes, controllers)
+    runs = compute(jobs, episodes, local=local, task_options=task_options)
+    rows = store(runs, db, binary=binary)
+    return [dict(row, envelope=run["envelope"], node_id=run.get("node_id")) for row, run in zip(rows, runs)]
+
+
+__all__ = ["compute", "envelope_plan", "envelope_sweep", "plan", "store", "sweep"]
