@@ -3,7 +3,7 @@
 //! error, overshoot). The env judges success with it; `info` carries its report only once the
 //! episode has ended, as a score: a real rig does not know its true pose while it servos.
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, rotation_angle};
 use crate::scenario::{Fnv1a, SettleSpec};
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -26,7 +26,7 @@ impl PoseError {
                 let c_star_t_c = w_t_desired.inverse() * w_t_c;
                 Self {
                     position: c_star_t_c.translation.vector.norm(),
-                    rotation: Some(c_star_t_c.rotation.angle()),
+                    rotation: Some(rotation_angle(&c_star_t_c.rotation)),
                 }
             }
             Some(w_p) => Self {

@@ -2,7 +2,7 @@
 //! built-in runner and the server's evaluation sessions feed it the same events.
 
 use crate::episode::{Env, Info, Reason, SettleReport, Step};
-use crate::geometry::Pose;
+use crate::geometry::{Pose, rotation_angle};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -121,7 +121,7 @@ impl Recorder {
             episode_return: self.episode_return,
             final_feature_error: self.e2.sqrt(),
             final_translation_error: c_star_t_c.translation.vector.norm(),
-            final_rotation_error: c_star_t_c.rotation.angle(),
+            final_rotation_error: rotation_angle(&c_star_t_c.rotation),
             path_length: self.path_length,
             joint_limit_steps: self.joint_limit_steps,
             max_cond_l: finite(self.max_cond_l),

@@ -7,4 +7,4 @@ mod pose;
 mod theta_u;
 
 pub use pose::{Pose, PoseVector, exp_twist, log_twist};
-pub use theta_u::{rotation_from_theta_u, sinc, skew, theta_u};
+pub use theta_u::{rotation_angle, rotation_from_theta_u, sinc, skew, theta_u};

@@ -31,6 +31,16 @@ pub fn rotation_from_theta_u(tu: &Vector3<f64>) -> Rotation3<f64> {
     Rotation3::from_matrix_unchecked(m)
 }
 
+/// The angle of `r` in [0, pi]: nalgebra's `Rotation3::angle`, but never NaN. Its acos reads
+/// (trace - 1) / 2, which rounding puts a hair above 1 at a rotation that has converged to the
+/// identity.
+pub fn rotation_angle(r: &Rotation3<f64>) -> f64 {
+    let m = r.matrix();
+    ((m[(0, 0)] + m[(1, 1)] + m[(2, 2)] - 1.0) / 2.0)
+        .clamp(-1.0, 1.0)
+        .acos()
+}
+
 /// log of SO(3): the theta-u vector of `r`, with theta in [0, pi].
 ///
 /// The angle comes from `atan2(sin, cos)` (no `acos` loss of precision near 0 or pi). Near 0 the
@@ -66,6 +76,19 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_angle_of_a_rotation_rounded_past_the_identity_is_zero_not_nan() {
+        // A trace of 3 + 2 ulp: what a camera converged onto its desired pose can give.
+        let m = Matrix3::from_diagonal(&Vector3::new(1.0 + f64::EPSILON, 1.0 + f64::EPSILON, 1.0));
+        let r = Rotation3::from_matrix_unchecked(m);
+        assert!(r.angle().is_nan(), "nalgebra's acos has no clamp");
+        assert_eq!(rotation_angle(&r), 0.0);
+        for tu in [Vector3::new(0.3, -0.2, 0.1), Vector3::new(0.0, 3.0, 0.0)] {
+            let r = rotation_from_theta_u(&tu);
+            assert_eq!(rotation_angle(&r), r.angle());
+        }
+    }
 
     fn random_axis(rng: &mut ChaCha8Rng) -> Vector3<f64> {
         loop {
