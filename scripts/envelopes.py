@@ -20,8 +20,8 @@ PLANTS = ["FreeCamera", "Arm", "ArmDynamic"]
 
 TITLE = "Robustness envelopes of the built-in laws"
 ABOUT = """
-Every built-in variant (`servoarena envelope --all-baselines`, tuned gains included) on every
-family's base scenario, with one error of a real loop varied at a time over the grid of
+Every built-in variant (`servoarena envelope --all-baselines`, tuned gains included) on the base
+scenario of each family below, with one error of a real loop varied at a time over the grid of
 docs/eval.md#robustness-envelopes, every other at zero, on the base id's first public starts. An
 entry is the largest magnitude up to which every grid point keeps 90% success; in brackets, the
 same read from each point's Wilson 95% bounds (how far it surely reaches, how far it cannot be
