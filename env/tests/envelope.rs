@@ -5,7 +5,7 @@
 
 use servoarena_env::control::{Event, drive};
 use servoarena_env::episode::{Env, ResetOptions};
-use servoarena_env::eval::{AxisEnvelope, Builtin, PointScore, Suite, run_points};
+use servoarena_env::eval::{AxisEnvelope, Builtin, Suite, axis_envelopes, run_points};
 use servoarena_env::scenario::{Axis, EnvSpec, Point, make_spec};
 
 /// Each point's success count on `axes`, as envelopes.
@@ -13,16 +13,11 @@ fn envelopes(spec: &EnvSpec, controller: &str, axes: &[Axis], episodes: usize) -
     let b = Builtin::parse(controller, spec).unwrap();
     let seeds = Suite::public(&spec.id, episodes).seeds;
     let runs = run_points(spec, axes, &seeds, &|| b.controller(), true, false, &|| {}).unwrap();
-    axes.iter()
-        .map(|&axis| {
-            let points = runs
-                .iter()
-                .filter(|(p, _, _)| p.magnitude == 0.0 || p.axis == axis)
-                .map(|(p, _, r)| PointScore::new(p.magnitude, r.iter().filter(|(m, _)| m.success).count(), r.len()))
-                .collect();
-            AxisEnvelope::of(axis, points)
-        })
-        .collect()
+    let scores: Vec<(Point, usize, usize)> = runs
+        .iter()
+        .map(|(p, _, r)| (*p, r.iter().filter(|(m, _)| m.success).count(), r.len()))
+        .collect();
+    axis_envelopes(axes, &scores)
 }
 
 /// The state hash after reset and after every step of one episode.

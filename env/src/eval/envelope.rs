@@ -56,6 +56,22 @@ pub fn run_points(
         .collect()
 }
 
+/// The envelope of every axis of `axes` that has a point run beyond zero, from each point's
+/// successes out of its episodes (the base point serves every axis), in `axes`' order.
+pub fn axis_envelopes(axes: &[Axis], scores: &[(Point, usize, usize)]) -> Vec<AxisEnvelope> {
+    axes.iter()
+        .filter(|&&a| scores.iter().any(|(p, _, _)| p.axis == a && p.magnitude != 0.0))
+        .map(|&axis| {
+            let points = scores
+                .iter()
+                .filter(|(p, _, _)| p.magnitude == 0.0 || p.axis == axis)
+                .map(|(p, k, n)| PointScore::new(p.magnitude, *k, *n))
+                .collect();
+            AxisEnvelope::of(axis, points)
+        })
+        .collect()
+}
+
 /// One grid point's score.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]

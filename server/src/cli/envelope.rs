@@ -6,10 +6,8 @@ use super::remote_policy::RemotePolicy;
 use crate::db::{Db, NewRun, RunController};
 use indicatif::{ProgressBar, ProgressStyle};
 use servoarena_env::control::Controller;
-use servoarena_env::eval::{
-    AxisEnvelope, Builtin, PointScore, SUITE_EPISODES, Suite, all_baselines, point_key, run_points,
-};
-use servoarena_env::scenario::{Axis, ENVELOPE_VERSION, base_id, make_spec};
+use servoarena_env::eval::{Builtin, SUITE_EPISODES, Suite, all_baselines, axis_envelopes, point_key, run_points};
+use servoarena_env::scenario::{Axis, ENVELOPE_VERSION, Point, base_id, make_spec};
 use std::path::Path;
 
 /// What to run.
@@ -90,17 +88,11 @@ pub fn run(req: Request) -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect();
         let ids = db.insert_runs(&new_runs)?;
-        let envelopes: Vec<AxisEnvelope> = axes
+        let scores: Vec<(Point, usize, usize)> = runs
             .iter()
-            .map(|&axis| {
-                let scores = runs
-                    .iter()
-                    .filter(|(p, _, _)| p.magnitude == 0.0 || p.axis == axis)
-                    .map(|(p, _, r)| PointScore::new(p.magnitude, r.iter().filter(|(m, _)| m.success).count(), r.len()))
-                    .collect();
-                AxisEnvelope::of(axis, scores)
-            })
+            .map(|(p, _, r)| (*p, r.iter().filter(|(m, _)| m.success).count(), r.len()))
             .collect();
+        let envelopes = axis_envelopes(&axes, &scores);
         if req.json {
             let run_ids: serde_json::Map<String, serde_json::Value> = runs
                 .iter()

@@ -11,7 +11,7 @@ use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
-use servoarena_env::eval::{AxisEnvelope, PointScore, spec_at};
+use servoarena_env::eval::{AxisEnvelope, axis_envelopes, spec_at};
 use servoarena_env::scenario::{Axis, ENVELOPE_VERSION, EnvSpec, KEPT, Point, id_parts, make_spec};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -99,19 +99,11 @@ fn entries(base: &EnvSpec, runs: Vec<(RunRow, Option<i64>)>) -> Vec<EnvelopeEntr
     let mut entries: Vec<EnvelopeEntry> = by_controller
         .into_values()
         .map(|runs| {
-            let score = |(p, r): &(Point, RunRow)| PointScore::new(p.magnitude, r.aggregate.successes, r.episodes);
-            let envelopes = Axis::ALL
-                .into_iter()
-                .filter(|a| runs.iter().any(|(p, _)| p.axis == *a && p.magnitude != 0.0))
-                .map(|axis| {
-                    let points = runs
-                        .iter()
-                        .filter(|(p, _)| p.magnitude == 0.0 || p.axis == axis)
-                        .map(score)
-                        .collect();
-                    AxisEnvelope::of(axis, points)
-                })
+            let scores: Vec<(Point, usize, usize)> = runs
+                .iter()
+                .map(|(p, r)| (*p, r.aggregate.successes, r.episodes))
                 .collect();
+            let envelopes = axis_envelopes(&Axis::ALL, &scores);
             let first = &runs[0].1;
             EnvelopeEntry {
                 controller: first.controller.clone(),
