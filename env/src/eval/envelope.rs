@@ -17,12 +17,20 @@ pub fn point_key(point: &Point) -> String {
     }
 }
 
+/// A stored point's name (`point_key`) back as a point; `base` is zero (on the first axis).
+pub fn point_of_key(key: &str) -> Result<Point, String> {
+    match key {
+        "base" => Ok(Point {
+            axis: Axis::ALL[0],
+            magnitude: 0.0,
+        }),
+        name => Point::parse(name),
+    }
+}
+
 /// The spec of a stored point (`point_key`) of `base`.
 pub fn spec_at(base: &EnvSpec, key: &str) -> Result<EnvSpec, String> {
-    match key {
-        "base" => Ok(base.clone()),
-        name => Point::parse(name)?.apply(base).map_err(|e| e.to_string()),
-    }
+    point_of_key(key)?.apply(base).map_err(|e| e.to_string())
 }
 
 /// The points a run of `axes` evaluates: the base once, then each axis's other magnitudes.

@@ -19,7 +19,9 @@ pub mod tuning;
 
 pub use aggregate::{Aggregate, Interval, bootstrap_iqm, iqm, wilson};
 pub use baselines::{Builtin, all_baselines};
-pub use envelope::{AxisEnvelope, PointScore, Reach, axis_envelopes, point_key, points_of, run_points, spec_at};
+pub use envelope::{
+    AxisEnvelope, PointScore, Reach, axis_envelopes, point_key, point_of_key, points_of, run_points, spec_at,
+};
 pub use evaluation::{Evaluation, EvaluationError};
 pub use family::family_score;
 pub use metrics::{EpisodeMetrics, Recorder};

@@ -11,7 +11,7 @@ use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
-use servoarena_env::eval::{AxisEnvelope, axis_envelopes, spec_at};
+use servoarena_env::eval::{AxisEnvelope, axis_envelopes, point_of_key, spec_at};
 use servoarena_env::scenario::{Axis, ENVELOPE_VERSION, EnvSpec, KEPT, Point, id_parts, make_spec};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -80,14 +80,7 @@ fn entries(base: &EnvSpec, runs: Vec<(RunRow, Option<i64>)>) -> Vec<EnvelopeEntr
         let hash = hashes
             .entry(key.clone())
             .or_insert_with(|| spec_at(base, &key).ok().map(|s| format!("{:016x}", s.hash())));
-        let point = match key.as_str() {
-            "base" => Some(Point {
-                axis: Axis::Latency,
-                magnitude: 0.0,
-            }),
-            name => Point::parse(name).ok(),
-        };
-        if let (Some(point), Some(hash)) = (point, hash.as_ref())
+        if let (Ok(point), Some(hash)) = (point_of_key(&key), hash.as_ref())
             && *hash == run.spec_hash
         {
             by_controller
